@@ -1,0 +1,6 @@
+"""Parameter sets with units, validation and JSON round-trip (see :mod:`usr_rs.params.base`)."""
+
+from usr_rs.params.base import Params, param
+from usr_rs.params.ideal import TableI
+
+__all__ = ["Params", "param", "TableI"]

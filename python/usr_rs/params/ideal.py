@@ -1,0 +1,82 @@
+"""Table I: parameters of the ideal-case study (control-oriented model, eq. 10).
+
+Joint coordinates in this model are prismatic displacements in metres (Sec. IV), so the gait
+amplitude ``alpha`` and the turning bound ``phi0_max`` are lengths (DESIGN.md §2-3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from usr_rs.params.base import Params, param
+
+
+@dataclass(frozen=True)
+class TableI(Params):
+    """Ideal-case parameters, defaults from Table I of the paper and DESIGN.md §3."""
+
+    # --- robot model (eq. 10) ---
+    n_links: int = param(10, "", "number of links N", ge=2, integer=True)
+    m: float = param(1.56, "kg", "link mass", gt=0.0)
+    ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
+    cn: float = param(17.3, "kg/s", "normal drag coefficient", gt=0.0)
+    cp: float = param(35.7, "kg/s", "propulsion coefficient", gt=0.0)
+    lambda1: float = param(6.0, "1/s", "yaw damping coefficient λ1", gt=0.0)
+    lambda2: float = param(120.0, "1/(m s)", "yaw propulsion coefficient λ2", gt=0.0)
+    # --- gait (12) ---
+    alpha: float = param(0.07, "m", "gait amplitude α (prismatic joints)", gt=0.0)
+    gamma1: float = param(1.0, "", "joint amplitude scaling γ1(i) (uniform)", gt=0.0)
+    delta_deg: float = param(40.0, "deg", "phase shift δ between joints", gt=0.0, lt=180.0)
+    phi0_max: float = param(
+        0.126, "m", "turning offset bound of g2 = φ0,max·tanh(φ0/φ0,max) (40° on the link)", gt=0.0
+    )
+    # --- gains ---
+    k_phi1: float = param(3.0, "1/s", "joint controller gain Kφ,1 (13)", gt=0.0)
+    k_phi2: float = param(6.0, "1/s²", "joint controller gain Kφ,2 (13)", gt=0.0)
+    k_lambda1: float = param(2.0, "1/s", "velocity controller gain Kλ,1 (17)", gt=0.0)
+    k_lambda2: float = param(2.0, "1/s", "velocity controller gain Kλ,2 (19)", gt=0.0)
+    k_R: float = param(1.0, "1/s²", "attitude gain KR (30)", gt=0.0)
+    K1: float = param(2.0, "1/s", "attitude gain K1 (30)", gt=0.0)
+    K2: float = param(1.0, "1/s", "attitude gain K2 (30)", gt=0.0)
+    K3: float = param(1.0, "1/s", "attitude gain K3 (30)", gt=0.0)
+    k: float = param(0.05, "1/s", "guidance gain k: ux = -k ex, uy = -k ey (24)", gt=0.0)
+    vd_max: float | None = param(
+        None, "m/s", "saturation of the forward-velocity reference Vd (None: no saturation)", gt=0.0
+    )
+    # --- current V = (Vx, Vy(t)) ---
+    Vx: float = param(-0.08, "m/s", "constant current along x")
+    vy_amp: float = param(0.02, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
+    vy_freq: float = param(0.2, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
+    # --- target and initial condition (the paper gives none; documented choice) ---
+    xd: float = param(0.0, "m", "target x")
+    yd: float = param(0.0, "m", "target y")
+    x0: float = param(-2.34, "m", "initial x of the CM (2.34 m behind the target, against the current)")
+    y0: float = param(1.0, "m", "initial y of the CM")
+    eta0_deg: float = param(0.0, "deg", "initial heading", gt=-180.0, lt=180.0)
+    # --- reference derivatives and integration ---
+    derivatives: str = param(
+        "exact",
+        "",
+        "reference derivatives: 'exact' (Lie) or 'lpf' (third-order filter)",
+        choices=("exact", "lpf"),
+    )
+    filter_omega: float = param(10.0, "rad/s", "bandwidth ω of the third-order reference filter", gt=0.0)
+    dt: float = param(0.005, "s", "integration step (fixed-step RK4)", gt=0.0, le=0.1)
+    duration: float = param(300.0, "s", "simulated time", gt=0.0)
+
+    @property
+    def delta(self) -> float:
+        """Phase shift δ in radians."""
+        return math.radians(self.delta_deg)
+
+    @property
+    def eta0(self) -> float:
+        """Initial heading in radians."""
+        return math.radians(self.eta0_deg)
+
+    @property
+    def epsilon(self) -> float:
+        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
+        n = self.n_links
+        return -2.0 * (n - 1) * self.cp / (n * self.m * self.lambda2)
