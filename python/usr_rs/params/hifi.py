@@ -1,0 +1,106 @@
+"""Table II: parameters of the high-fidelity study (VPM fluid + N-link multibody model, Sec. VI, VIII).
+
+Decisions on the paper's gaps (DESIGN.md §4, §6): Table II's "K1 = 100" is the heading-rate gain Kθ
+of (109); links are ellipses with semi-axes a, b = 0.2a and joints c beyond each tip (half link length
+l = a + c); joints are revolute here, so α and φ0,max are angles; ν = Vm·2a/Re with Vm = 0.16 m/s;
+the target position is not printed: (1.0, 0.5) m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from usr_rs.params.base import Params, param
+
+
+@dataclass(frozen=True)
+class TableII(Params):
+    """High-fidelity parameters, defaults from Table II and Sec. VIII-A of the paper."""
+
+    # --- swimmer geometry and densities ---
+    n_links: int = param(8, "", "number of links N", ge=2, integer=True)
+    a: float = param(0.03125, "m", "ellipse semi-major axis a", gt=0.0)
+    b_ratio: float = param(0.2, "", "semi-minor axis as a fraction of a (b = b_ratio·a)", gt=0.0, le=1.0)
+    c: float = param(0.01, "m", "distance from the ellipse tip to the joint", ge=0.0)
+    rho_f: float = param(997.0, "kg/m²", "fluid density (per unit depth)", gt=0.0)
+    rho_s: float = param(997.0, "kg/m²", "solid density (per unit depth)", gt=0.0)
+    # --- model coefficients used by the controllers (Table II) ---
+    m: float = param(0.61, "kg", "link mass used by the controllers", gt=0.0)
+    ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
+    cn: float = param(17.3, "kg/s", "normal drag coefficient", gt=0.0)
+    cp: float = param(35.7, "kg/s", "propulsion coefficient", gt=0.0)
+    lambda1: float = param(6.0, "1/s", "yaw damping coefficient λ1", gt=0.0)
+    lambda2: float = param(120.0, "1/(m s)", "yaw propulsion coefficient λ2", gt=0.0)
+    # --- gait ---
+    alpha_deg: float = param(40.0, "deg", "gait amplitude α (revolute joints)", gt=0.0, lt=90.0)
+    gamma1: float = param(1.0, "", "joint amplitude scaling γ1(i)", gt=0.0)
+    delta_deg: float = param(60.0, "deg", "phase shift δ between joints", gt=0.0, lt=180.0)
+    phi0_max_deg: float = param(20.0, "deg", "turning offset bound φ0,max", gt=0.0, lt=90.0)
+    # --- gains (Table II, App. D) ---
+    k_phi1: float = param(2.0, "1/s", "joint gain Kφ,1", gt=0.0)
+    k_phi2: float = param(2.0, "1/s²", "joint gain Kφ,2", gt=0.0)
+    k_lambda1: float = param(1000.0, "1/s", "velocity gain Kλ,1", gt=0.0)
+    k_lambda2: float = param(2000.0, "1/s", "velocity gain Kλ,2", gt=0.0)
+    k_i: float = param(10.0, "1/s²", "integral gain of the velocity loop (Sec. VI-C (ii))", ge=0.0)
+    k_R: float = param(200.0, "1/s²", "attitude gain KR", gt=0.0)
+    K_theta: float = param(100.0, "1/s", "heading-rate gain Kθ of (109) (Table II's 'K1')", gt=0.0)
+    kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.2, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    vd_max: float | None = param(0.16, "m/s", "saturation of Vd for far targets (None: off)", gt=0.0)
+    lpf_omega: float = param(
+        10.0, "rad/s", "bandwidth of the third-order LPF giving ĝ2 and derivatives", gt=0.0
+    )
+    # --- current ---
+    Vx: float = param(-0.5, "m/s", "constant current along x")
+    vy_amp: float = param(0.01, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
+    vy_freq: float = param(0.1, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
+    # --- target and start ---
+    xd: float = param(1.0, "m", "target x (not printed in the paper)")
+    yd: float = param(0.5, "m", "target y (not printed in the paper)")
+    x0: float = param(0.50, "m", "initial x of the CM")
+    y0: float = param(0.525, "m", "initial y of the CM")
+    eta0_deg: float = param(0.0, "deg", "initial heading", gt=-180.0, lt=180.0)
+    # --- fluid solver ---
+    nx: int = param(512, "", "grid cells along x", ge=16, integer=True)
+    ny: int = param(256, "", "grid cells along y", ge=16, integer=True)
+    lx: float = param(2.0, "m", "domain length along x", gt=0.0)
+    ly: float = param(1.0, "m", "domain length along y", gt=0.0)
+    Re: float = param(100.0, "", "Reynolds number Vm·2a/ν as the paper defines it", gt=0.0)
+    Vm: float = param(0.16, "m/s", "velocity scale of Re (maximal tangential velocity reference)", gt=0.0)
+    lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
+    dt_max: float = param(0.001, "s", "maximal time step Δt_max", gt=0.0)
+    duration: float = param(100.0, "s", "simulated time", gt=0.0)
+
+    @property
+    def b(self) -> float:
+        """Semi-minor axis b = b_ratio·a [m]."""
+        return self.b_ratio * self.a
+
+    @property
+    def half_length(self) -> float:
+        """Half link length l = a + c [m] (joints sit c beyond each tip)."""
+        return self.a + self.c
+
+    @property
+    def nu(self) -> float:
+        """Kinematic viscosity ν = Vm·2a/Re [m²/s]."""
+        return self.Vm * 2.0 * self.a / self.Re
+
+    @property
+    def h(self) -> float:
+        """Grid spacing [m] (square cells are required)."""
+        return self.lx / self.nx
+
+    @property
+    def epsilon(self) -> float:
+        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
+        n = self.n_links
+        return -2.0 * (n - 1) * self.cp / (n * self.m * self.lambda2)
+
+    def validate(self) -> None:
+        if not math.isclose(self.lx / self.nx, self.ly / self.ny, rel_tol=1e-9):
+            raise ValueError(
+                "grid cells must be square: "
+                f"lx/nx = {self.lx / self.nx:g} m but ly/ny = {self.ly / self.ny:g} m"
+            )
