@@ -1,0 +1,93 @@
+"""``usr-rs check-gains`` and ``usr-rs roa`` (plugged into :mod:`usr_rs.cli`).
+
+usr-rs check-gains [--scenario paper-ideal|paper-hifi] [--set k=v ...] [--vm VM] [--json]
+                   [--result DIR | --simulate [--duration S]] [--case I] [--tail S]
+usr-rs roa --n 200 --duration 300 --out DIR [--seed 0] [--set k=v ...] [--chunks 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def _params(scenario: str, sets: list[str]):
+    """Parameters of a paper scenario; does not need the scenario's module to be installed."""
+    from usr_rs.params import TableI, TableII
+
+    cls = {"paper-ideal": TableI, "paper-hifi": TableII}.get(scenario)
+    if cls is None:
+        from usr_rs import scenarios
+
+        return scenarios.make_params(scenario, sets=sets)
+    return cls().with_overrides(sets)
+
+
+def _cmd_check_gains(args: argparse.Namespace) -> int:
+    from usr_rs import scenarios
+    from usr_rs.stability.conditions import check_gains
+
+    p = _params(args.scenario, args.set)
+    traj = None
+    if args.result and args.simulate:
+        raise ValueError("--result and --simulate are exclusive")
+    if args.result:
+        from usr_rs.results import Result
+
+        traj = Result.load(args.result)
+    elif args.simulate:
+        over = {"duration": args.duration} if args.duration is not None else {}
+        if "k_cases" in {f for f in p.to_dict()} and hasattr(p, "k"):
+            over["k_cases"] = (p.k,)
+        traj = scenarios.run_scenario(args.scenario, params=p.replace(**over))
+    rep = check_gains(p, vm=args.vm, trajectory=traj, case=args.case, tail=args.tail)
+    if args.json:
+        print(rep.to_json())
+    else:
+        print(rep.table())
+    return 0
+
+
+def _cmd_roa(args: argparse.Namespace) -> int:
+    from usr_rs.stability import roa
+
+    p = _params("paper-ideal", args.set)
+    study = roa.sample(
+        p,
+        n=args.n,
+        duration=args.duration,
+        seed=args.seed,
+        chunks=args.chunks,
+        backend=args.backend,
+        scheduler=args.scheduler,
+        radius=args.radius,
+    )
+    out = study.save(args.out)
+    print(json.dumps({"out": str(out), **study.summary()}, indent=2))
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("check-gains", help="check the paper's UPAS gain conditions (Sec. V, App. D)")
+    p.add_argument("--scenario", default="paper-ideal", choices=("paper-ideal", "paper-hifi"))
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter")
+    p.add_argument("--vm", type=float, default=None, help="bound Vm on Vd [m/s] (default: see docs)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--result", metavar="DIR", help="evaluate the trajectory rows on a saved result")
+    p.add_argument("--simulate", action="store_true", help="run the scenario and use its trajectory")
+    p.add_argument("--duration", type=float, default=None, help="simulated time for --simulate [s]")
+    p.add_argument("--case", type=int, default=None, help="case index of a multi-case result")
+    p.add_argument("--tail", type=float, default=100.0, help="tail window for lim sup estimates [s]")
+    p.set_defaults(func=_cmd_check_gains)
+
+    p = sub.add_parser("roa", help="Monte-Carlo region of attraction of paper-ideal")
+    p.add_argument("--n", type=int, default=200, help="number of initial states")
+    p.add_argument("--duration", type=float, default=300.0, help="simulated time per state [s]")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--radius", type=float, default=0.5, help="ball radius for 'converged' [m]")
+    p.add_argument("--chunks", type=int, default=None, help="batches run in parallel (default: CPUs)")
+    p.add_argument("--backend", default="local", choices=("local", "dask", "serial"))
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_roa)
