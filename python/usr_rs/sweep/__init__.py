@@ -1,0 +1,235 @@
+"""Parameter sweeps of any scenario, on a local process pool (default) or a Dask cluster.
+
+- :func:`run_sweep`               -- the cartesian grid, run, stored, resumable
+- :mod:`usr_rs.sweep.backends`    -- serial / local pool / Dask; :func:`~usr_rs.sweep.backends.evaluate_point`
+- :mod:`usr_rs.sweep.store`       -- the journal (points.jsonl) and table (sweep.csv)
+- :mod:`usr_rs.sweep.plot`        -- ultimate bound vs gain
+- :mod:`usr_rs.sweep.toy`         -- ``toy-upas``, a system with a known ultimate bound
+- :mod:`usr_rs.sweep.cli`         -- ``usr-rs sweep``
+
+Example::
+
+    from usr_rs.sweep import run_sweep
+    tab = run_sweep("paper-ideal", {"k": [0.025, 0.05, 0.1, 0.2, 0.4]}, out_dir="out/sweep-k")
+    tab.column("ub_ey_100s")          # lim sup |ey| over the last 100 s, per k
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from usr_rs.sweep.store import Store, point_id
+
+MetricFn = Callable[[Any, Any], dict[str, Any]]
+
+# scenarios registered by this package (not in usr_rs.scenarios._MODULES)
+_EXTRA_SCENARIOS = {"toy-upas": "usr_rs.sweep.toy"}
+
+
+def get_scenario(name: str):
+    """:func:`usr_rs.scenarios.get`, also knowing the sweep's own toy scenario."""
+    import importlib
+
+    from usr_rs import scenarios
+
+    if name in _EXTRA_SCENARIOS:
+        importlib.import_module(_EXTRA_SCENARIOS[name])
+    return scenarios.get(name)
+
+
+@dataclass
+class SweepTable:
+    """Rows (one dict per grid point, in grid order) and where the CSV lives."""
+
+    rows: list[dict[str, Any]]
+    csv_path: Path
+    out_dir: Path
+    grid: dict[str, list[Any]]
+    wall_time_s: float = math.nan
+    computed: int = 0
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    def column(self, name: str) -> list[Any]:
+        if self.rows and name not in self.rows[0]:
+            raise ValueError(f"no column {name!r}; have {', '.join(sorted(self.rows[0]))}")
+        return [r.get(name) for r in self.rows]
+
+
+def monotone(rows: Sequence[dict[str, Any]], key: str, metric: str) -> dict[str, Any]:
+    """Whether ``metric`` strictly decreases as ``key`` grows; lists the pairs where it does not."""
+    pts = sorted((r[key], r.get(metric, math.nan)) for r in rows)
+    bad = [
+        {key: [a[0], b[0]], metric: [a[1], b[1]]}
+        for a, b in itertools.pairwise(pts)
+        if not (math.isfinite(a[1]) and math.isfinite(b[1]) and b[1] < a[1])
+    ]
+    return {"key": key, "metric": metric, "monotone_decreasing": not bad, "violations": bad}
+
+
+def _validate_grid(params_cls, grid: dict[str, Iterable[Any]]) -> dict[str, list[Any]]:
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError("grid must be a non-empty dict {parameter: [values, ...]}")
+    names = {f.name for f in fields(params_cls)}
+    out = {}
+    for k, vals in grid.items():
+        if k not in names:
+            raise ValueError(
+                f"grid: unknown parameter {k!r} for {params_cls.__name__}; valid: {', '.join(sorted(names))}"
+            )
+        vals = list(vals) if not isinstance(vals, (str, bytes)) else None
+        if not vals:
+            raise ValueError(f"grid[{k!r}] must be a non-empty list of values")
+        out[k] = vals
+    return out
+
+
+def parse_grid(params_cls, specs: Sequence[str]) -> dict[str, list[Any]]:
+    """``["k=0.025,0.05", "ky=1,2"]`` → ``{"k": [0.025, 0.05], "ky": [1.0, 2.0]}`` parsed by field type."""
+    from usr_rs.params.base import parse_value
+
+    hints = get_type_hints(params_cls)
+    grid: dict[str, list[Any]] = {}
+    for s in specs:
+        if "=" not in s:
+            raise ValueError(f"--grid expects key=v1,v2,..., got {s!r}")
+        key, text = (x.strip() for x in s.split("=", 1))
+        if key not in hints:
+            raise ValueError(f"--grid: unknown parameter {key!r} for {params_cls.__name__}")
+        grid[key] = [parse_value(v.strip(), hints[key], key) for v in text.split(",") if v.strip()]
+    return _validate_grid(params_cls, grid)
+
+
+def _changes(params_cls, point: dict[str, Any]) -> dict[str, Any]:
+    """The parameter changes of a point. A swept ``k`` on a batched scenario (``k_cases``) runs one case."""
+    ch = dict(point)
+    names = {f.name for f in fields(params_cls)}
+    if "k" in ch and "k_cases" in names and "k_cases" not in ch:
+        ch["k_cases"] = (ch["k"],)
+    return ch
+
+
+def run_sweep(
+    scenario: str,
+    grid: dict[str, list[Any]],
+    *,
+    out_dir: str | os.PathLike[str],
+    backend: str = "local",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    metric_fns: Sequence[MetricFn] = (),
+    params: Any = None,
+    sets: Sequence[str] = (),
+    duration: float | None = None,
+    tails: Sequence[float] = (100.0, 50.0),
+    resume: bool = True,
+    plot: bool = True,
+    on_point: Callable[[dict[str, Any]], None] | None = None,
+) -> SweepTable:
+    """Run ``scenario`` on the cartesian product of ``grid`` and tabulate ultimate bounds.
+
+    Args:
+        scenario: registered scenario name (``usr-rs list``).
+        grid: ``{parameter: [values]}``; points are the cartesian product in key order.
+        out_dir: directory of ``sweep.csv`` (table), ``points.jsonl`` (journal), ``sweep.json``, plots.
+        backend: ``"local"`` (process pool, default), ``"dask"`` or ``"serial"`` (in-process).
+        scheduler: Dask scheduler address ``tcp://HOST:PORT``; with ``backend="dask"`` and no address a
+            LocalCluster of ``workers`` processes is started and closed.
+        workers: pool / LocalCluster size (default: the CPUs available).
+        metric_fns: extra ``fn(result, params) -> dict`` evaluated in the worker (must be picklable:
+            top-level functions).
+        params, sets, duration: base parameters (default: the scenario's), ``key=value`` overrides and
+            the simulated time.
+        tails: tail windows [s] of the lim sup estimates ``ub_ex_<w>s``, ``ub_ey_<w>s``.
+        resume: skip points already in ``out_dir`` (same scenario and base parameters).
+
+    Returns:
+        a :class:`SweepTable` (list of dicts + CSV path).
+    """
+    import time
+
+    from usr_rs.sweep import backends
+
+    if backend not in backends.BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(backends.BACKENDS)}, got {backend!r}")
+    if scheduler is not None and backend != "dask":
+        raise ValueError(f"scheduler is only used with backend='dask' (got backend={backend!r})")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    tails = [float(w) for w in tails]
+    if not tails or any(not (math.isfinite(w) and w > 0) for w in tails):
+        raise ValueError(f"tails must be positive window lengths [s], got {tails!r}")
+    sc = get_scenario(scenario)
+    if params is None:
+        params = sc.params_cls()
+    elif not isinstance(params, sc.params_cls):
+        raise TypeError(
+            f"params for {scenario!r} must be {sc.params_cls.__name__}, got {type(params).__name__}"
+        )
+    if sets:
+        params = params.with_overrides(list(sets))
+    if duration is not None:
+        params = params.replace(duration=duration)
+    grid = _validate_grid(sc.params_cls, grid)
+    points = [dict(zip(grid, vals, strict=True)) for vals in itertools.product(*grid.values())]
+    for pt in points:  # validate every point before anything runs
+        params.replace(**_changes(sc.params_cls, pt))
+    order = [point_id(pt) for pt in points]
+    names = [getattr(f, "__qualname__", repr(f)) for f in metric_fns]
+    manifest = {
+        "scenario": scenario,
+        "grid": grid,
+        "order": order,
+        "base": params.to_dict(),
+        "metrics": {"tails": tails, "metric_fns": names},
+    }
+    store = Store(out_dir, manifest, resume=resume)
+    base = params.to_dict()
+    specs = [
+        {
+            "scenario": scenario,
+            "module": sc.fn.__module__,
+            "base": base,
+            "point": pt,
+            "changes": _changes(sc.params_cls, pt),
+            "point_id": pid,
+            "tails": tails,
+            "metric_fns": list(metric_fns),
+        }
+        for pt, pid in zip(points, order, strict=True)
+        if not store.done(pid)
+    ]
+
+    def done(row: dict[str, Any]) -> None:
+        store.add(row)
+        if on_point is not None:
+            on_point(row)
+
+    t0 = time.perf_counter()
+    if specs:
+        backends.run(backend, specs, done, scheduler=scheduler, workers=workers)
+    wall = time.perf_counter() - t0
+    csv_path = store.write_csv(order)
+    rows = store.ordered(order)
+    tab = SweepTable(rows, csv_path, store.dir, grid, wall_time_s=wall, computed=len(specs))
+    if plot and rows:
+        from usr_rs.sweep.plot import plot_bounds
+
+        try:
+            plot_bounds(tab, tails)
+        except ValueError:
+            pass
+    return tab
+
+
+__all__ = ["SweepTable", "monotone", "parse_grid", "run_sweep"]

@@ -1,0 +1,47 @@
+"""A toy UPAS system for sweeps and their tests: ė = −k e + A sin(ω t) per axis.
+
+Registered as scenario ``toy-upas``. Its ultimate bound is known exactly, lim sup |ey| = A/√(k² + ω²),
+so it checks the sweep machinery (and shows the UPAS signature: the bound shrinks as k grows) in
+milliseconds. ``sleep`` adds wall time per run, for the fault-tolerance tests.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from usr_rs.params.base import Params, param
+from usr_rs.results import Result
+from usr_rs.scenarios import register
+
+
+@dataclass(frozen=True)
+class ToyParams(Params):
+    k: float = param(0.05, "1/s", "feedback gain", gt=0.0)
+    amp: float = param(0.02, "m/s", "disturbance amplitude A on ey", ge=0.0)
+    omega: float = param(0.2, "rad/s", "disturbance frequency ω", gt=0.0)
+    ex0: float = param(-2.0, "m", "initial ex")
+    ey0: float = param(1.0, "m", "initial ey")
+    duration: float = param(300.0, "s", "simulated time", gt=0.0)
+    record_dt: float = param(0.1, "s", "recording interval", gt=0.0)
+    sleep: float = param(0.0, "s", "wall time added per run (tests)", ge=0.0)
+
+
+@register("toy-upas", ToyParams, "toy UPAS system ė = −k e + A sin ωt (sweep tests, exact bound A/√(k²+ω²))")
+def toy_upas(params: ToyParams, *, progress: bool = False) -> Result:
+    if params.sleep:
+        time.sleep(params.sleep)
+    k, A, w = params.k, params.amp, params.omega
+    t = np.arange(0.0, params.duration + 0.5 * params.record_dt, params.record_dt)
+    decay = np.exp(-k * t)
+    ex = params.ex0 * decay
+    ey = params.ey0 * decay + A / (k * k + w * w) * (k * np.sin(w * t) - w * np.cos(w * t) + w * decay)
+    return Result(
+        scenario="toy-upas",
+        params=params.to_dict(),
+        arrays={"t": t, "ex": ex, "ey": ey},
+        metrics={"exact_bound_ey": A / math.hypot(k, w)},
+    )
