@@ -40,9 +40,30 @@ class TableI(Params):
     K1: float = param(2.0, "1/s", "attitude gain K1 (30)", gt=0.0)
     K2: float = param(1.0, "1/s", "attitude gain K2 (30)", gt=0.0)
     K3: float = param(1.0, "1/s", "attitude gain K3 (30)", gt=0.0)
-    k: float = param(0.05, "1/s", "guidance gain k: ux = -k ex, uy = -k ey (24)", gt=0.0)
+    k: float = param(
+        0.05,
+        "1/s",
+        "guidance gain k: ux = -k ex, uy = -k ey (24); single-case runs, stability checks",
+        gt=0.0,
+    )
+    k_cases: tuple[float, ...] = param(
+        (0.025, 0.05, 0.1),
+        "1/s",
+        "guidance gains run as one batch by the paper-ideal scenario (Fig. 5)",
+        gt=0.0,
+    )
     vd_max: float | None = param(
-        None, "m/s", "saturation of the forward-velocity reference Vd (None: no saturation)", gt=0.0
+        0.3,
+        "m/s",
+        "bound of the C² saturation of Vd for far targets (Sec. VIII-A); None: no saturation",
+        gt=0.0,
+    )
+    vd_knee: float = param(
+        0.5,
+        "",
+        "Vd is left unchanged below vd_knee·vd_max (no steady-state bias near the target)",
+        gt=0,
+        lt=1,
     )
     # --- current V = (Vx, Vy(t)) ---
     Vx: float = param(-0.08, "m/s", "constant current along x")
@@ -62,8 +83,27 @@ class TableI(Params):
         choices=("exact", "lpf"),
     )
     filter_omega: float = param(10.0, "rad/s", "bandwidth ω of the third-order reference filter", gt=0.0)
+    filter_zeta: float = param(1.0, "", "damping ζ of the reference filter ω³/((s+ω)(s²+2ζωs+ω²))", gt=0.0)
+    # --- singular points: a case whose state reaches one of these is stopped and reported ---
+    vd_min: float = param(1e-3, "m/s", "smallest admissible Vd (χ1 divides by λ2·Vd)", gt=0.0)
+    g2_prime_min: float = param(1e-3, "", "smallest admissible g2'(φ0) (χ2 divides by it)", gt=0.0, lt=1.0)
+    x_lambda_min: float = param(1e-4, "m²/s", "smallest admissible |Xλ| (ζ1 divides by it)", gt=0.0)
+    psi_margin: float = param(1e-3, "", "stop when Ψ = 1 - cos(η - ηd) > 2 - psi_margin", gt=0.0, lt=1.0)
     dt: float = param(0.005, "s", "integration step (fixed-step RK4)", gt=0.0, le=0.1)
     duration: float = param(300.0, "s", "simulated time", gt=0.0)
+    record_dt: float = param(0.1, "s", "recording interval (a multiple of dt)", gt=0.0)
+    tail_window: float = param(
+        100.0, "s", "window at the end of the run over which tail metrics are taken", gt=0
+    )
+
+    def validate(self) -> None:
+        if self.vd_max is not None and self.vd_max <= self.vd_min:
+            raise ValueError(f"vd_max must be > vd_min = {self.vd_min:g}, got {self.vd_max!r}")
+        ratio = self.record_dt / self.dt
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"record_dt must be a positive multiple of dt = {self.dt:g}, got {self.record_dt!r}"
+            )
 
     @property
     def delta(self) -> float:
