@@ -42,17 +42,17 @@ pub fn link_positions(
     x: &mut [f64],
     y: &mut [f64],
 ) {
-    let n = theta.len();
-    for i in 0..n {
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for (j, th) in theta.iter().enumerate() {
+    // Loop j outermost so each cos/sin is evaluated once (O(N) trig, O(N²) flops).
+    x.fill(p_cm.x);
+    y.fill(p_cm.y);
+    for (j, th) in theta.iter().enumerate() {
+        let (s, c) = th.sin_cos();
+        for i in 0..theta.len() {
             // (Kᵀ)_{ij} = K_{ji}
             let kji = k[(j, i)];
-            sx += kji * th.cos();
-            sy += kji * th.sin();
+            x[i] -= l * kji * c;
+            y[i] -= l * kji * s;
         }
-        x[i] = p_cm.x - l * sx;
-        y[i] = p_cm.y - l * sy;
     }
 }
 
@@ -66,16 +66,16 @@ pub fn link_velocities(
     vx: &mut [f64],
     vy: &mut [f64],
 ) {
-    let n = theta.len();
-    for i in 0..n {
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for j in 0..n {
+    vx.fill(p_cm_dot.x);
+    vy.fill(p_cm_dot.y);
+    for j in 0..theta.len() {
+        let (s, c) = theta[j].sin_cos();
+        let (ws, wc) = (l * s * theta_dot[j], l * c * theta_dot[j]);
+        for i in 0..theta.len() {
             let kji = k[(j, i)];
-            sx += kji * theta[j].sin() * theta_dot[j];
-            sy += kji * theta[j].cos() * theta_dot[j];
+            vx[i] += kji * ws;
+            vy[i] -= kji * wc;
         }
-        vx[i] = p_cm_dot.x + l * sx;
-        vy[i] = p_cm_dot.y - l * sy;
     }
 }
 
@@ -92,18 +92,18 @@ pub fn link_accelerations(
     ax: &mut [f64],
     ay: &mut [f64],
 ) {
-    let n = theta.len();
-    for i in 0..n {
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for j in 0..n {
+    ax.fill(p_cm_ddot.x);
+    ay.fill(p_cm_ddot.y);
+    for j in 0..theta.len() {
+        let (s, c) = theta[j].sin_cos();
+        let w2 = theta_dot[j] * theta_dot[j];
+        let gx = l * (c * w2 + s * theta_ddot[j]);
+        let gy = l * (s * w2 - c * theta_ddot[j]);
+        for i in 0..theta.len() {
             let kji = k[(j, i)];
-            let (s, c) = theta[j].sin_cos();
-            let w2 = theta_dot[j] * theta_dot[j];
-            sx += kji * (c * w2 + s * theta_ddot[j]);
-            sy += kji * (s * w2 - c * theta_ddot[j]);
+            ax[i] += kji * gx;
+            ay[i] += kji * gy;
         }
-        ax[i] = p_cm_ddot.x + l * sx;
-        ay[i] = p_cm_ddot.y + l * sy;
     }
 }
 

@@ -1,6 +1,8 @@
 //! `usr_rs._core`: thin pyo3 bindings. Conversion and GIL release only; the physics lives in
 //! `vpm_core` and `snake_mbs`.
 
+mod mbs;
+
 use numpy::{PyArray2, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -33,5 +35,6 @@ fn snake_matrices<'py>(
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(snake_matrices, m)?)?;
+    mbs::register(m)?;
     Ok(())
 }

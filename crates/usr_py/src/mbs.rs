@@ -1,0 +1,324 @@
+//! Bindings for `snake_mbs::SnakeMbs` as `usr_rs._core.SnakeMBS`: conversion and GIL release only.
+//! Every input is shape- and finiteness-checked here or in `snake_mbs`; errors become `ValueError`
+//! naming the parameter and the allowed range. No panics cross the boundary.
+
+use numpy::ndarray::Array2;
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use snake_mbs::{AddedMass, Integrator, LinkGeometry, LinkLoads, MbsError, SnakeMbs, State};
+
+fn err(e: MbsError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+fn shape_str(s: &[usize]) -> String {
+    match s {
+        [a] => format!("({a},)"),
+        _ => format!(
+            "({})",
+            s.iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// Copy `arr` (any float-convertible array) into a flat C-order Vec after checking its shape
+/// and that every element is finite.
+fn take(name: &str, arr: &ArrayIn<'_>, shape: &[usize], what: &str) -> PyResult<Vec<f64>> {
+    if arr.shape() != shape {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape {} ({what}), got {}",
+            shape_str(shape),
+            shape_str(arr.shape())
+        )));
+    }
+    let view = arr.as_array();
+    let v: Vec<f64> = view.iter().copied().collect();
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        let idx = if shape.len() == 2 {
+            format!("[{}, {}]", i / shape[1], i % shape[1])
+        } else {
+            format!("[{i}]")
+        };
+        return Err(PyValueError::new_err(format!(
+            "{name}{idx} must be finite, got {}",
+            v[i]
+        )));
+    }
+    Ok(v)
+}
+
+/// N-link underwater snake multibody model, eqs. (57)–(62). See `usr_rs.mbs.SnakeMBS`.
+#[pyclass(name = "SnakeMBS", module = "usr_rs._core")]
+pub struct PySnakeMbs {
+    inner: SnakeMbs,
+}
+
+#[pymethods]
+impl PySnakeMbs {
+    #[new]
+    #[pyo3(signature = (n_links, a, b, c, rho_s, *, added_mass = 0.0, added_inertia = 0.0,
+                        added_mass_correction = false, integrator = "rk4"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n_links: i64,
+        a: f64,
+        b: f64,
+        c: f64,
+        rho_s: f64,
+        added_mass: f64,
+        added_inertia: f64,
+        added_mass_correction: bool,
+        integrator: &str,
+    ) -> PyResult<Self> {
+        if n_links < 2 {
+            return Err(err(MbsError::LinkCount {
+                given: n_links.max(0) as usize,
+            }));
+        }
+        let method = match integrator {
+            "rk4" => Integrator::Rk4,
+            "semi_implicit_euler" => Integrator::SemiImplicitEuler,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "integrator must be 'rk4' or 'semi_implicit_euler', got {other:?}"
+                )))
+            }
+        };
+        let geom = LinkGeometry::new(a, b, c, rho_s).map_err(err)?;
+        let added =
+            AddedMass::new(added_mass, added_inertia, added_mass_correction).map_err(err)?;
+        let inner = SnakeMbs::new(n_links as usize, geom, added)
+            .map_err(err)?
+            .with_integrator(method);
+        Ok(Self { inner })
+    }
+
+    /// Number of links N.
+    #[getter]
+    fn n_links(&self) -> usize {
+        self.inner.n_links()
+    }
+
+    /// Link mass used in the equations (link + added), kg per unit depth.
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.inner.dynamics().mass
+    }
+
+    /// Link inertia used in the equations (link + added), kg·m² per unit depth.
+    #[getter]
+    fn inertia(&self) -> f64 {
+        self.inner.dynamics().inertia
+    }
+
+    /// Half link length l = a + c, m.
+    #[getter]
+    fn half_length(&self) -> f64 {
+        self.inner.dynamics().l
+    }
+
+    /// Simulated time since construction / last set_state, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    /// Replace the state: p_cm (2,), theta (N,), p_cm_dot (2,), theta_dot (N,).
+    fn set_state(
+        &mut self,
+        p_cm: ArrayIn<'_>,
+        theta: ArrayIn<'_>,
+        p_cm_dot: ArrayIn<'_>,
+        theta_dot: ArrayIn<'_>,
+    ) -> PyResult<()> {
+        let n = self.inner.n_links();
+        let p = take("p_cm", &p_cm, &[2], "x, y in m")?;
+        let th = take(
+            "theta",
+            &theta,
+            &[n],
+            "absolute link angles in rad, N = n_links",
+        )?;
+        let pd = take("p_cm_dot", &p_cm_dot, &[2], "m/s")?;
+        let thd = take("theta_dot", &theta_dot, &[n], "rad/s, N = n_links")?;
+        self.inner
+            .set_state(State {
+                p_cm: nalgebra::Vector2::new(p[0], p[1]),
+                theta: nalgebra::DVector::from_vec(th),
+                p_cm_dot: nalgebra::Vector2::new(pd[0], pd[1]),
+                theta_dot: nalgebra::DVector::from_vec(thd),
+            })
+            .map_err(err)
+    }
+
+    /// State as a dict of arrays: p_cm, theta, p_cm_dot, theta_dot.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.state();
+        let d = PyDict::new(py);
+        d.set_item("p_cm", PyArray1::from_slice(py, s.p_cm.as_slice()))?;
+        d.set_item("theta", PyArray1::from_slice(py, s.theta.as_slice()))?;
+        d.set_item("p_cm_dot", PyArray1::from_slice(py, s.p_cm_dot.as_slice()))?;
+        d.set_item(
+            "theta_dot",
+            PyArray1::from_slice(py, s.theta_dot.as_slice()),
+        )?;
+        Ok(d)
+    }
+
+    /// Paper's generalised coordinates q = [p_x, p_y, θ1, φ1..φ_{N-1}] and q̇ (eqs. 59–61).
+    fn generalized_coordinates<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (q, qd) = self.inner.state().generalized();
+        (
+            PyArray1::from_slice(py, q.as_slice()),
+            PyArray1::from_slice(py, qd.as_slice()),
+        )
+    }
+
+    /// (N, 3) array: link CM x, y (eq. 61) and link angle θ.
+    fn link_poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.inner.n_links();
+        let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        self.inner.link_poses_into(&mut x, &mut y, &mut a);
+        Array2::from_shape_fn((n, 3), |(i, j)| [x[i], y[i], a[i]][j]).into_pyarray(py)
+    }
+
+    /// (N, 3) array: link CM vx, vy and angular velocity ω.
+    fn link_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.inner.n_links();
+        let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        self.inner.link_velocities_into(&mut x, &mut y, &mut a);
+        Array2::from_shape_fn((n, 3), |(i, j)| [x[i], y[i], a[i]][j]).into_pyarray(py)
+    }
+
+    /// Advance by dt with loads held constant, in n_sub sub-steps. Returns the exact work done by
+    /// the joint torques and by the external link loads over the step, (W_joint, W_ext).
+    #[pyo3(signature = (dt, joint_torques, link_forces = None, link_torques = None, n_sub = 1))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        dt: f64,
+        joint_torques: ArrayIn<'_>,
+        link_forces: Option<ArrayIn<'_>>,
+        link_torques: Option<ArrayIn<'_>>,
+        n_sub: i64,
+    ) -> PyResult<(f64, f64)> {
+        let n = self.inner.n_links();
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(err(MbsError::NotPositive {
+                name: "dt",
+                value: dt,
+            }));
+        }
+        if n_sub < 1 {
+            return Err(PyValueError::new_err(format!(
+                "n_sub must be an integer >= 1, got {n_sub}"
+            )));
+        }
+        let u = take(
+            "joint_torques",
+            &joint_torques,
+            &[n - 1],
+            "N·m per m, one per joint, N-1 = n_links-1",
+        )?;
+        let (fx, fy) = match &link_forces {
+            Some(f) => {
+                let v = take("link_forces", f, &[n, 2], "fx, fy per link in N per m")?;
+                (
+                    v.iter().step_by(2).copied().collect::<Vec<_>>(),
+                    v.iter().skip(1).step_by(2).copied().collect::<Vec<_>>(),
+                )
+            }
+            None => (Vec::new(), Vec::new()),
+        };
+        let tq = match &link_torques {
+            Some(t) => take("link_torques", t, &[n], "N·m per m per link, CCW positive")?,
+            None => Vec::new(),
+        };
+        let inner = &mut self.inner;
+        let w = py
+            .detach(|| {
+                inner.step(
+                    dt,
+                    LinkLoads {
+                        fx: &fx,
+                        fy: &fy,
+                        torque: &tq,
+                    },
+                    &u,
+                    n_sub as usize,
+                )
+            })
+            .map_err(err)?;
+        Ok((w.joint, w.external))
+    }
+
+    /// Kinetic energy ½Σ(m|v_i|² + Jθ̇_i²), J per unit depth.
+    fn kinetic_energy(&self) -> f64 {
+        self.inner.kinetic_energy()
+    }
+
+    /// Linear momentum Σ m v_i, (2,).
+    fn linear_momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.linear_momentum().as_slice())
+    }
+
+    /// Angular momentum about the CM.
+    fn angular_momentum(&self) -> f64 {
+        self.inner.angular_momentum()
+    }
+
+    /// Joint angles φ_i = θ_{i+1} − θ_i, (N-1,).
+    fn joint_angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.joint_angles().as_slice())
+    }
+
+    /// Joint velocities φ̇_i, (N-1,).
+    fn joint_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.joint_velocities().as_slice())
+    }
+
+    /// Joint power uᵀφ̇ for joint torques u (N-1,).
+    fn joint_power(&self, joint_torques: ArrayIn<'_>) -> PyResult<f64> {
+        let n = self.inner.n_links();
+        let u = take("joint_torques", &joint_torques, &[n - 1], "N-1 = n_links-1")?;
+        self.inner.joint_power(&u).map_err(err)
+    }
+
+    /// Heading θ̄ = mean link angle (62).
+    fn heading(&self) -> f64 {
+        self.inner.heading()
+    }
+
+    fn __repr__(&self) -> String {
+        let g = self.inner.geometry();
+        format!(
+            "SnakeMBS(n_links={}, a={}, b={}, c={}, rho_s={}, t={})",
+            self.inner.n_links(),
+            g.a,
+            g.b,
+            g.c,
+            g.rho_s,
+            self.inner.time()
+        )
+    }
+}
+
+/// Add the MBS classes to `usr_rs._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySnakeMbs>()?;
+    Ok(())
+}
