@@ -102,7 +102,7 @@ def test_dask_localcluster_identical_and_survives_killed_worker(tmp_path):
     assert numbers(own) == numbers(own_ref)
     with (
         distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         distributed.Client(cluster) as client,
     ):

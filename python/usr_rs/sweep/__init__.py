@@ -133,6 +133,7 @@ def run_sweep(
     duration: float | None = None,
     tails: Sequence[float] = (100.0, 50.0),
     resume: bool = True,
+    batch: int = 1,
     plot: bool = True,
     on_point: Callable[[dict[str, Any]], None] | None = None,
 ) -> SweepTable:
@@ -152,6 +153,10 @@ def run_sweep(
             the simulated time.
         tails: tail windows [s] of the lim sup estimates ``ub_ex_<w>s``, ``ub_ey_<w>s``.
         resume: skip points already in ``out_dir`` (same scenario and base parameters).
+        batch: points per task. For a batched scenario (parameters with ``k_cases``, only ``k`` swept)
+            a task runs its points as one batch of cases: much faster than one run per point. The
+            chunks depend only on the grid order and ``batch``, so every backend computes the same
+            numbers; a different ``batch`` changes results in the last bits (batched BLAS sums).
 
     Returns:
         a :class:`SweepTable` (list of dicts + CSV path).
@@ -166,6 +171,8 @@ def run_sweep(
         raise ValueError(f"scheduler is only used with backend='dask' (got backend={backend!r})")
     if workers is not None and (not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
     tails = [float(w) for w in tails]
     if not tails or any(not (math.isfinite(w) and w > 0) for w in tails):
         raise ValueError(f"tails must be positive window lengths [s], got {tails!r}")
@@ -205,6 +212,7 @@ def run_sweep(
             "point_id": pid,
             "tails": tails,
             "metric_fns": list(metric_fns),
+            "batch_key": "k" if list(grid) == ["k"] and "k_cases" in base else None,
         }
         for pt, pid in zip(points, order, strict=True)
         if not store.done(pid)
@@ -217,7 +225,8 @@ def run_sweep(
 
     t0 = time.perf_counter()
     if specs:
-        backends.run(backend, specs, done, scheduler=scheduler, workers=workers)
+        chunks = [specs[i : i + batch] for i in range(0, len(specs), batch)]
+        backends.run(backend, chunks, done, scheduler=scheduler, workers=workers)
     wall = time.perf_counter() - t0
     csv_path = store.write_csv(order)
     rows = store.ordered(order)

@@ -37,7 +37,7 @@ def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
     status = "ok"
     if "status" in arrs:
         s = np.asarray(arrs["status"]).reshape(-1)
-        status = str(s[0]) if s.size else "ok"
+        status = str(s[-1]) if s.size else "ok"
     m = getattr(result, "metrics", {}) or {}
     cases = m.get("cases") if isinstance(m, dict) else None
     if isinstance(cases, list) and cases and isinstance(cases[0], dict):
@@ -72,27 +72,77 @@ def evaluate_point(spec: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _case_result(res, i: int):
+    """Case ``i`` of a multi-case Result as a single-case Result (arrays sliced, metrics["cases"][i])."""
+    from usr_rs.results import Result
+
+    nc = len(next(iter(res.cases.values())))
+    arrays = {
+        k: (v[i : i + 1] if np.ndim(v) >= 1 and np.shape(v)[0] == nc else v) for k, v in res.arrays.items()
+    }
+    metrics = dict(res.metrics)
+    if isinstance(metrics.get("cases"), list):
+        metrics["cases"] = [metrics["cases"][i]]
+    cases = {k: [v[i]] for k, v in res.cases.items()}
+    return Result(res.scenario, res.params, arrays, metrics, cases, {}, list(res.warnings))
+
+
+def evaluate_chunk(specs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Several points in one task. Points differing only in ``k`` of a batched scenario (``k_cases``)
+    run as one batch of cases; anything else runs point by point."""
+    from usr_rs import scenarios
+
+    batchable = len(specs) > 1 and all(s.get("batch_key") == "k" for s in specs)
+    if not batchable:
+        return [evaluate_point(s) for s in specs]
+    s0 = specs[0]
+    if s0.get("module"):
+        importlib.import_module(s0["module"])
+    sc = scenarios.get(s0["scenario"])
+    ks = tuple(s["point"]["k"] for s in specs)
+    p = sc.params_cls.from_dict(s0["base"]).replace(k_cases=ks)
+    t0 = time.perf_counter()
+    res = sc.fn(p, progress=False)
+    wall = (time.perf_counter() - t0) / len(specs)
+    rows = []
+    for i, s in enumerate(specs):
+        ri = _case_result(res, i)
+        pi = p.replace(k=ks[i], k_cases=(ks[i],))
+        row: dict[str, Any] = dict(s["point"])
+        row.update(default_metrics(ri, pi, s["tails"]))
+        for fn in s.get("metric_fns") or ():
+            row.update(fn(ri, pi))
+        row["wall_time_s"] = wall
+        row["point_id"] = s["point_id"]
+        rows.append(row)
+    return rows
+
+
 def _cpus() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def run_serial(specs: list[dict], on_done: Callable[[dict], None], **_: Any) -> None:
-    for s in specs:
-        on_done(evaluate_point(s))
+def run_serial(chunks: list[list[dict]], on_done: Callable[[dict], None], **_: Any) -> None:
+    for c in chunks:
+        for row in evaluate_chunk(c):
+            on_done(row)
 
 
-def run_local(specs: list[dict], on_done: Callable[[dict], None], *, workers: int | None = None, **_) -> None:
-    """A process pool (spawned workers, one point per task)."""
+def run_local(
+    chunks: list[list[dict]], on_done: Callable[[dict], None], *, workers: int | None = None, **_
+) -> None:
+    """A process pool (spawned workers, one chunk of points per task)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    n = min(workers or _cpus(), max(len(specs), 1))
+    n = min(workers or _cpus(), max(len(chunks), 1))
     if n <= 1:
-        return run_serial(specs, on_done)
+        return run_serial(chunks, on_done)
     with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as ex:
-        futs = [ex.submit(evaluate_point, s) for s in specs]
+        futs = [ex.submit(evaluate_chunk, c) for c in chunks]
         for f in as_completed(futs):
-            on_done(f.result())
+            for row in f.result():
+                on_done(row)
 
 
 def _import_distributed():
@@ -106,7 +156,7 @@ def _import_distributed():
 
 
 def run_dask(
-    specs: list[dict],
+    chunks: list[list[dict]],
     on_done: Callable[[dict], None],
     *,
     scheduler: str | None = None,
@@ -119,30 +169,44 @@ def run_dask(
     Tasks are submitted with ``retries``; a task running on a worker that dies is rescheduled by the
     scheduler, and every finished point is already in the store, so nothing is lost or recomputed.
     """
-    distributed = _import_distributed()
-    cluster = None
-    if scheduler:
-        if not isinstance(scheduler, str) or "://" not in scheduler:
-            raise ValueError(f"scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
-        client = distributed.Client(scheduler, timeout="20s")
-    else:
-        cluster = distributed.LocalCluster(
-            n_workers=workers or _cpus(), threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        client = distributed.Client(cluster)
+    distributed, client, cluster, own = _dask_connect(scheduler, workers)
     try:
         futs = [
             client.submit(
-                evaluate_point, s, key=f"usr-rs-{_hash(s['point_id'])}", retries=retries, pure=False
+                evaluate_chunk, c, key=f"usr-rs-{_hash(c[0]['point_id'])}", retries=retries, pure=False
             )
-            for s in specs
+            for c in chunks
         ]
         for f in distributed.as_completed(futs):
-            on_done(f.result())
+            for row in f.result():
+                on_done(row)
     finally:
-        client.close()
+        if own:
+            client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _dask_connect(scheduler: str | None, workers: int | None):
+    """(distributed, client, cluster or None, whether we own the client).
+
+    An existing default client connected to ``scheduler`` (e.g. in a notebook) is reused, not closed.
+    """
+    distributed = _import_distributed()
+    if scheduler:
+        if not isinstance(scheduler, str) or "://" not in scheduler:
+            raise ValueError(f"scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
+        try:
+            c = distributed.default_client()
+            if c.scheduler.address == scheduler and c.status == "running":
+                return distributed, c, None, False
+        except ValueError:
+            pass
+        return distributed, distributed.Client(scheduler, timeout="20s"), None, True
+    cluster = distributed.LocalCluster(
+        n_workers=workers or _cpus(), threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    return distributed, distributed.Client(cluster), cluster, True
 
 
 def _hash(s: str) -> str:
@@ -151,10 +215,43 @@ def _hash(s: str) -> str:
     return hashlib.sha1(s.encode()).hexdigest()[:16]
 
 
-def run(backend: str, specs: list[dict], on_done: Callable[[dict], None], **kw: Any) -> None:
+def run(backend: str, chunks: list[list[dict]], on_done: Callable[[dict], None], **kw: Any) -> None:
+    """Evaluate every chunk of point specs on ``backend``; ``on_done(row)`` per finished point."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    {"serial": run_serial, "local": run_local, "dask": run_dask}[backend](specs, on_done, **kw)
+    {"serial": run_serial, "local": run_local, "dask": run_dask}[backend](chunks, on_done, **kw)
+
+
+def map_tasks(
+    fn: Callable[[Any], Any],
+    items: list[Any],
+    *,
+    backend: str = "local",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    retries: int = 3,
+) -> list[Any]:
+    """``[fn(x) for x in items]`` on a backend (``fn`` must be a picklable top-level function)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "serial" or len(items) <= 1:
+        return [fn(x) for x in items]
+    if backend == "local":
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        n = min(workers or _cpus(), len(items))
+        with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as ex:
+            return list(ex.map(fn, items))
+    distributed, client, cluster, own = _dask_connect(scheduler, workers)
+    try:
+        futs = client.map(fn, items, retries=retries, pure=False)
+        return client.gather(futs)
+    finally:
+        if own:
+            client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def is_finite_number(x: Any) -> bool:

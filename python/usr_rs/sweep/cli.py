@@ -31,6 +31,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         duration=args.duration,
         tails=tails,
         resume=not args.no_resume,
+        batch=args.batch,
         on_point=show,
     )
     key = next(iter(grid))
@@ -64,5 +65,6 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed parameter override")
     p.add_argument("--duration", type=float, default=None, help="simulated time per point [s]")
     p.add_argument("--tail", type=float, action="append", default=None, help="tail window [s] (repeatable)")
+    p.add_argument("--batch", type=int, default=1, help="points per task (batched scenarios: one run)")
     p.add_argument("--no-resume", action="store_true", help="recompute every point")
     p.set_defaults(func=_cmd_sweep)
