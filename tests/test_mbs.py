@@ -259,3 +259,52 @@ def test_step_and_state_errors_name_the_parameter() -> None:
     with pytest.raises(ValueError, match=r"theta_dot\[0\] must be finite"):
         s.set_state([0, 0], [0, 0, 0, 0], [0, 0], [np.nan, 0, 0, 0])
     assert s.time == 0.0
+
+
+def test_added_mass_correction_stabilises_emulated_explicit_coupling() -> None:
+    """Stand-in fluid returns the lagged added-mass reaction −m_f Δv/Δt (cf. projection (52)).
+
+    With m_f = 3m the plain explicit coupling diverges; with ``added_mass=m_f,
+    added_mass_correction=True`` it tracks the chain of mass m + m_f (relative error < 2e-3).
+    """
+    n, dt, steps = 6, 1e-3, 1000
+    i = np.arange(n)
+    m_f = 3.0 * table_ii(n).mass
+    start = dict(
+        p_cm=[0.0, 0.0],
+        theta=0.3 * np.sin(i),
+        p_cm_dot=[0.05, 0.0],
+        theta_dot=0.5 * np.cos(0.7 * i),
+    )
+    fy_drive = 5e-3 * (i - 2.5)
+
+    def u_at(k: int) -> np.ndarray:
+        return 2e-3 * np.sin(2 * np.pi * (k + 0.5) * dt - np.arange(n - 1))
+
+    ref = table_ii(n, added_mass=m_f)
+    ref.set_state(**start)
+    for k in range(steps):
+        ref.step(dt, u_at(k), link_forces=np.column_stack([np.zeros(n), fy_drive]))
+
+    def coupled(s: SnakeMBS) -> np.ndarray | None:
+        s.set_state(**start)
+        v_old = s.link_velocities()[:, :2]
+        f_fluid = np.zeros((n, 2))
+        for k in range(steps):
+            f = f_fluid + np.column_stack([np.zeros(n), fy_drive])
+            try:
+                s.step(dt, u_at(k), link_forces=f)
+            except ValueError:
+                return None
+            v_new = s.link_velocities()[:, :2]
+            f_fluid = -m_f * (v_new - v_old) / dt
+            v_old = v_new
+            if s.kinetic_energy() > 1e6:
+                return None
+        return s.state["theta"]
+
+    assert coupled(table_ii(n)) is None
+    theta = coupled(table_ii(n, added_mass=m_f, added_mass_correction=True))
+    assert theta is not None
+    moved = np.abs(ref.state["theta"] - start["theta"]).max()
+    assert np.abs(theta - ref.state["theta"]).max() < 2e-3 * moved
