@@ -308,3 +308,41 @@ def test_added_mass_correction_stabilises_emulated_explicit_coupling() -> None:
     assert theta is not None
     moved = np.abs(ref.state["theta"] - start["theta"]).max()
     assert np.abs(theta - ref.state["theta"]).max() < 2e-3 * moved
+
+
+def _swim(phi0: float, duration: float = 4.0, dt: float = 1e-3) -> tuple[np.ndarray, float]:
+    """Lateral-undulation gait φ_d,i = α sin(ωt + (i−1)δ) + φ0 tracked by joint PD torques, with
+    a resistive anisotropic drag (c_n > c_t) as a stand-in fluid. Returns (Δp_cm, Δheading)."""
+    n = 8
+    s = table_ii(n)
+    ct, cn = 0.5, 5.0
+    alpha, omega, delta = np.deg2rad(30), 2 * np.pi, np.deg2rad(40)
+    kp, kd = 0.5, 0.05
+    j = np.arange(n - 1)
+    p0, h0 = s.state["p_cm"].copy(), s.heading()
+    for k in range(int(duration / dt)):
+        t = k * dt
+        phi_d = alpha * np.sin(omega * t + j * delta) + phi0
+        phi_d_dot = alpha * omega * np.cos(omega * t + j * delta)
+        u = kp * (phi_d - s.joint_angles()) + kd * (phi_d_dot - s.joint_velocities())
+        th = s.link_poses()[:, 2]
+        v = s.link_velocities()
+        tangent = np.column_stack([np.cos(th), np.sin(th)])
+        normal = np.column_stack([-np.sin(th), np.cos(th)])
+        vt = (v[:, :2] * tangent).sum(axis=1)
+        vn = (v[:, :2] * normal).sum(axis=1)
+        f = -(ct * vt)[:, None] * tangent - (cn * vn)[:, None] * normal
+        s.step(dt, u, link_forces=f, link_torques=-1e-4 * v[:, 2])
+    return s.state["p_cm"] - p0, s.heading() - h0
+
+
+def test_sign_conventions_gait_swims_toward_the_head_and_offset_turns_ccw() -> None:
+    """Locks the conventions the controllers rely on: with φᵢ = θᵢ₊₁ − θᵢ and u conjugate to φ,
+    (i) a PD torque u = Kp(φ_d − φ) + Kd(φ̇_d − φ̇) tracks the gait, (ii) the gait of (12) with
+    λ̇ > 0 propels the snake along +heading (toward link N), (iii) a positive offset φ0 turns it
+    counter-clockwise, as ṙ ∝ ēᵀφ in (10e) and uθ = g2(φ0) in (109) assume."""
+    dp, dh = _swim(0.0)
+    assert dp[0] > 0.3 and abs(dp[1]) < 0.1 * dp[0]
+    _, dh_pos = _swim(0.1)
+    _, dh_neg = _swim(-0.1)
+    assert dh_pos > 0.3 > abs(dh) and dh_neg < -0.3
