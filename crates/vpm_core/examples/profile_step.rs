@@ -1,0 +1,71 @@
+//! Time the phases of one step at a given size: `profile_step NX NY STEPS`.
+use std::time::Instant;
+use vpm_core::advect::advect_remesh;
+use vpm_core::diffuse::diffuse;
+use vpm_core::velocity::{grad_norm_inf, velocity_from_streamfunction};
+use vpm_core::{Boundary, FluidSolver, Grid, Params, PoissonSolver};
+
+fn main() {
+    let a: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let (nx, ny, n) = (
+        a.first().copied().unwrap_or(512),
+        a.get(1).copied().unwrap_or(256),
+        a.get(2).copied().unwrap_or(50),
+    );
+    let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).unwrap();
+    let mut s = FluidSolver::new(g, Params::new(1.6e-4)).unwrap();
+    s.set_free_stream(0.16, 0.0).unwrap();
+    s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
+    for _ in 0..200 {
+        s.step(Some(1e-3)).unwrap();
+    }
+    let w = s.vorticity().to_vec();
+    let active = w.iter().filter(|x| x.abs() > 1e-8 * s.omega_max()).count();
+    let mut ps = PoissonSolver::free_space(g);
+    let mut ext = vec![0.0; ps.ext_len()];
+    let (mut u, mut v, mut out) = (g.zeros(), g.zeros(), g.zeros());
+    let time = |name: &str, f: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        println!(
+            "{name:>14}: {:.3} ms",
+            t.elapsed().as_secs_f64() * 1e3 / n as f64
+        );
+    };
+    println!(
+        "{nx}x{ny}, threads {}, active particles {:.1}%",
+        vpm_core::par::threads(),
+        100.0 * active as f64 / g.len() as f64
+    );
+    time("poisson", &mut || ps.solve(&w, &mut ext));
+    time("velocity", &mut || {
+        velocity_from_streamfunction(&g, &ext, (0.16, 0.0), &mut u, &mut v)
+    });
+    time("grad", &mut || {
+        std::hint::black_box(grad_norm_inf(&g, &u, &v));
+    });
+    time("advect", &mut || {
+        advect_remesh(
+            &g,
+            Boundary::FreeSpace,
+            &w,
+            &u,
+            &v,
+            0.3,
+            1e-3,
+            1e-8 * s.omega_max(),
+            &mut out,
+        )
+    });
+    time("diffuse", &mut || {
+        diffuse(&g, Boundary::FreeSpace, &w, 1.6e-4, 1e-3, &mut out)
+    });
+    time("step", &mut || {
+        s.step(Some(1e-3)).unwrap();
+    });
+}

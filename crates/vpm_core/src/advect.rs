@@ -1,0 +1,318 @@
+//! Advection by remeshed vortex particles (Algorithm 1, step 5, the `−∇·(u_λ ω_λ)` part of
+//! eq. 56a).
+//!
+//! One particle is created on every node where `|ω| > cut` (`cut = threshold · max|ω|`, chosen
+//! by the solver), carrying the node's vorticity. Vorticity on the other nodes is left in place
+//! (not advected, not discarded), so the threshold costs accuracy only in the far field and
+//! never circulation. Each particle is moved by the RK2 midpoint rule
+//! in the frozen velocity field of this step,
+//! `x* = x + ½Δt u(x)`, `x' = x + Δt u(x*)`, with `u(x*)` interpolated by M4′, and its
+//! vorticity is remeshed onto the grid by M4′. The three stages are fused per particle: no
+//! particle arrays exist.
+//!
+//! Open (free-space) boundaries: the interpolation stencil is clamped to the edge nodes
+//! (constant extrapolation of the velocity, which is smooth there), and remeshing weights that
+//! fall outside the grid are dropped — vorticity leaving the domain is lost. This is harmless
+//! because the solver tapers ω to zero over the last cells ([`crate::taper`]) before it can reach
+//! the edge. Periodic boundaries wrap both stencils.
+//!
+//! Parallel remeshing: rows are cut into strips of `H ≥ 3 + 2D` rows (`D` the largest particle
+//! displacement in cells); even strips are processed concurrently, then odd strips. A strip's
+//! writes cover its rows extended by `1 + D` below and `2 + D` above, so two strips of the same
+//! colour never write the same node. When the bound cannot be met the loop runs serially.
+
+use crate::grid::Grid;
+use crate::par::{self, SharedMut};
+use crate::poisson::Boundary;
+use crate::remesh::stencil;
+
+#[inline(always)]
+fn map_index(k: isize, n: usize, periodic: bool) -> Option<usize> {
+    if k >= 0 && (k as usize) < n {
+        Some(k as usize)
+    } else if periodic {
+        Some(k.rem_euclid(n as isize) as usize)
+    } else {
+        None
+    }
+}
+
+#[inline(always)]
+fn clamp_index(k: isize, n: usize, periodic: bool) -> usize {
+    if periodic {
+        k.rem_euclid(n as isize) as usize
+    } else {
+        k.clamp(0, n as isize - 1) as usize
+    }
+}
+
+/// M4′ interpolation of two fields at grid coordinates `(gx, gy)` (node `(i, j)` at `(i, j)`).
+#[inline(always)]
+pub fn interpolate2(
+    nx: usize,
+    ny: usize,
+    periodic: bool,
+    f: &[f64],
+    g: &[f64],
+    gx: f64,
+    gy: f64,
+) -> (f64, f64) {
+    let (i0, wx) = stencil(gx);
+    let (j0, wy) = stencil(gy);
+    let (mut a, mut b) = (0.0, 0.0);
+    if i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny {
+        let (i0, j0) = (i0 as usize, j0 as usize);
+        for (m, wym) in wy.iter().enumerate() {
+            let base = (j0 + m) * nx + i0;
+            let fr = &f[base..base + 4];
+            let gr = &g[base..base + 4];
+            let fa = fr[0] * wx[0] + fr[1] * wx[1] + fr[2] * wx[2] + fr[3] * wx[3];
+            let ga = gr[0] * wx[0] + gr[1] * wx[1] + gr[2] * wx[2] + gr[3] * wx[3];
+            a += wym * fa;
+            b += wym * ga;
+        }
+    } else {
+        for (m, wym) in wy.iter().enumerate() {
+            let j = clamp_index(j0 + m as isize, ny, periodic);
+            for (l, wxl) in wx.iter().enumerate() {
+                let i = clamp_index(i0 + l as isize, nx, periodic);
+                let w = wym * wxl;
+                a += w * f[j * nx + i];
+                b += w * g[j * nx + i];
+            }
+        }
+    }
+    (a, b)
+}
+
+/// M4′ remeshing of one particle of strength `q` at grid coordinates `(gx, gy)` into `out`.
+///
+/// # Safety
+/// `out` must point to `nx * ny` values, and no other thread may write the 4 × 4 nodes around
+/// `(gx, gy)` concurrently.
+#[inline(always)]
+unsafe fn scatter(out: *mut f64, nx: usize, ny: usize, periodic: bool, q: f64, gx: f64, gy: f64) {
+    let (i0, wx) = stencil(gx);
+    let (j0, wy) = stencil(gy);
+    if i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny {
+        let (i0, j0) = (i0 as usize, j0 as usize);
+        for (m, wym) in wy.iter().enumerate() {
+            let qm = q * wym;
+            let row = out.add((j0 + m) * nx + i0);
+            for (l, wxl) in wx.iter().enumerate() {
+                *row.add(l) += qm * wxl;
+            }
+        }
+    } else {
+        for (m, wym) in wy.iter().enumerate() {
+            let Some(j) = map_index(j0 + m as isize, ny, periodic) else {
+                continue;
+            };
+            for (l, wxl) in wx.iter().enumerate() {
+                let Some(i) = map_index(i0 + l as isize, nx, periodic) else {
+                    continue;
+                };
+                *out.add(j * nx + i) += q * wym * wxl;
+            }
+        }
+    }
+}
+
+/// Remesh arbitrary particles (positions in metres, strengths = vorticity per node) onto `out`
+/// (added to it). Serial; used by tests and diagnostics.
+pub fn remesh_particles(
+    grid: &Grid,
+    boundary: Boundary,
+    xs: &[f64],
+    ys: &[f64],
+    q: &[f64],
+    out: &mut [f64],
+) {
+    let periodic = boundary == Boundary::Periodic;
+    for ((&x, &y), &qk) in xs.iter().zip(ys).zip(q) {
+        let gx = (x - grid.x0) / grid.h - 0.5;
+        let gy = (y - grid.y0) / grid.h - 0.5;
+        // SAFETY: single-threaded, `out` has nx*ny values (asserted).
+        assert_eq!(out.len(), grid.len());
+        unsafe { scatter(out.as_mut_ptr(), grid.nx, grid.ny, periodic, qk, gx, gy) };
+    }
+}
+
+/// M4′ interpolation of `f` at the point `(x, y)` in metres.
+pub fn interpolate(grid: &Grid, boundary: Boundary, f: &[f64], x: f64, y: f64) -> f64 {
+    let gx = (x - grid.x0) / grid.h - 0.5;
+    let gy = (y - grid.y0) / grid.h - 0.5;
+    interpolate2(
+        grid.nx,
+        grid.ny,
+        boundary == Boundary::Periodic,
+        f,
+        f,
+        gx,
+        gy,
+    )
+    .0
+}
+
+/// One advection step: particles from nodes with `|ω| > cut`, RK2 midpoint in `(u, v)`, M4′
+/// remeshing into `out` (overwritten). `umax` bounds `|u|, |v|` on the grid. Returns the number
+/// of particles.
+#[allow(clippy::too_many_arguments)]
+pub fn advect_remesh(
+    grid: &Grid,
+    boundary: Boundary,
+    omega: &[f64],
+    u: &[f64],
+    v: &[f64],
+    umax: f64,
+    dt: f64,
+    cut: f64,
+    out: &mut [f64],
+) {
+    let (nx, ny, h) = (grid.nx, grid.ny, grid.h);
+    assert!(
+        omega.len() == nx * ny && u.len() == nx * ny && v.len() == nx * ny && out.len() == nx * ny
+    );
+    let periodic = boundary == Boundary::Periodic;
+    par::for_chunks(out, nx * ny.div_ceil(8).max(1), |_, c| {
+        c.iter_mut().for_each(|x| *x = 0.0)
+    });
+    let s = dt / h;
+    // M4′ weights sum to 1 but may be negative: |u(x*)| ≤ (Σ|W|)² max|u| < 1.3 max|u|.
+    let d = (1.3 * s * umax).ceil() as usize + 1;
+    let threads = par::threads();
+    let h_min = 3 + 2 * d;
+    let h_bal = ny.div_ceil(4 * threads);
+    let strip = h_min.max(h_bal);
+    let nstrips = ny.div_ceil(strip);
+    let outp = SharedMut(out.as_mut_ptr());
+    let run_strip = |k: usize| {
+        let p = outp;
+        for j in k * strip..((k + 1) * strip).min(ny) {
+            for i in 0..nx {
+                let n = j * nx + i;
+                let q = omega[n];
+                if q.abs() <= cut {
+                    // Too weak to carry a particle: left in place (not advected), so the
+                    // threshold never changes the circulation.
+                    // SAFETY: node n is in this strip's own rows.
+                    unsafe { *p.0.add(n) += q };
+                    continue;
+                }
+                let gx = i as f64 + 0.5 * s * u[n];
+                let gy = j as f64 + 0.5 * s * v[n];
+                let (um, vm) = interpolate2(nx, ny, periodic, u, v, gx, gy);
+                // SAFETY: see the module docs — same-colour strips write disjoint rows, and
+                // `out` has nx*ny values.
+                unsafe {
+                    scatter(
+                        p.0,
+                        nx,
+                        ny,
+                        periodic,
+                        q,
+                        i as f64 + s * um,
+                        j as f64 + s * vm,
+                    )
+                };
+            }
+        }
+    };
+    if nstrips < 4 || threads == 1 {
+        (0..nstrips).for_each(run_strip);
+    } else {
+        // Even strips, then odd strips; with periodic wrap an odd count leaves the last strip
+        // adjacent to strip 0, so it runs alone at the end.
+        let paired = if periodic && nstrips % 2 == 1 {
+            nstrips - 1
+        } else {
+            nstrips
+        };
+        par::for_range(paired.div_ceil(2), |k| run_strip(2 * k));
+        par::for_range(paired / 2, |k| run_strip(2 * k + 1));
+        if paired < nstrips {
+            run_strip(nstrips - 1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn remeshing_conserves_circulation_and_linear_impulse() {
+        let g = Grid::new(64, 48, 1.0, 0.75, (0.1, -0.2)).unwrap();
+        let mut seed = 7u64;
+        let n = 500;
+        // Particles well inside the domain (stencils complete).
+        let xs: Vec<f64> = (0..n).map(|_| 0.2 + 0.8 * lcg(&mut seed)).collect();
+        let ys: Vec<f64> = (0..n).map(|_| -0.1 + 0.55 * lcg(&mut seed)).collect();
+        let q: Vec<f64> = (0..n).map(|_| lcg(&mut seed) - 0.3).collect();
+        let mut out = g.zeros();
+        remesh_particles(&g, Boundary::FreeSpace, &xs, &ys, &q, &mut out);
+        let (mut g0, mut gx, mut gy, mut p0, mut px, mut py) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for k in 0..n {
+            p0 += q[k];
+            px += xs[k] * q[k];
+            py += ys[k] * q[k];
+        }
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let w = out[j * g.nx + i];
+                g0 += w;
+                gx += g.x(i) * w;
+                gy += g.y(j) * w;
+            }
+        }
+        let scale = q.iter().map(|v| v.abs()).sum::<f64>();
+        assert!((g0 - p0).abs() < 1e-12 * scale, "circulation {g0} vs {p0}");
+        assert!((gx - px).abs() < 1e-12 * scale, "x-impulse {gx} vs {px}");
+        assert!((gy - py).abs() < 1e-12 * scale, "y-impulse {gy} vs {py}");
+    }
+
+    #[test]
+    fn interpolation_reproduces_quadratics() {
+        let g = Grid::new(32, 32, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let f = |x: f64, y: f64| 0.3 + 1.7 * x - 0.4 * y + 2.0 * x * x - 3.0 * x * y + 0.9 * y * y;
+        let field = g.sample(f);
+        let mut seed = 3u64;
+        for _ in 0..200 {
+            let (x, y) = (0.1 + 0.8 * lcg(&mut seed), 0.1 + 0.8 * lcg(&mut seed));
+            let e = (interpolate(&g, Boundary::FreeSpace, &field, x, y) - f(x, y)).abs();
+            assert!(e < 1e-13, "({x}, {y}): {e}");
+        }
+    }
+
+    #[test]
+    fn uniform_translation_conserves_moments_and_shifts_impulse() {
+        // A blob advected by a uniform velocity for one step: Γ conserved, centroid moves by U Δt.
+        let g = Grid::new(64, 64, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let w = g.sample(|x, y| (-((x - 0.5).powi(2) + (y - 0.5).powi(2)) / 0.004).exp());
+        let u = g.sample(|_, _| 0.7);
+        let v = g.sample(|_, _| -0.2);
+        let mut out = g.zeros();
+        let dt = 0.01;
+        advect_remesh(&g, Boundary::FreeSpace, &w, &u, &v, 0.7, dt, 0.0, &mut out);
+        let c0 = g.integrate(&w);
+        let c1 = g.integrate(&out);
+        let xc = |f: &[f64]| {
+            let mut s = 0.0;
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    s += g.x(i) * f[j * g.nx + i];
+                }
+            }
+            s * g.h * g.h
+        };
+        assert!((c1 - c0).abs() < 1e-13 * c0);
+        assert!(((xc(&out) - xc(&w)) / c0 - 0.7 * dt).abs() < 1e-12);
+    }
+}

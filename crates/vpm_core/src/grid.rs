@@ -1,0 +1,237 @@
+//! Cell-centred uniform grid and scalar fields.
+//!
+//! Node `(i, j)` sits at `x = x0 + (i + ½) h`, `y = y0 + (j + ½) h`; fields are `Vec<f64>` in
+//! row-major order, index `j * nx + i` (a row is a line of constant `y`).
+
+use crate::error::{check, VpmError};
+
+/// A scalar field on the grid (row-major, `j * nx + i`).
+pub type Field = Vec<f64>;
+
+/// Smallest and largest accepted number of cells per direction.
+pub const MIN_CELLS: usize = 8;
+/// Largest accepted number of cells per direction (the padded FFT is `2n`).
+pub const MAX_CELLS: usize = 16384;
+
+/// Uniform, square-celled, cell-centred grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Cell size (m), the same along x and y.
+    pub h: f64,
+    /// Lower-left corner of the domain (m).
+    pub x0: f64,
+    /// Lower-left corner of the domain (m).
+    pub y0: f64,
+}
+
+impl Grid {
+    /// Grid of `nx × ny` square cells covering `[x0, x0 + lx] × [y0, y0 + ly]`.
+    ///
+    /// `lx / nx` and `ly / ny` must agree to 1e-9 relative (square cells).
+    pub fn new(
+        nx: usize,
+        ny: usize,
+        lx: f64,
+        ly: f64,
+        origin: (f64, f64),
+    ) -> Result<Self, VpmError> {
+        check(
+            (MIN_CELLS..=MAX_CELLS).contains(&nx),
+            "nx",
+            nx as f64,
+            "an integer in [8, 16384]",
+        )?;
+        check(
+            (MIN_CELLS..=MAX_CELLS).contains(&ny),
+            "ny",
+            ny as f64,
+            "an integer in [8, 16384]",
+        )?;
+        check(lx.is_finite() && lx > 0.0, "lx", lx, "finite and > 0")?;
+        check(ly.is_finite() && ly > 0.0, "ly", ly, "finite and > 0")?;
+        check(origin.0.is_finite(), "origin[0]", origin.0, "finite")?;
+        check(origin.1.is_finite(), "origin[1]", origin.1, "finite")?;
+        let h = lx / nx as f64;
+        let hy = ly / ny as f64;
+        check(
+            ((h - hy) / h).abs() < 1e-9,
+            "ly",
+            ly,
+            "ly/ny == lx/nx (square cells)",
+        )?;
+        Ok(Grid {
+            nx,
+            ny,
+            h,
+            x0: origin.0,
+            y0: origin.1,
+        })
+    }
+
+    /// Number of cells.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Always false (a grid has at least 8×8 cells); for clippy's `len_without_is_empty`.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// x of the centre of column `i`.
+    #[inline]
+    pub fn x(&self, i: usize) -> f64 {
+        self.x0 + (i as f64 + 0.5) * self.h
+    }
+
+    /// y of the centre of row `j`.
+    #[inline]
+    pub fn y(&self, j: usize) -> f64 {
+        self.y0 + (j as f64 + 0.5) * self.h
+    }
+
+    /// Domain extent `[xmin, xmax, ymin, ymax]`.
+    pub fn extent(&self) -> [f64; 4] {
+        [
+            self.x0,
+            self.x0 + self.nx as f64 * self.h,
+            self.y0,
+            self.y0 + self.ny as f64 * self.h,
+        ]
+    }
+
+    /// A zero field.
+    pub fn zeros(&self) -> Field {
+        vec![0.0; self.len()]
+    }
+
+    /// A field sampled from `f(x, y)` at the cell centres.
+    pub fn sample(&self, f: impl Fn(f64, f64) -> f64) -> Field {
+        let mut out = self.zeros();
+        for j in 0..self.ny {
+            for i in 0..self.nx {
+                out[j * self.nx + i] = f(self.x(i), self.y(j));
+            }
+        }
+        out
+    }
+
+    /// Midpoint quadrature `∑ f h²`.
+    pub fn integrate(&self, f: &[f64]) -> f64 {
+        f.iter().sum::<f64>() * self.h * self.h
+    }
+
+    /// Check that a field has `nx * ny` values.
+    pub fn check_field(&self, name: &'static str, f: &[f64]) -> Result<(), VpmError> {
+        if f.len() == self.len() {
+            Ok(())
+        } else {
+            Err(VpmError::FieldSize {
+                name,
+                expected: self.len(),
+                given: f.len(),
+            })
+        }
+    }
+}
+
+/// `max_i |a_i − b_i|` over the common length, vectorisable (8 independent accumulators;
+/// `f64::max`'s NaN handling and a single dependency chain make the naive fold ~10× slower).
+/// A NaN in the data yields NaN.
+#[inline]
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let mut m = [0.0f64; 8];
+    let mut nan = false;
+    let (ca, cb) = (a[..n].chunks_exact(8), b[..n].chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            let d = (x[k] - y[k]).abs();
+            nan |= d.is_nan();
+            m[k] = if d > m[k] { d } else { m[k] };
+        }
+    }
+    for (x, y) in ra.iter().zip(rb) {
+        let d = (x - y).abs();
+        nan |= d.is_nan();
+        m[0] = if d > m[0] { d } else { m[0] };
+    }
+    if nan {
+        f64::NAN
+    } else {
+        m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
+    }
+}
+
+/// `max_i |a_i|` (NaN if any value is NaN), vectorisable.
+#[inline]
+pub fn max_abs(a: &[f64]) -> f64 {
+    let mut m = [0.0f64; 8];
+    let mut nan = false;
+    let c = a.chunks_exact(8);
+    let r = c.remainder();
+    for x in c {
+        for k in 0..8 {
+            let d = x[k].abs();
+            nan |= d.is_nan();
+            m[k] = if d > m[k] { d } else { m[k] };
+        }
+    }
+    for x in r {
+        nan |= x.is_nan();
+        m[0] = if x.abs() > m[0] { x.abs() } else { m[0] };
+    }
+    if nan {
+        f64::NAN
+    } else {
+        m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_sizes_with_named_parameter() {
+        let e = Grid::new(4, 16, 1.0, 4.0, (0.0, 0.0)).unwrap_err();
+        assert!(
+            e.to_string().contains("nx") && e.to_string().contains("[8, 16384]"),
+            "{e}"
+        );
+        let e = Grid::new(16, 16, 1.0, 2.0, (0.0, 0.0)).unwrap_err();
+        assert!(e.to_string().contains("ly"), "{e}");
+        let e = Grid::new(16, 16, -1.0, 1.0, (0.0, 0.0)).unwrap_err();
+        assert!(e.to_string().contains("lx"), "{e}");
+    }
+
+    #[test]
+    fn max_helpers_match_naive_and_propagate_nan() {
+        let a: Vec<f64> = (0..37).map(|k| ((k * 7919) % 23) as f64 - 11.0).collect();
+        let b: Vec<f64> = (0..37).map(|k| ((k * 104729) % 17) as f64 * 0.5).collect();
+        let naive = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert_eq!(max_abs_diff(&a, &b), naive);
+        assert_eq!(max_abs(&a), a.iter().map(|x| x.abs()).fold(0.0, f64::max));
+        let mut c = a.clone();
+        c[36] = f64::NAN;
+        assert!(max_abs(&c).is_nan() && max_abs_diff(&c, &b).is_nan());
+    }
+
+    #[test]
+    fn cell_centres_and_quadrature() {
+        let g = Grid::new(16, 8, 2.0, 1.0, (-1.0, 0.0)).unwrap();
+        assert!((g.x(0) - (-1.0 + 0.0625)).abs() < 1e-15);
+        assert!((g.integrate(&g.sample(|_, _| 1.0)) - 2.0).abs() < 1e-12);
+    }
+}

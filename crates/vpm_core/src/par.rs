@@ -1,0 +1,119 @@
+//! The one loop abstraction: chunked loops that run on rayon's pool with the `parallel`
+//! feature and serially without it. None of these allocate (rayon's `join` keeps its jobs on
+//! the stack), which the zero-allocation step test relies on.
+
+#[cfg(feature = "parallel")]
+use rayon::prelude::*;
+
+/// Number of worker threads the loops will use.
+pub fn threads() -> usize {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::current_num_threads()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        1
+    }
+}
+
+/// `f(k, chunk_k)` for consecutive chunks of `chunk` elements of `data`.
+#[inline]
+pub fn for_chunks<T: Send>(
+    data: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    data.par_chunks_mut(chunk)
+        .enumerate()
+        .for_each(|(k, c)| f(k, c));
+    #[cfg(not(feature = "parallel"))]
+    data.chunks_mut(chunk)
+        .enumerate()
+        .for_each(|(k, c)| f(k, c));
+}
+
+/// `f(k, chunk_k, scratch_k)`: chunks of `data` paired with per-chunk scratch.
+/// `scratch.len()` must be at least the number of chunks.
+#[inline]
+pub fn for_chunks_with<T: Send, S: Send>(
+    data: &mut [T],
+    chunk: usize,
+    scratch: &mut [S],
+    f: impl Fn(usize, &mut [T], &mut S) + Sync + Send,
+) {
+    debug_assert!(data.len().div_ceil(chunk) <= scratch.len());
+    #[cfg(feature = "parallel")]
+    data.par_chunks_mut(chunk)
+        .zip(scratch.par_iter_mut())
+        .enumerate()
+        .for_each(|(k, (c, s))| f(k, c, s));
+    #[cfg(not(feature = "parallel"))]
+    data.chunks_mut(chunk)
+        .zip(scratch.iter_mut())
+        .enumerate()
+        .for_each(|(k, (c, s))| f(k, c, s));
+}
+
+/// `f(k, scratch_k)` for every element of `scratch` (independent tasks).
+#[inline]
+pub fn for_each_task<S: Send>(scratch: &mut [S], f: impl Fn(usize, &mut S) + Sync + Send) {
+    #[cfg(feature = "parallel")]
+    scratch
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, s)| f(k, s));
+    #[cfg(not(feature = "parallel"))]
+    scratch.iter_mut().enumerate().for_each(|(k, s)| f(k, s));
+}
+
+/// `f(k)` for `k` in `0..n` (independent tasks).
+#[inline]
+pub fn for_range(n: usize, f: impl Fn(usize) + Sync + Send) {
+    #[cfg(feature = "parallel")]
+    (0..n).into_par_iter().for_each(f);
+    #[cfg(not(feature = "parallel"))]
+    (0..n).for_each(f);
+}
+
+/// `max_k f(k)` over `0..n` (returns `init` for `n = 0`). NaN propagates.
+#[inline]
+pub fn max_over(n: usize, init: f64, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
+    let nanmax = |a: f64, b: f64| {
+        if a.is_nan() || b.is_nan() {
+            f64::NAN
+        } else {
+            a.max(b)
+        }
+    };
+    #[cfg(feature = "parallel")]
+    {
+        (0..n).into_par_iter().map(f).reduce(|| init, nanmax)
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..n).map(f).fold(init, nanmax)
+    }
+}
+
+/// Component-wise `max_k f(k)` of pairs over `0..n` (NaN-ignoring `f64::max`).
+#[inline]
+pub fn max_over2(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync + Send) -> (f64, f64) {
+    let m = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+    #[cfg(feature = "parallel")]
+    {
+        (0..n).into_par_iter().map(f).reduce(|| (0.0, 0.0), m)
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..n).map(f).fold((0.0, 0.0), m)
+    }
+}
+
+/// A raw pointer that may be shared between threads. Used only where disjointness of the
+/// writes is guaranteed by construction (documented at each use).
+#[derive(Clone, Copy)]
+pub(crate) struct SharedMut<T>(pub *mut T);
+unsafe impl<T> Send for SharedMut<T> {}
+unsafe impl<T> Sync for SharedMut<T> {}

@@ -1,0 +1,136 @@
+//! Implicit Brinkman penalization (Algorithm 1, step 4).
+//!
+//! Eq. (55a): `u_λ = (u + λfΔt χ u_s)/(1 + λfΔt χ)`, and eq. (55b) in increment form,
+//! `ω_λ = ω + ∇×(u_λ − u)` (the increment form keeps the vorticity of the flow outside the
+//! bodies untouched; the curl is by second-order central differences).
+//!
+//! Several bodies are composed into one `χ = min(1, Σχ_k)` and the χ-weighted mean of their
+//! velocities `u_s = Σχ_k u_s,k / Σχ_k`. All loops run over the union of the body boxes only.
+
+use crate::body::{Body, CellBox};
+use crate::grid::Grid;
+
+/// Union of the body boxes (`None` without bodies).
+pub fn union_box(bodies: &[Body]) -> Option<CellBox> {
+    bodies
+        .iter()
+        .map(|b| b.cells)
+        .filter(|c| !c.is_empty())
+        .reduce(|a, b| CellBox {
+            i0: a.i0.min(b.i0),
+            i1: a.i1.max(b.i1),
+            j0: a.j0.min(b.j0),
+            j1: a.j1.max(b.j1),
+        })
+}
+
+/// Compose the bodies' `χ_k`, `u_s,k` into the global `chi`, `usx`, `usy`; `old` is the previous
+/// union box (cleared first). Returns the new union box.
+pub fn compose(
+    grid: &Grid,
+    bodies: &[Body],
+    old: Option<CellBox>,
+    chi: &mut [f64],
+    usx: &mut [f64],
+    usy: &mut [f64],
+) -> Option<CellBox> {
+    let nx = grid.nx;
+    if let Some(o) = old {
+        for j in o.j0..o.j1 {
+            let r = j * nx + o.i0..j * nx + o.i1;
+            chi[r.clone()].iter_mut().for_each(|v| *v = 0.0);
+            usx[r.clone()].iter_mut().for_each(|v| *v = 0.0);
+            usy[r].iter_mut().for_each(|v| *v = 0.0);
+        }
+    }
+    for b in bodies {
+        let c = b.cells;
+        let w = c.width();
+        for j in c.j0..c.j1 {
+            let y = grid.y(j);
+            for i in c.i0..c.i1 {
+                let x = b.chi[(j - c.j0) * w + (i - c.i0)];
+                if x > 0.0 {
+                    let (vx, vy) = b.velocity_at(grid.x(i), y);
+                    let n = j * nx + i;
+                    chi[n] += x;
+                    usx[n] += x * vx;
+                    usy[n] += x * vy;
+                }
+            }
+        }
+    }
+    let new = union_box(bodies);
+    if let Some(c) = new {
+        for j in c.j0..c.j1 {
+            for n in j * nx + c.i0..j * nx + c.i1 {
+                if chi[n] > 0.0 {
+                    usx[n] /= chi[n];
+                    usy[n] /= chi[n];
+                    chi[n] = chi[n].min(1.0);
+                }
+            }
+        }
+    }
+    new
+}
+
+/// Eq. (55a–b) on the union box `c`: `u, v ← u_λ` and `ω ← ω + ∇×(u_λ − u)`.
+/// `du`, `dv` are scratch fields (only the box grown by one cell is touched).
+#[allow(clippy::too_many_arguments)]
+pub fn penalize(
+    grid: &Grid,
+    c: CellBox,
+    lambda_dt: f64,
+    chi: &[f64],
+    usx: &[f64],
+    usy: &[f64],
+    u: &mut [f64],
+    v: &mut [f64],
+    du: &mut [f64],
+    dv: &mut [f64],
+    omega: &mut [f64],
+) {
+    let (nx, ny) = (grid.nx, grid.ny);
+    // Grown box E: the curl of an increment supported in `c` is supported in E.
+    let (i0, i1, j0, j1) = (
+        c.i0.saturating_sub(1),
+        (c.i1 + 1).min(nx),
+        c.j0.saturating_sub(1),
+        (c.j1 + 1).min(ny),
+    );
+    for j in j0..j1 {
+        for n in j * nx + i0..j * nx + i1 {
+            let x = chi[n];
+            if x > 0.0 {
+                let a = lambda_dt * x;
+                let ul = (u[n] + a * usx[n]) / (1.0 + a);
+                let vl = (v[n] + a * usy[n]) / (1.0 + a);
+                du[n] = ul - u[n];
+                dv[n] = vl - v[n];
+                u[n] = ul;
+                v[n] = vl;
+            } else {
+                du[n] = 0.0;
+                dv[n] = 0.0;
+            }
+        }
+    }
+    let inv2h = 0.5 / grid.h;
+    let at = |f: &[f64], i: isize, j: isize| -> f64 {
+        if i >= i0 as isize && i < i1 as isize && j >= j0 as isize && j < j1 as isize {
+            f[j as usize * nx + i as usize]
+        } else {
+            0.0
+        }
+    };
+    for j in j0..j1 {
+        for i in i0..i1 {
+            let (ii, jj) = (i as isize, j as isize);
+            let curl = (at(dv, ii + 1, jj) - at(dv, ii - 1, jj) - at(du, ii, jj + 1)
+                + at(du, ii, jj - 1))
+                * inv2h;
+            omega[j * nx + i] += curl;
+        }
+    }
+}

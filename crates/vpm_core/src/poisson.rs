@@ -1,0 +1,432 @@
+//! Poisson solvers for the streamfunction, `−∇²ψ = ω` (eq. 51 in streamfunction form).
+//!
+//! * [`PoissonSolver::free_space`]: unbounded domain by Hockney–Eastwood zero-padded convolution
+//!   `ψ = G ∗ ω` on a `2nx × 2ny` periodic grid with `G(r) = −ln(r)/(2π)` and the cell-averaged
+//!   `G(0) = (1 − 2 ln(h/√π))/(4π)` (DESIGN §6). `Ĝ` is computed once in `new()`.
+//! * [`PoissonSolver::periodic`]: doubly periodic domain, `ψ̂ = ω̂/|k|²` (mean mode zero), for
+//!   the Taylor–Green tests.
+//!
+//! Both share one pruned 2-D real FFT pipeline:
+//! 1. real→complex FFT along x of the `ny` data rows only (the zero-padded upper half of the
+//!    padded rows is never transformed);
+//! 2. transpose into columns `[kx][ky]` (the padded rows are written as zeros, not transformed);
+//! 3. complex FFT along y, multiply by `Ĝ` (real: `G` is even), inverse complex FFT along y;
+//! 4. complex→real inverse FFT along x of the `ny + 2` output rows we need (the data rows plus
+//!    one ghost row on each side) — the other `ny − 2` padded rows are never inverted.
+//!
+//! The output is `ψ` on the grid **plus one ghost layer** (`(nx+2) × (ny+2)`, row-major,
+//! `ext[(j+1)(nx+2) + (i+1)]` for `i ∈ [−1, nx]`). For the free-space solver the ghost values are
+//! the exact free-space convolution at those points (the padded circular convolution is exact for
+//! displacements in `[−nx, nx]`), so second-order central differences give the velocity on every
+//! node, including the boundary ones ([`crate::velocity`]).
+//!
+//! Plans, the spectrum buffers and per-chunk FFT scratch are allocated in `new()` and reused.
+
+use std::sync::Arc;
+
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+
+use crate::grid::Grid;
+use crate::par;
+
+type C64 = Complex<f64>;
+
+/// Which Poisson problem is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Boundary {
+    /// Unbounded domain (vorticity zero outside the grid); the production case.
+    FreeSpace,
+    /// Doubly periodic domain (tests: Taylor–Green).
+    Periodic,
+}
+
+struct Scratch {
+    real: Vec<f64>,
+    spec: Vec<C64>,
+    fft: Vec<C64>,
+}
+
+/// Spectral Poisson solver with reusable plans and buffers. See the module docs.
+pub struct PoissonSolver {
+    grid: Grid,
+    boundary: Boundary,
+    /// Padded row length (2nx free space, nx periodic).
+    px: usize,
+    /// Padded column length (2ny free space, ny periodic).
+    py: usize,
+    /// Complex row-spectrum length `px/2 + 1`.
+    nkx: usize,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+    /// Spectral multiplier, `[kx][ky]`, normalisation and `h²` folded in.
+    mult: Vec<f64>,
+    /// Row spectra, `(ny + 2) × nkx`.
+    rows: Vec<C64>,
+    /// Column spectra, `nkx × py`.
+    cols: Vec<C64>,
+    scratch: Vec<Scratch>,
+}
+
+impl PoissonSolver {
+    /// Free-space (Hockney–Eastwood) solver for `grid`.
+    pub fn free_space(grid: Grid) -> Self {
+        let mut s = Self::alloc(grid, Boundary::FreeSpace, 2 * grid.nx, 2 * grid.ny);
+        let (px, py, nx, ny, h) = (s.px, s.py, grid.nx, grid.ny, grid.h);
+        // Green's function on the padded periodic grid; index p ↔ displacement p (p ≤ nx) or
+        // p − px (p > nx). p = nx is used by the ghost layer only and gets G(nx h).
+        let g0 =
+            (1.0 - 2.0 * (h / std::f64::consts::PI.sqrt()).ln()) / (4.0 * std::f64::consts::PI);
+        let mut g = vec![0.0; px * py];
+        for q in 0..py {
+            let dy = if q <= ny {
+                q as f64
+            } else {
+                q as f64 - py as f64
+            } * h;
+            for p in 0..px {
+                let dx = if p <= nx {
+                    p as f64
+                } else {
+                    p as f64 - px as f64
+                } * h;
+                let r = (dx * dx + dy * dy).sqrt();
+                g[q * px + p] = if p == 0 && q == 0 {
+                    g0
+                } else {
+                    -r.ln() / (2.0 * std::f64::consts::PI)
+                };
+            }
+        }
+        let spec = s.forward_full(&g);
+        let scale = h * h / (px * py) as f64;
+        s.mult = spec.iter().map(|c| c.re * scale).collect();
+        s
+    }
+
+    /// Doubly periodic solver for `grid` (`ψ̂ = ω̂/|k|²`, zero mean).
+    pub fn periodic(grid: Grid) -> Self {
+        let mut s = Self::alloc(grid, Boundary::Periodic, grid.nx, grid.ny);
+        let (px, py) = (s.px, s.py);
+        let (lx, ly) = (px as f64 * grid.h, py as f64 * grid.h);
+        let tau = 2.0 * std::f64::consts::PI;
+        for kx in 0..s.nkx {
+            let kxw = tau * kx as f64 / lx;
+            for ky in 0..py {
+                let m = if ky <= py / 2 {
+                    ky as f64
+                } else {
+                    ky as f64 - py as f64
+                };
+                let kyw = tau * m / ly;
+                let k2 = kxw * kxw + kyw * kyw;
+                s.mult[kx * py + ky] = if k2 == 0.0 {
+                    0.0
+                } else {
+                    1.0 / (k2 * (px * py) as f64)
+                };
+            }
+        }
+        s
+    }
+
+    fn alloc(grid: Grid, boundary: Boundary, px: usize, py: usize) -> Self {
+        let nkx = px / 2 + 1;
+        let mut rp = RealFftPlanner::<f64>::new();
+        let r2c = rp.plan_fft_forward(px);
+        let c2r = rp.plan_fft_inverse(px);
+        let mut cp = FftPlanner::<f64>::new();
+        let fwd = cp.plan_fft_forward(py);
+        let inv = cp.plan_fft_inverse(py);
+        let fft_len = r2c
+            .get_scratch_len()
+            .max(c2r.get_scratch_len())
+            .max(fwd.get_inplace_scratch_len())
+            .max(inv.get_inplace_scratch_len());
+        let nchunks = 4 * par::threads().max(1);
+        let scratch = (0..nchunks)
+            .map(|_| Scratch {
+                real: vec![0.0; px],
+                spec: vec![C64::default(); nkx],
+                fft: vec![C64::default(); fft_len],
+            })
+            .collect();
+        PoissonSolver {
+            grid,
+            boundary,
+            px,
+            py,
+            nkx,
+            r2c,
+            c2r,
+            fwd,
+            inv,
+            mult: vec![0.0; nkx * py],
+            rows: vec![C64::default(); (grid.ny + 2) * nkx],
+            cols: vec![C64::default(); nkx * py],
+            scratch,
+        }
+    }
+
+    /// Full (unpruned) forward 2-D FFT of a `py × px` real array into `[kx][ky]` layout.
+    /// Used once in `new()`.
+    fn forward_full(&mut self, a: &[f64]) -> Vec<C64> {
+        let (px, py, nkx) = (self.px, self.py, self.nkx);
+        let mut rows = vec![C64::default(); py * nkx];
+        let mut buf = vec![0.0; px];
+        let s = &mut self.scratch[0];
+        for q in 0..py {
+            buf.copy_from_slice(&a[q * px..(q + 1) * px]);
+            let r = self.r2c.process_with_scratch(
+                &mut buf,
+                &mut rows[q * nkx..(q + 1) * nkx],
+                &mut s.fft,
+            );
+            debug_assert!(r.is_ok());
+        }
+        let mut cols = vec![C64::default(); nkx * py];
+        for kx in 0..nkx {
+            for q in 0..py {
+                cols[kx * py + q] = rows[q * nkx + kx];
+            }
+        }
+        self.fwd.process_with_scratch(&mut cols, &mut s.fft);
+        cols
+    }
+
+    /// The grid this solver was built for.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Boundary condition.
+    pub fn boundary(&self) -> Boundary {
+        self.boundary
+    }
+
+    /// Length of the ghosted output, `(nx + 2)(ny + 2)`.
+    pub fn ext_len(&self) -> usize {
+        (self.grid.nx + 2) * (self.grid.ny + 2)
+    }
+
+    /// Solve `−∇²ψ = ω`; `omega` has `nx·ny` values, `psi_ext` gets `(nx+2)(ny+2)` values
+    /// (ψ with one ghost layer, see module docs). Allocation-free.
+    pub fn solve(&mut self, omega: &[f64], psi_ext: &mut [f64]) {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        assert_eq!(
+            omega.len(),
+            nx * ny,
+            "omega must have nx*ny = {} values",
+            nx * ny
+        );
+        assert_eq!(
+            psi_ext.len(),
+            self.ext_len(),
+            "psi_ext must have (nx+2)(ny+2) values"
+        );
+        let (px, py, nkx) = (self.px, self.py, self.nkx);
+        let nch = self.scratch.len();
+        let r2c = &self.r2c;
+        let c2r = &self.c2r;
+        let fwd = &self.fwd;
+        let inv = &self.inv;
+        let mult = &self.mult;
+
+        // 1. Forward real FFT of the ny data rows (zero-padded to px).
+        let rpc = ny.div_ceil(nch);
+        par::for_chunks_with(
+            &mut self.rows[..ny * nkx],
+            rpc * nkx,
+            &mut self.scratch,
+            |k, chunk, s| {
+                for (r, out) in chunk.chunks_mut(nkx).enumerate() {
+                    let j = k * rpc + r;
+                    s.real[..nx].copy_from_slice(&omega[j * nx..(j + 1) * nx]);
+                    s.real[nx..].iter_mut().for_each(|v| *v = 0.0);
+                    let res = r2c.process_with_scratch(&mut s.real, out, &mut s.fft);
+                    debug_assert!(res.is_ok());
+                }
+            },
+        );
+
+        // 2.–3. Transpose into columns, FFT along y, multiply, inverse FFT along y.
+        let rows = &self.rows;
+        let cpc = nkx.div_ceil(nch);
+        par::for_chunks_with(
+            &mut self.cols,
+            cpc * py,
+            &mut self.scratch,
+            |k, chunk, s| {
+                for (c, col) in chunk.chunks_mut(py).enumerate() {
+                    let kx = k * cpc + c;
+                    for (q, v) in col[..ny].iter_mut().enumerate() {
+                        *v = rows[q * nkx + kx];
+                    }
+                    col[ny..].iter_mut().for_each(|v| *v = C64::default());
+                    fwd.process_with_scratch(col, &mut s.fft);
+                    for (v, m) in col.iter_mut().zip(&mult[kx * py..(kx + 1) * py]) {
+                        *v *= *m;
+                    }
+                    inv.process_with_scratch(col, &mut s.fft);
+                }
+            },
+        );
+
+        // 4. Gather the ny + 2 needed output rows and inverse real FFT along x.
+        let cols = &self.cols;
+        let nxe = nx + 2;
+        let rpc = (ny + 2).div_ceil(nch);
+        par::for_chunks_with(psi_ext, rpc * nxe, &mut self.scratch, |k, chunk, s| {
+            for (r, out) in chunk.chunks_mut(nxe).enumerate() {
+                let jp = (k * rpc + r + py - 1) % py;
+                for (kx, v) in s.spec.iter_mut().enumerate() {
+                    *v = cols[kx * py + jp];
+                }
+                // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off.
+                s.spec[0].im = 0.0;
+                s.spec[nkx - 1].im = 0.0;
+                let res = c2r.process_with_scratch(&mut s.spec, &mut s.real, &mut s.fft);
+                debug_assert!(res.is_ok());
+                for (ie, v) in out.iter_mut().enumerate() {
+                    *v = s.real[(ie + px - 1) % px];
+                }
+            }
+        });
+    }
+}
+
+/// Interior view of a ghosted field: `ext[(j+1)(nx+2) + (i+1)]`.
+#[inline]
+pub fn ext_index(nx: usize, i: isize, j: isize) -> usize {
+    ((j + 1) as usize) * (nx + 2) + (i + 1) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Gaussian vortex ω = Γ/(πσ²) exp(−r²/σ²): u_θ = Γ/(2πr)(1 − exp(−r²/σ²)) and
+    /// ψ(r) = −Γ/(4π)[ln(r²) + E1(r²/σ²)] (free space, up to a constant).
+    fn e1(x: f64) -> f64 {
+        // Exponential integral E1 by series (x < 1) / continued fraction (x ≥ 1).
+        if x < 1.0 {
+            let mut sum = 0.0;
+            let mut term = 1.0;
+            for k in 1..60 {
+                term *= -x / k as f64;
+                sum -= term / k as f64;
+            }
+            -0.577_215_664_901_532_9 - x.ln() + sum
+        } else {
+            let mut f = 0.0;
+            for k in (1..60).rev() {
+                f = k as f64 / (1.0 + k as f64 / (x + f));
+            }
+            (-x).exp() / (x + f)
+        }
+    }
+
+    fn gaussian_case(n: usize) -> (Grid, Vec<f64>, impl Fn(f64, f64) -> f64) {
+        let g = Grid::new(n, n, 2.0, 2.0, (-1.0, -1.0)).unwrap();
+        let s = 0.15;
+        let w = g.sample(|x, y| (-(x * x + y * y) / (s * s)).exp() / (PI * s * s));
+        let psi = move |x: f64, y: f64| {
+            let r2: f64 = x * x + y * y;
+            -(r2.ln() + e1(r2 / (s * s))) / (4.0 * PI)
+        };
+        (g, w, psi)
+    }
+
+    fn max_err_free(n: usize) -> f64 {
+        let (g, w, psi) = gaussian_case(n);
+        let mut ps = PoissonSolver::free_space(g);
+        let mut ext = vec![0.0; ps.ext_len()];
+        ps.solve(&w, &mut ext);
+        let mut err: f64 = 0.0;
+        for j in 0..n {
+            for i in 0..n {
+                let e = ext[ext_index(n, i as isize, j as isize)] - psi(g.x(i), g.y(j));
+                err = err.max(e.abs());
+            }
+        }
+        err
+    }
+
+    #[test]
+    fn free_space_gaussian_second_order() {
+        // The exact ψ includes no additive constant: the free-space convolution must match it
+        // absolutely (this checks G(0) and the normalisation, not just gradients).
+        let e: Vec<f64> = [32, 64, 128].iter().map(|&n| max_err_free(n)).collect();
+        let o1 = (e[0] / e[1]).log2();
+        let o2 = (e[1] / e[2]).log2();
+        assert!(e[2] < 2e-4, "errors {e:?}");
+        assert!(
+            (1.8..=2.2).contains(&o1) && (1.8..=2.2).contains(&o2),
+            "orders {o1} {o2}, errors {e:?}"
+        );
+    }
+
+    #[test]
+    fn free_space_matches_direct_biot_savart_sum() {
+        // Naive O(N²) sum ψ_i = Σ_j G(x_i − x_j) ω_j h², with a pseudo-random ω (fixed seed),
+        // on the grid and the ghost layer, for two grid shapes.
+        for &(nx, ny) in &[(12usize, 8usize), (16, 20)] {
+            let g = Grid::new(nx, ny, nx as f64 * 0.1, ny as f64 * 0.1, (0.3, -0.2)).unwrap();
+            let mut seed = 12345u64;
+            let w: Vec<f64> = (0..g.len())
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+                })
+                .collect();
+            let mut ps = PoissonSolver::free_space(g);
+            let mut ext = vec![0.0; ps.ext_len()];
+            ps.solve(&w, &mut ext);
+            let h = g.h;
+            let g0 = (1.0 - 2.0 * (h / PI.sqrt()).ln()) / (4.0 * PI);
+            let mut maxerr: f64 = 0.0;
+            for jt in -1..=ny as isize {
+                for it in -1..=nx as isize {
+                    let mut sum = 0.0;
+                    for js in 0..ny {
+                        for is in 0..nx {
+                            let dx = (it - is as isize) as f64 * h;
+                            let dy = (jt - js as isize) as f64 * h;
+                            let r = (dx * dx + dy * dy).sqrt();
+                            let gk = if r == 0.0 { g0 } else { -r.ln() / (2.0 * PI) };
+                            sum += gk * w[js * nx + is] * h * h;
+                        }
+                    }
+                    maxerr = maxerr.max((sum - ext[ext_index(nx, it, jt)]).abs());
+                }
+            }
+            assert!(maxerr < 1e-13, "{nx}x{ny}: max |fft - direct| = {maxerr}");
+        }
+    }
+
+    #[test]
+    fn periodic_solves_single_mode_exactly() {
+        let n = 32;
+        let l = 2.0 * PI;
+        let g = Grid::new(n, n, l, l, (0.0, 0.0)).unwrap();
+        let w = g.sample(|x, y| 2.0 * x.sin() * (2.0 * y).cos());
+        let mut ps = PoissonSolver::periodic(g);
+        let mut ext = vec![0.0; ps.ext_len()];
+        ps.solve(&w, &mut ext);
+        let mut err: f64 = 0.0;
+        for j in -1..=n as isize {
+            for i in -1..=n as isize {
+                let (x, y) = (g.x0 + (i as f64 + 0.5) * g.h, g.y0 + (j as f64 + 0.5) * g.h);
+                let exact = 2.0 * x.sin() * (2.0 * y).cos() / 5.0;
+                err = err.max((ext[ext_index(n, i, j)] - exact).abs());
+            }
+        }
+        assert!(err < 1e-13, "{err}");
+    }
+}

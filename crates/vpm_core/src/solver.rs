@@ -1,0 +1,788 @@
+//! The VPM time step of Algorithm 1 and the solver that owns all state.
+//!
+//! One step, in the order of Algorithm 1 (split in two halves so that a coupled multibody
+//! solver can run in between, exactly where the paper puts it):
+//!
+//! [`FluidSolver::begin_step`]
+//! 1. Poisson `−∇²ψ = ω` and `u = ∇×ψ + U∞(t)` (eq. 51).
+//!    Time step `Δt = min(LCFL/‖∇u‖∞, 0.9 h²/(4ν), Δt_max)` or the caller's fixed `Δt`.
+//! 2. Projection momenta and forces per body from `χⁿ` and `uⁿ` (eqs. 52a–b).
+//!
+//! (3. the caller integrates its multibody model with the forces and calls
+//! [`FluidSolver::set_pose`] with `qⁿ⁺¹, q̇ⁿ⁺¹`: eqs. 53–54.)
+//!
+//! [`FluidSolver::finish_step`]
+//! 4. Rasterise `χⁿ⁺¹, u_sⁿ⁺¹` if poses changed (54a); penalize (55a–b) and compute the
+//!    penalization forces (55c–d).
+//! 5. Advection of `ω_λ` by remeshed particles in `u_λ` (RK2 midpoint, M4′), then diffusion
+//!    (explicit 5-point), then tapering at open boundaries (56a–b; Lie splitting).
+//!
+//! Departure from the paper, documented: the RK2 midpoint velocity is interpolated from the
+//! frozen field `u_λ` of this step (one Poisson solve per step); the scheme is second order in
+//! space and for steady velocity fields, first order in `∂u/∂t`, which at `LCFL = 0.1` is far
+//! below the spatial error.
+//!
+//! All buffers live in a [`Workspace`] allocated in `new()`; a step allocates nothing (see
+//! `tests/alloc.rs`).
+
+use crate::advect::advect_remesh;
+use crate::body::{Body, CellBox, Pose, Shape};
+use crate::diffuse::{diffuse, stable_dt};
+use crate::error::{check, VpmError};
+use crate::forces::{penalization_force, projection_momentum};
+use crate::grid::{max_abs, Field, Grid};
+use crate::par;
+use crate::penalize::{compose, penalize};
+use crate::poisson::{Boundary, PoissonSolver};
+use crate::taper;
+use crate::velocity::{grad_norm_inf, velocity_from_streamfunction};
+
+/// Solver parameters (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Kinematic viscosity ν (m²/s), > 0.
+    pub nu: f64,
+    /// Lagrangian CFL number: `Δt ‖∇u‖∞ ≤ lcfl`, in (0, 1].
+    pub lcfl: f64,
+    /// Largest time step (s), > 0.
+    pub dt_max: f64,
+    /// Penalization factor λf (1/s), > 0 (eq. 55).
+    pub lambda_f: f64,
+    /// Fluid density ρf (kg/m³), > 0 (forces only).
+    pub rho_f: f64,
+    /// Particles are created where `|ω| > threshold · max|ω|`, in [0, 1).
+    pub threshold: f64,
+    /// Taper width at open boundaries (cells), ≤ min(nx, ny)/4.
+    pub taper_cells: usize,
+    /// Mollification width `ε = eps_factor · h`, in [0.5, 8].
+    pub eps_factor: f64,
+    /// Free space (production) or periodic (tests).
+    pub boundary: Boundary,
+}
+
+impl Params {
+    /// Defaults of DESIGN §6 for viscosity `nu`.
+    pub fn new(nu: f64) -> Self {
+        Params {
+            nu,
+            lcfl: 0.1,
+            dt_max: 1e-3,
+            lambda_f: 1e4,
+            rho_f: 1000.0,
+            threshold: 1e-6,
+            taper_cells: 8,
+            eps_factor: 2.0 * std::f64::consts::SQRT_2,
+            boundary: Boundary::FreeSpace,
+        }
+    }
+
+    /// Range checks; the error names the parameter and the allowed range.
+    pub fn validate(&self, grid: &Grid) -> Result<(), VpmError> {
+        check(
+            self.nu.is_finite() && self.nu > 0.0,
+            "nu",
+            self.nu,
+            "finite and > 0",
+        )?;
+        check(
+            self.lcfl > 0.0 && self.lcfl <= 1.0,
+            "lcfl",
+            self.lcfl,
+            "in (0, 1]",
+        )?;
+        check(
+            self.dt_max.is_finite() && self.dt_max > 0.0,
+            "dt_max",
+            self.dt_max,
+            "finite and > 0",
+        )?;
+        check(
+            self.lambda_f.is_finite() && self.lambda_f > 0.0,
+            "lambda_f",
+            self.lambda_f,
+            "finite and > 0",
+        )?;
+        check(
+            self.rho_f.is_finite() && self.rho_f > 0.0,
+            "rho_f",
+            self.rho_f,
+            "finite and > 0",
+        )?;
+        check(
+            (0.0..1.0).contains(&self.threshold),
+            "threshold",
+            self.threshold,
+            "in [0, 1)",
+        )?;
+        check(
+            (0.5..=8.0).contains(&self.eps_factor),
+            "eps_factor",
+            self.eps_factor,
+            "in [0.5, 8]",
+        )?;
+        let tmax = grid.nx.min(grid.ny) / 4;
+        check(
+            self.taper_cells <= tmax,
+            "taper_cells",
+            self.taper_cells as f64,
+            format!("an integer in [0, min(nx, ny)/4 = {tmax}]"),
+        )
+    }
+}
+
+/// Every buffer a step touches, allocated once.
+pub struct Workspace {
+    /// Vorticity ω (1/s).
+    pub omega: Field,
+    omega_tmp: Field,
+    psi_ext: Vec<f64>,
+    /// Velocity (m/s): after `begin_step` the Poisson velocity `uⁿ`, after `finish_step` `u_λ`.
+    pub u: Field,
+    /// See `u`.
+    pub v: Field,
+    du: Field,
+    dv: Field,
+    /// Composite characteristic function of all bodies.
+    pub chi: Field,
+    usx: Field,
+    usy: Field,
+    taper_x: Vec<f64>,
+    taper_y: Vec<f64>,
+}
+
+impl Workspace {
+    fn new(grid: &Grid, ext_len: usize, taper_cells: usize) -> Self {
+        Workspace {
+            omega: grid.zeros(),
+            omega_tmp: grid.zeros(),
+            psi_ext: vec![0.0; ext_len],
+            u: grid.zeros(),
+            v: grid.zeros(),
+            du: grid.zeros(),
+            dv: grid.zeros(),
+            chi: grid.zeros(),
+            usx: grid.zeros(),
+            usy: grid.zeros(),
+            taper_x: taper::profile(grid.nx, taper_cells),
+            taper_y: taper::profile(grid.ny, taper_cells),
+        }
+    }
+}
+
+/// Forces and moments on a body by the fluid in the last step (per unit depth, N/m and N·m/m),
+/// moments about the body centre.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyForces {
+    /// Penalization `[Fx, Fy, M]`, eqs. (55c–d).
+    pub penalization: [f64; 3],
+    /// Projection `[Fx, Fy, M]`, eqs. (52a–b) (zero on the first step).
+    pub projection: [f64; 3],
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    dt: f64,
+    umax: f64,
+}
+
+/// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1).
+pub struct FluidSolver {
+    grid: Grid,
+    params: Params,
+    poisson: PoissonSolver,
+    ws: Workspace,
+    bodies: Vec<Body>,
+    union: Option<CellBox>,
+    dirty: bool,
+    t: f64,
+    steps: u64,
+    u_inf: (f64, f64),
+    omega_max: f64,
+    pending: Option<Pending>,
+    last_dt: f64,
+}
+
+impl FluidSolver {
+    /// Solver on `grid` with `params`; all buffers and FFT plans are created here.
+    pub fn new(grid: Grid, params: Params) -> Result<Self, VpmError> {
+        params.validate(&grid)?;
+        let poisson = match params.boundary {
+            Boundary::FreeSpace => PoissonSolver::free_space(grid),
+            Boundary::Periodic => PoissonSolver::periodic(grid),
+        };
+        let taper_cells = if params.boundary == Boundary::Periodic {
+            0
+        } else {
+            params.taper_cells
+        };
+        let ws = Workspace::new(&grid, poisson.ext_len(), taper_cells);
+        Ok(FluidSolver {
+            grid,
+            params,
+            poisson,
+            ws,
+            bodies: Vec::new(),
+            union: None,
+            dirty: false,
+            t: 0.0,
+            steps: 0,
+            u_inf: (0.0, 0.0),
+            omega_max: 0.0,
+            pending: None,
+            last_dt: 0.0,
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Simulation time (s).
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// Set the simulation time (s) (e.g. when restarting).
+    pub fn set_t(&mut self, t: f64) {
+        self.t = t;
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Time step of the last completed step (s).
+    pub fn last_dt(&self) -> f64 {
+        self.last_dt
+    }
+    /// Free stream `U∞` (m/s) used from the next step on; call every step for a time-varying one.
+    pub fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError> {
+        check(ux.is_finite(), "free_stream[0]", ux, "finite")?;
+        check(uy.is_finite(), "free_stream[1]", uy, "finite")?;
+        self.u_inf = (ux, uy);
+        Ok(())
+    }
+    /// Current free stream.
+    pub fn free_stream(&self) -> (f64, f64) {
+        self.u_inf
+    }
+    /// Vorticity ω (1/s), row-major `j·nx + i`.
+    pub fn vorticity(&self) -> &[f64] {
+        &self.ws.omega
+    }
+    /// Replace the vorticity (e.g. an initial condition).
+    pub fn set_vorticity(&mut self, omega: &[f64]) -> Result<(), VpmError> {
+        self.grid.check_field("vorticity", omega)?;
+        if let Some(k) = omega.iter().position(|v| !v.is_finite()) {
+            return Err(VpmError::InvalidParameter {
+                name: "vorticity",
+                value: format!("{} at index {k}", omega[k]),
+                allowed: "finite values".into(),
+            });
+        }
+        self.ws.omega.copy_from_slice(omega);
+        self.omega_max = max_abs(omega);
+        self.pending = None;
+        Ok(())
+    }
+    /// Velocity `(u, v)` last computed: `u_λ` after a step, `uⁿ` after `begin_step` or
+    /// [`Self::update_velocity`].
+    pub fn velocity(&self) -> (&[f64], &[f64]) {
+        (&self.ws.u, &self.ws.v)
+    }
+    /// Recompute `u = ∇×ψ + U∞` from the current ω (one Poisson solve).
+    pub fn update_velocity(&mut self) {
+        self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
+        velocity_from_streamfunction(
+            &self.grid,
+            &self.ws.psi_ext,
+            self.u_inf,
+            &mut self.ws.u,
+            &mut self.ws.v,
+        );
+    }
+    /// Composite `χ` of all bodies (as of the last rasterisation).
+    pub fn chi(&mut self) -> &[f64] {
+        if self.dirty {
+            // Poses are validated in `set_pose`; rasterisation cannot fail here.
+            let _ = self.rasterise();
+        }
+        &self.ws.chi
+    }
+    /// Bodies.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Mollification width ε (m).
+    pub fn eps(&self) -> f64 {
+        self.params.eps_factor * self.grid.h
+    }
+
+    /// Add a body with a rigid motion; returns its index.
+    pub fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
+        let k = self.bodies.len();
+        check_pose(&pose)?;
+        match &shape {
+            Shape::Circle { r } => {
+                check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?
+            }
+            Shape::Ellipse { a, b } => {
+                check(a.is_finite() && *a > 0.0, "a", *a, "finite and > 0")?;
+                check(b.is_finite() && *b > 0.0, "b", *b, "finite and > 0")?;
+            }
+            Shape::Sdf {
+                radius: Some(r), ..
+            } => check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?,
+            _ => {}
+        }
+        let mut b = Body::new(shape, pose, &self.grid, self.eps(), k)?;
+        b.rasterise(&self.grid, self.eps(), k)?;
+        if b.chi.iter().all(|&c| c == 0.0) {
+            return Err(VpmError::InvalidParameter {
+                name: "body",
+                value: format!("{k}"),
+                allowed: "a shape covering at least one cell (χ > 0 somewhere on the grid)".into(),
+            });
+        }
+        self.bodies.push(b);
+        self.dirty = true;
+        Ok(k)
+    }
+
+    /// Circle of radius `r` at `(x, y)` with rigid velocity `(vx, vy, omega)`.
+    pub fn add_circle(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        vel: (f64, f64, f64),
+    ) -> Result<usize, VpmError> {
+        self.add_body(
+            Shape::Circle { r },
+            Pose {
+                x,
+                y,
+                angle: 0.0,
+                vx: vel.0,
+                vy: vel.1,
+                omega: vel.2,
+            },
+        )
+    }
+
+    /// Ellipse with semi-axes `a`, `b` at `(x, y)`, angle `angle` (rad), rigid velocity.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_ellipse(
+        &mut self,
+        x: f64,
+        y: f64,
+        a: f64,
+        b: f64,
+        angle: f64,
+        vel: (f64, f64, f64),
+    ) -> Result<usize, VpmError> {
+        self.add_body(
+            Shape::Ellipse { a, b },
+            Pose {
+                x,
+                y,
+                angle,
+                vx: vel.0,
+                vy: vel.1,
+                omega: vel.2,
+            },
+        )
+    }
+
+    /// Move body `k` and set its rigid velocity (cheap: marks the bodies for re-rasterisation at
+    /// the next use). Errors if the body would leave the domain.
+    #[allow(clippy::too_many_arguments)]
+    pub fn set_pose(
+        &mut self,
+        k: usize,
+        x: f64,
+        y: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> Result<(), VpmError> {
+        let count = self.bodies.len();
+        let eps = self.eps();
+        let b = self
+            .bodies
+            .get_mut(k)
+            .ok_or(VpmError::UnknownBody { index: k, count })?;
+        let pose = Pose {
+            x,
+            y,
+            angle,
+            vx,
+            vy,
+            omega,
+        };
+        check_pose(&pose)?;
+        let old = b.pose;
+        b.pose = pose;
+        if let Err(e) = b.cell_box(&self.grid, eps, k) {
+            b.pose = old;
+            return Err(e);
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Forces on body `k` in the last step.
+    pub fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
+        let b = self.bodies.get(k).ok_or(VpmError::UnknownBody {
+            index: k,
+            count: self.bodies.len(),
+        })?;
+        Ok(BodyForces {
+            penalization: b.f_pen,
+            projection: b.f_proj,
+        })
+    }
+
+    fn rasterise(&mut self) -> Result<(), VpmError> {
+        let eps = self.eps();
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            b.rasterise(&self.grid, eps, k)?;
+        }
+        let ws = &mut self.ws;
+        self.union = compose(
+            &self.grid,
+            &self.bodies,
+            self.union,
+            &mut ws.chi,
+            &mut ws.usx,
+            &mut ws.usy,
+        );
+        self.dirty = false;
+        Ok(())
+    }
+
+    /// The automatic time step for the current velocity field.
+    fn auto_dt(&self, grad: f64) -> f64 {
+        let p = &self.params;
+        let lcfl = if grad > 0.0 {
+            p.lcfl / grad
+        } else {
+            f64::INFINITY
+        };
+        lcfl.min(0.9 * stable_dt(self.grid.h, p.nu)).min(p.dt_max)
+    }
+
+    /// Steps 1–2 of Algorithm 1: Poisson, velocity, time step, projection momenta/forces.
+    /// Returns the time step that [`Self::finish_step`] will use.
+    pub fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        if !self.omega_max.is_finite() {
+            return Err(VpmError::NonFinite {
+                step: self.steps,
+                t: self.t,
+                what: "vorticity",
+            });
+        }
+        if self.dirty {
+            self.rasterise()?;
+        }
+        self.update_velocity();
+        let (grad, umax) = grad_norm_inf(&self.grid, &self.ws.u, &self.ws.v);
+        if !(grad.is_finite() && umax.is_finite()) {
+            return Err(VpmError::NonFinite {
+                step: self.steps,
+                t: self.t,
+                what: "velocity",
+            });
+        }
+        let dt = match dt {
+            None => self.auto_dt(grad),
+            Some(dt) => {
+                let lim = stable_dt(self.grid.h, self.params.nu);
+                check(
+                    dt.is_finite() && dt > 0.0 && dt <= lim,
+                    "dt",
+                    dt,
+                    format!("in (0, h²/(4ν) = {lim:.4e}] s"),
+                )?;
+                dt
+            }
+        };
+        // Eq. (52a–b): momenta from χⁿ, uⁿ; F = ΔP/Δt over the time since the last evaluation.
+        let (t, rho) = (self.t, self.params.rho_f);
+        for b in &mut self.bodies {
+            let p = projection_momentum(&self.grid, b, &self.ws.u, &self.ws.v, rho);
+            b.f_proj = match b.p_prev {
+                Some((tp, pp)) if t > tp => {
+                    let f = [
+                        (p[0] - pp[0]) / (t - tp),
+                        (p[1] - pp[1]) / (t - tp),
+                        (p[2] - pp[2]) / (t - tp),
+                    ];
+                    // About the centre: M_c = M_o − x_c × F.
+                    [f[0], f[1], f[2] - (b.pose.x * f[1] - b.pose.y * f[0])]
+                }
+                _ => [0.0; 3],
+            };
+            b.p_prev = Some((t, p));
+        }
+        self.pending = Some(Pending { dt, umax });
+        Ok(dt)
+    }
+
+    /// Steps 4–5 of Algorithm 1: penalization (+ forces), advection, diffusion, taper.
+    /// Calls [`Self::begin_step`] first if it was not called.
+    pub fn finish_step(&mut self) -> Result<(), VpmError> {
+        let Pending { dt, mut umax } = match self.pending {
+            Some(p) => p,
+            None => {
+                self.begin_step(None)?;
+                self.pending.expect("set by begin_step")
+            }
+        };
+        self.pending = None;
+        if self.dirty {
+            self.rasterise()?;
+        }
+        let grid = self.grid;
+        let p = self.params;
+        let mut wmax = self.omega_max;
+        let ws = &mut self.ws;
+        if let Some(c) = self.union {
+            penalize(
+                &grid,
+                c,
+                p.lambda_f * dt,
+                &ws.chi,
+                &ws.usx,
+                &ws.usy,
+                &mut ws.u,
+                &mut ws.v,
+                &mut ws.du,
+                &mut ws.dv,
+                &mut ws.omega,
+            );
+            for b in &mut self.bodies {
+                b.f_pen = penalization_force(&grid, b, &ws.u, &ws.v, p.lambda_f, p.rho_f);
+            }
+            // Upper bounds of max|u| and max|ω_λ| (only the grown union box changed).
+            for j in c.j0.saturating_sub(1)..(c.j1 + 1).min(grid.ny) {
+                for i in c.i0.saturating_sub(1)..(c.i1 + 1).min(grid.nx) {
+                    let n = j * grid.nx + i;
+                    umax = umax.max(ws.u[n].abs()).max(ws.v[n].abs());
+                    wmax = wmax.max(ws.omega[n].abs());
+                }
+            }
+        }
+        let cut = p.threshold * wmax;
+        advect_remesh(
+            &grid,
+            p.boundary,
+            &ws.omega,
+            &ws.u,
+            &ws.v,
+            umax,
+            dt,
+            cut,
+            &mut ws.omega_tmp,
+        );
+        diffuse(&grid, p.boundary, &ws.omega_tmp, p.nu, dt, &mut ws.omega);
+        if p.boundary == Boundary::FreeSpace {
+            taper::apply(&mut ws.omega, &ws.taper_x, &ws.taper_y, p.taper_cells);
+        }
+        let nx = grid.nx;
+        let omega = &ws.omega;
+        self.omega_max = par::max_over(grid.ny, 0.0, |j| max_abs(&omega[j * nx..(j + 1) * nx]));
+        let t0 = self.t;
+        self.t += dt;
+        self.steps += 1;
+        self.last_dt = dt;
+        if !self.omega_max.is_finite() {
+            return Err(VpmError::NonFinite {
+                step: self.steps - 1,
+                t: t0,
+                what: "vorticity",
+            });
+        }
+        Ok(())
+    }
+
+    /// One full step; `dt = None` uses the adaptive time step. Returns the `Δt` used.
+    pub fn step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        let dt = self.begin_step(dt)?;
+        self.finish_step()?;
+        Ok(dt)
+    }
+
+    /// Step with adaptive `Δt` until `t_end` (the last step is shortened to land on it).
+    /// Returns the number of steps.
+    pub fn advance(&mut self, t_end: f64) -> Result<u64, VpmError> {
+        check(t_end.is_finite(), "t_end", t_end, "finite")?;
+        let n0 = self.steps;
+        while self.t < t_end - 1e-12 * t_end.abs().max(1.0) {
+            let dt = self.begin_step(None)?;
+            if self.t + dt > t_end {
+                self.begin_step(Some(t_end - self.t))?;
+            }
+            self.finish_step()?;
+        }
+        Ok(self.steps - n0)
+    }
+
+    /// Largest `|ω|` after the last step.
+    pub fn omega_max(&self) -> f64 {
+        self.omega_max
+    }
+
+    /// Direct access to the workspace (diagnostics, tests).
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
+    }
+}
+
+fn check_pose(p: &Pose) -> Result<(), VpmError> {
+    check(p.x.is_finite(), "x", p.x, "finite")?;
+    check(p.y.is_finite(), "y", p.y, "finite")?;
+    check(p.angle.is_finite(), "angle", p.angle, "finite")?;
+    check(p.vx.is_finite(), "vx", p.vx, "finite")?;
+    check(p.vy.is_finite(), "vy", p.vy, "finite")?;
+    check(p.omega.is_finite(), "omega", p.omega, "finite")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn penalization_drives_velocity_inside_body_to_body_velocity() {
+        // Uniform stream (1, 0) over a circle moving with (0.3, −0.2) and spinning at Ω = 2:
+        // after one step u_λ − u_s inside (χ = 1) must be (u − u_s)/(1 + λΔt) → 0 as λΔt grows.
+        let g = Grid::new(64, 64, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let dt = 1e-3;
+        let mut last = f64::INFINITY;
+        for &lam in &[1e2, 1e3, 1e4, 1e5, 1e6] {
+            let mut p = Params::new(1e-3);
+            p.lambda_f = lam;
+            let mut s = FluidSolver::new(g, p).unwrap();
+            s.set_free_stream(1.0, 0.0).unwrap();
+            let k = s.add_circle(0.5, 0.5, 0.2, (0.3, -0.2, 2.0)).unwrap();
+            s.step(Some(dt)).unwrap();
+            let (u, v) = s.velocity();
+            let b = &s.bodies()[k];
+            let mut err: f64 = 0.0;
+            let mut bound: f64 = 0.0;
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    let n = j * g.nx + i;
+                    if s.workspace().chi[n] == 1.0 {
+                        let (usx, usy) = b.velocity_at(g.x(i), g.y(j));
+                        err = err.max((u[n] - usx).hypot(v[n] - usy));
+                        bound = bound.max((1.0 - usx).hypot(-usy) / (1.0 + lam * dt));
+                    }
+                }
+            }
+            assert!(err <= bound * (1.0 + 1e-9), "λ = {lam}: {err} > {bound}");
+            assert!(err < last, "λ = {lam}: error {err} did not decrease");
+            last = err;
+        }
+        assert!(last < 1e-2, "{last}");
+    }
+
+    fn taylor_green(n: usize) -> (f64, f64, f64, u64) {
+        // ψ = sin x sin y, ω = 2 sin x sin y (k = 1): ω ∝ exp(−2νk²t).
+        let g = Grid::new(n, n, 2.0 * PI, 2.0 * PI, (0.0, 0.0)).unwrap();
+        let nu = 0.01;
+        let mut p = Params::new(nu);
+        p.boundary = Boundary::Periodic;
+        p.dt_max = 0.05;
+        p.threshold = 0.0;
+        let mut s = FluidSolver::new(g, p).unwrap();
+        let w0 = g.sample(|x, y| 2.0 * x.sin() * y.sin());
+        s.set_vorticity(&w0).unwrap();
+        let steps = s.advance(2.0).unwrap();
+        let w = s.vorticity();
+        let amp = w.iter().zip(&w0).map(|(a, b)| a * b).sum::<f64>()
+            / w0.iter().map(|b| b * b).sum::<f64>();
+        let exact = (-2.0 * nu * 2.0_f64).exp();
+        let resid = w
+            .iter()
+            .zip(&w0)
+            .map(|(a, b)| (a - amp * b).abs())
+            .fold(0.0, f64::max);
+        (amp, exact, resid, steps)
+    }
+
+    #[test]
+    fn taylor_green_decays_as_exp_minus_2_nu_k2_t_through_the_full_periodic_solver() {
+        // Projected amplitude within 3e-4 (relative) of exp(−2νk²t) at n = 64 and converging;
+        // the shape residual (everything that is not the initial mode) below 1 % of the initial
+        // amplitude and shrinking with the grid.
+        let r: Vec<_> = [32, 64, 128].iter().map(|&n| taylor_green(n)).collect();
+        for (k, (amp, exact, resid, steps)) in r.iter().enumerate() {
+            println!(
+                "TG n={}: amp {amp:.6} exact {exact:.6} resid {resid:.3e} steps {steps}",
+                32 << k
+            );
+            assert!(*steps >= 40);
+        }
+        let rel = |k: usize| ((r[k].0 - r[k].1) / r[k].1).abs();
+        assert!(rel(1) < 3e-4 && rel(2) < rel(1) && rel(1) < rel(0), "{r:?}");
+        assert!(
+            r[1].2 < 0.01 * 2.0 && r[2].2 < r[1].2 && r[1].2 < r[0].2,
+            "{r:?}"
+        );
+    }
+
+    fn lamb_oseen_run(n: usize, threshold: f64) -> (f64, f64) {
+        // Full free-space solver (advection + diffusion + taper) on a Lamb–Oseen vortex,
+        // ω = Γ/(4πνt) exp(−r²/(4νt)), from t0 = 2 to t1 = 4 (Γ = 1, ν = 2e-3).
+        let g = Grid::new(n, n, 2.0, 2.0, (-1.0, -1.0)).unwrap();
+        let nu = 2e-3;
+        let lo = |t: f64| {
+            move |x: f64, y: f64| (-(x * x + y * y) / (4.0 * nu * t)).exp() / (4.0 * PI * nu * t)
+        };
+        let mut p = Params::new(nu);
+        p.dt_max = 0.01;
+        p.threshold = threshold;
+        let mut s = FluidSolver::new(g, p).unwrap();
+        s.set_vorticity(&g.sample(lo(2.0))).unwrap();
+        s.set_t(2.0);
+        s.advance(4.0).unwrap();
+        let ex = g.sample(lo(4.0));
+        let peak = ex.iter().cloned().fold(0.0, f64::max);
+        let err = s
+            .vorticity()
+            .iter()
+            .zip(&ex)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+            / peak;
+        let circ = g.integrate(s.vorticity());
+        (err, (circ - 1.0).abs())
+    }
+
+    #[test]
+    fn lamb_oseen_full_solver_converges_and_threshold_effect_on_circulation() {
+        let (e1, _) = lamb_oseen_run(48, 0.0);
+        let (e2, c2) = lamb_oseen_run(96, 0.0);
+        let order = (e1 / e2).log2();
+        assert!(e2 < 5e-3, "{e1} {e2}");
+        assert!(order > 1.6, "order {order} ({e1}, {e2})");
+        assert!(c2 < 1e-9, "circulation drift {c2}");
+        // Threshold effect (printed with --nocapture; recorded in docs/fluid.md).
+        for &thr in &[1e-8, 1e-6, 1e-4, 1e-2] {
+            let (e, c) = lamb_oseen_run(96, thr);
+            println!("threshold {thr:e}: |ΔΓ|/Γ = {c:.3e}, max error/peak = {e:.3e}");
+            assert!(c < 1e-9, "threshold {thr}: circulation drift {c}");
+            if thr <= 1e-6 {
+                assert!(
+                    e < 1.05 * e2,
+                    "threshold {thr}: error {e} vs {e2} without threshold"
+                );
+            }
+        }
+    }
+}
