@@ -1,7 +1,8 @@
 """Fig. 5: the six panels of the ideal-case study, all cases of a batch overlaid.
 
 (a) y, (b) x, (c) path, (d) ‖u‖ with a zoom, (e) vt vs Vd with the first 10 s, (f) r vs rd.
-Positions are those of the centre of mass (as in the paper); the dashed grey line is the target.
+Positions are those of the controlled point, the position point (44) p + ε(cos η, sin η) = target + e
+(the CM settles |ε| = 0.343 m ahead of it, upstream); the dashed grey line is the target.
 """
 
 from __future__ import annotations
@@ -23,27 +24,28 @@ def fig5(run, *, labels: list[str] | None = None):
     ax = fig.subplots(3, 2)
     colors = [f"C{i}" for i in range(B)]
     xd, yd = run.params[0].xd, run.params[0].yd
+    x, y = xd + run["ex"], yd + run["ey"]  # position point (44)
 
     a = ax[0, 0]
     for i in range(B):
-        a.plot(t, run["py"][i], color=colors[i], lw=1, label=labels[i])
+        a.plot(t, y[i], color=colors[i], lw=1, label=labels[i])
     a.axhline(yd, color="0.5", ls="--", lw=1, label="target")
-    a.set(xlabel="t [s]", ylabel="y [m]", title="(a) position along the y-axis")
+    a.set(xlabel="t [s]", ylabel="y (position point) [m]", title="(a) position along the y-axis")
     a.legend(fontsize=8)
 
     a = ax[0, 1]
     for i in range(B):
-        a.plot(t, run["px"][i], color=colors[i], lw=1, label=labels[i])
+        a.plot(t, x[i], color=colors[i], lw=1, label=labels[i])
     a.axhline(xd, color="0.5", ls="--", lw=1, label="target")
-    a.set(xlabel="t [s]", ylabel="x [m]", title="(b) position along the x-axis")
+    a.set(xlabel="t [s]", ylabel="x (position point) [m]", title="(b) position along the x-axis")
     a.legend(fontsize=8)
 
     a = ax[1, 0]
     for i in range(B):
-        a.plot(run["px"][i], run["py"][i], color=colors[i], lw=1, label=labels[i])
-        a.plot(run["px"][i, 0], run["py"][i, 0], "o", color=colors[i], ms=4)
+        a.plot(x[i], y[i], color=colors[i], lw=1, label=labels[i])
+        a.plot(x[i, 0], y[i, 0], "o", color=colors[i], ms=4)
     a.plot([xd], [yd], "k*", ms=10, label="target")
-    a.set(xlabel="x [m]", ylabel="y [m]", title="(c) path", aspect="equal")
+    a.set(xlabel="x [m]", ylabel="y [m]", title="(c) path of the position point", aspect="equal")
     a.legend(fontsize=8)
 
     a = ax[1, 1]

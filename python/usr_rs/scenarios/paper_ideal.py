@@ -29,11 +29,12 @@ SETTLE = {"x": 0.05, "vt": 1e-3, "r": 1e-3}
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
-    """First time after which |err| stays below ``tol`` until the end (nan if it never settles)."""
+    """First time after which |err| stays below ``tol`` until the end; nan if it does not settle, i.e.
+    if |err| >= tol somewhere in the last 5 % of the run."""
     bad = np.flatnonzero(np.abs(err) >= tol)
     if bad.size == 0:
         return float(t[0])
-    if bad[-1] == len(t) - 1:
+    if t[bad[-1]] >= t[0] + 0.95 * (t[-1] - t[0]):
         return float("nan")
     return float(t[bad[-1] + 1])
 
