@@ -60,7 +60,7 @@ def time_outside_ball(t: np.ndarray, norm: np.ndarray, radius: float) -> dict[st
         raise ValueError(f"norm must be 1-D (one case), got shape {x.shape}")
     if not (math.isfinite(radius) and radius > 0):
         raise ValueError(f"radius must be a finite number > 0, got {radius!r}")
-    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+    dt = np.diff(t, append=t[-1])  # sample i holds over [t_i, t_{i+1}); the last sample has no width
     out = ~(np.abs(x) <= radius)  # NaN counts as outside
     idx = np.flatnonzero(out)
     last = float(t[idx[-1]]) if idx.size else math.nan

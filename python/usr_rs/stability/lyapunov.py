@@ -24,6 +24,8 @@ def _params(params: Any, obj: Any):
     from usr_rs.params import TableI, TableII
 
     p = params if params is not None else params_of(obj)
+    if isinstance(p, (list, tuple)) and p:
+        p = p[0]  # an IdealRun: one TableI per case (k_R per case is handled by the caller)
     if p is None:
         return TableI()
     if isinstance(p, dict):
@@ -46,6 +48,10 @@ def lyapunov(
     arrs = {k: np.asarray(v) for k, v in arrays_of(result_or_run).items()}
     p = _params(params, result_or_run)
     hifi = hasattr(p, "K_theta")
+    kR: Any = p.k_R
+    plist = getattr(result_or_run, "params", None) if params is None else None
+    if isinstance(plist, (list, tuple)) and len({q.k_R for q in plist}) > 1:
+        kR = np.array([q.k_R for q in plist], dtype=float)[:, None]  # per case, broadcast over time
     if beta is None:
         vm_val, _ = resolve_vm(p, vm, arrs if "Vd" in arrs else None)
         beta = check_gains(p, vm=vm_val).beta
@@ -60,9 +66,9 @@ def lyapunov(
         out["V1"] = 0.5 * (f("z1") ** 2 + f("z2") ** 2)
     if has("y1", "Psi"):
         if hifi or not has("y2", "y3"):
-            v2 = 0.5 * f("y1") ** 2 + p.k_R * f("Psi")
+            v2 = 0.5 * f("y1") ** 2 + kR * f("Psi")
         else:
-            v2 = 0.5 * (f("y1") ** 2 + f("y2") ** 2 + f("y3") ** 2) + p.k_R * f("Psi")
+            v2 = 0.5 * (f("y1") ** 2 + f("y2") ** 2 + f("y3") ** 2) + kR * f("Psi")
         out["V2"] = v2
         if "eR" in arrs:
             out["V3"] = v2 + beta * f("eR") * f("y1")
