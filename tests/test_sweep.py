@@ -37,6 +37,9 @@ def test_monotone_reports_violations():
     rows = [{"k": 1, "b": 3.0}, {"k": 2, "b": 4.0}, {"k": 3, "b": 1.0}]
     m = monotone(rows, "k", "b")
     assert not m["monotone_decreasing"] and m["violations"] == [{"k": [1, 2], "b": [3.0, 4.0]}]
+    rows[1]["status"] = "non-finite state"
+    m = monotone(rows, "k", "b")
+    assert m["monotone_decreasing"] and m["excluded"][0]["k"] == 2
 
 
 def test_local_pool_equals_serial_and_resume(tmp_path):

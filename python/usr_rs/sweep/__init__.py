@@ -67,14 +67,28 @@ class SweepTable:
 
 
 def monotone(rows: Sequence[dict[str, Any]], key: str, metric: str) -> dict[str, Any]:
-    """Whether ``metric`` strictly decreases as ``key`` grows; lists the pairs where it does not."""
-    pts = sorted((r[key], r.get(metric, math.nan)) for r in rows)
+    """Whether ``metric`` strictly decreases as ``key`` grows; lists the pairs where it does not.
+
+    Points whose run did not finish (``status`` other than ``ok``) have no ultimate bound: they are
+    left out and listed under ``excluded`` with their status.
+    """
+    good = [r for r in rows if r.get("status", "ok") == "ok"]
+    excluded = [
+        {key: r[key], "status": r.get("status"), "reason": r.get("reason", "")} for r in rows if r not in good
+    ]
+    pts = sorted((r[key], r.get(metric, math.nan)) for r in good)
     bad = [
         {key: [a[0], b[0]], metric: [a[1], b[1]]}
         for a, b in itertools.pairwise(pts)
         if not (math.isfinite(a[1]) and math.isfinite(b[1]) and b[1] < a[1])
     ]
-    return {"key": key, "metric": metric, "monotone_decreasing": not bad, "violations": bad}
+    return {
+        "key": key,
+        "metric": metric,
+        "monotone_decreasing": not bad,
+        "violations": bad,
+        "excluded": excluded,
+    }
 
 
 def _validate_grid(params_cls, grid: dict[str, Iterable[Any]]) -> dict[str, list[Any]]:

@@ -44,6 +44,9 @@ def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
         status = str(cases[0].get("status", status))
         if cases[0].get("reason"):
             out["reason"] = str(cases[0]["reason"])
+        ft = cases[0].get("fail_time")
+        if isinstance(ft, (int, float)) and math.isfinite(ft):
+            out["fail_time"] = float(ft)
     elif isinstance(m, dict) and "status" in m:
         status = str(m["status"])
     out["status"] = status

@@ -26,6 +26,8 @@ def plot_bounds(table, tails: Sequence[float], *, signals: Sequence[str] = ("ey"
     fig, ax = plt.subplots(figsize=(6, 4))
     groups: dict[tuple, list] = {}
     for r in table.rows:
+        if r.get("status", "ok") != "ok":
+            continue  # a run that stopped at a singular point has no ultimate bound
         groups.setdefault(tuple(r[o] for o in others), []).append(r)
     for gkey, rows in groups.items():
         rows = sorted(rows, key=lambda r: r[key])
