@@ -117,11 +117,12 @@ class RoaStudy:
         for o in OUTCOMES:
             sel = self.outcome == o
             if np.any(sel):
-                a1.scatter(self.psi0[sel], self.ysq0[sel] / (2 * kR), c=colors[o], s=14, label=o)
-        ps = np.linspace(0, 2, 50)
+                ys = np.maximum(self.ysq0[sel] / (2 * kR), 1e-6)
+                a1.scatter(self.psi0[sel], ys, c=colors[o], s=14, label=o)
+        ps = np.linspace(0, 2 - 1e-4, 400)
         a1.plot(ps, 2 - ps, "k--", label="(33b): Σy²(0)/(2KR) = 2 − Ψ(0)")
         a1.axvline(2.0, color="k", lw=0.8, label="(33a): Ψ(0) = 2")
-        a1.set_yscale("symlog", linthresh=1e-3)
+        a1.set_yscale("log")
         a1.set_xlabel("Ψ(0)")
         a1.set_ylabel("(y1² + y2² + y3²)(0) / (2KR)")
         a1.set_title("condition (33) at t = 0")

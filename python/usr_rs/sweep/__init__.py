@@ -245,6 +245,7 @@ def run_sweep(
     csv_path = store.write_csv(order)
     rows = store.ordered(order)
     tab = SweepTable(rows, csv_path, store.dir, grid, wall_time_s=wall, computed=len(specs))
+    _write_summary(tab, tails, backend)
     if plot and rows:
         from usr_rs.sweep.plot import plot_bounds
 
@@ -253,6 +254,30 @@ def run_sweep(
         except ValueError:
             pass
     return tab
+
+
+def _write_summary(tab: SweepTable, tails: Sequence[float], backend: str) -> None:
+    """``summary.json``: monotonicity of the ultimate bounds in the first grid key, timing, backend."""
+    import json
+
+    from usr_rs.results import _jsonable, atomic_write_bytes
+
+    key = next(iter(tab.grid))
+    mono = {}
+    for sig in ("ey", "ex"):
+        for w in tails:
+            col = f"ub_{sig}_{w:g}s"
+            if tab.rows and col in tab.rows[0]:
+                mono[col] = monotone(tab.rows, key, col)
+    summary = {
+        "points": len(tab),
+        "computed_now": tab.computed,
+        "wall_time_s": tab.wall_time_s,
+        "backend": backend,
+        "monotone_in": key,
+        "monotone": mono,
+    }
+    atomic_write_bytes(tab.out_dir / "summary.json", json.dumps(_jsonable(summary), indent=2).encode())
 
 
 __all__ = ["SweepTable", "monotone", "parse_grid", "run_sweep"]
