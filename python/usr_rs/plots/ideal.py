@@ -52,7 +52,7 @@ def fig5(run, *, labels: list[str] | None = None):
     for i in range(B):
         a.plot(t, run["u_norm"][i], color=colors[i], lw=0.6, label=labels[i])
     a.set(xlabel="t [s]", ylabel="‖u‖ [N]", title="(d) norm of the joint input")
-    a.legend(fontsize=8, loc="upper right")
+    a.legend(fontsize=8, loc="lower right", bbox_to_anchor=(1.0, 0.12))
     _inset(a, t, [run["u_norm"][i] for i in range(B)], colors, (t[-1] * 0.5, t[-1] * 0.5 + 10.0), "10 s zoom")
 
     a = ax[2, 0]
@@ -60,7 +60,7 @@ def fig5(run, *, labels: list[str] | None = None):
         a.plot(t, run["vt"][i], color=colors[i], lw=1, label=f"vt, {labels[i]}")
         a.plot(t, run["Vd"][i], color=colors[i], lw=1, ls="--", label=f"Vd, {labels[i]}")
     a.set(xlabel="t [s]", ylabel="velocity [m/s]", title="(e) tangential velocity vt and reference Vd")
-    a.legend(fontsize=7, ncol=2)
+    a.legend(fontsize=7, ncol=2, loc="lower right", bbox_to_anchor=(1.0, 0.12))
     ins = [run["vt"][i] for i in range(B)] + [run["Vd"][i] for i in range(B)]
     _inset(a, t, ins, colors + colors, (0.0, 10.0), "first 10 s", styles=["-"] * B + ["--"] * B)
 
