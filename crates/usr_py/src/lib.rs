@@ -1,6 +1,7 @@
 //! `usr_rs._core`: thin pyo3 bindings. Conversion and GIL release only; the physics lives in
 //! `vpm_core` and `snake_mbs`.
 
+mod fluid;
 mod mbs;
 
 use numpy::{PyArray2, ToPyArray};
@@ -36,5 +37,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(snake_matrices, m)?)?;
     mbs::register(m)?;
+    fluid::register(m)?;
     Ok(())
 }

@@ -17,19 +17,30 @@ fn main() {
     let mut p = Params::new(1.0 / re);
     p.dt_max = 0.02;
     p.rho_f = 1.0;
+    if let Some(e) = a.get(7) {
+        p.eps_factor = e.parse().unwrap();
+    }
+    if let Some(l) = a.get(8) {
+        p.lambda_f = l.parse().unwrap();
+    }
     let mut s = FluidSolver::new(g, p).unwrap();
     s.set_free_stream(1.0, 0.0).unwrap();
     s.add_circle(xc, ny as f64 * h / 2.0, 0.5, (0.0, 0.0, 0.0))
         .unwrap();
     let t0 = std::time::Instant::now();
     let mut next = 0.0;
+    let yc = ny as f64 * h / 2.0;
     while s.t() < t_end {
+        // Break the symmetry: the cylinder spins briefly at the start (Re ≥ 47 sheds anyway,
+        // but from an exactly symmetric state only round-off would trigger it).
+        let om = if s.t() < 2.0 && re > 47.0 { 0.5 } else { 0.0 };
+        s.set_pose(0, xc, yc, 0.0, 0.0, 0.0, om).unwrap();
         s.step(None).unwrap();
         let f = s.body_forces(0).unwrap().penalization;
         let (cd, cl) = drag_lift(f, 1.0, 1.0, 1.0);
         if s.t() >= next {
             println!("{:.4} {:.5} {:.5} dt={:.2e}", s.t(), cd, cl, s.last_dt());
-            next += 0.5;
+            next += 0.1;
         }
     }
     eprintln!(

@@ -514,18 +514,20 @@ impl FluidSolver {
         let (t, rho) = (self.t, self.params.rho_f);
         for b in &mut self.bodies {
             let p = projection_momentum(&self.grid, b, &self.ws.u, &self.ws.v, rho);
-            b.f_proj = match b.p_prev {
-                Some((tp, pp)) if t > tp => {
+            match b.p_prev {
+                // Repeated begin_step at the same time (e.g. a shortened last step): keep F.
+                Some((tp, _)) if t <= tp => continue,
+                Some((tp, pp)) => {
                     let f = [
                         (p[0] - pp[0]) / (t - tp),
                         (p[1] - pp[1]) / (t - tp),
                         (p[2] - pp[2]) / (t - tp),
                     ];
                     // About the centre: M_c = M_o − x_c × F.
-                    [f[0], f[1], f[2] - (b.pose.x * f[1] - b.pose.y * f[0])]
+                    b.f_proj = [f[0], f[1], f[2] - (b.pose.x * f[1] - b.pose.y * f[0])];
                 }
-                _ => [0.0; 3],
-            };
+                None => b.f_proj = [0.0; 3],
+            }
             b.p_prev = Some((t, p));
         }
         self.pending = Some(Pending { dt, umax });

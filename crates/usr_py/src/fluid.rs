@@ -1,0 +1,287 @@
+//! Bindings for `vpm_core::FluidSolver` as `usr_rs._core.FluidSolver`: conversion and GIL release
+//! only. Errors: `VpmError::NonFinite` → `RuntimeError` (names the step and time), everything
+//! else → `ValueError` (names the parameter and the allowed range). No panics cross the boundary.
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Shape, VpmError};
+
+fn err(e: VpmError) -> PyErr {
+    match e {
+        VpmError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
+#[pyclass(name = "FluidSolver", module = "usr_rs._core")]
+pub struct PyFluidSolver {
+    inner: FluidSolver,
+}
+
+impl PyFluidSolver {
+    fn field<'py>(&self, py: Python<'py>, f: &[f64]) -> Bound<'py, PyArray2<f64>> {
+        let g = self.inner.grid();
+        Array2::from_shape_vec((g.ny, g.nx), f.to_vec())
+            .expect("field has nx*ny values")
+            .into_pyarray(py)
+    }
+
+    fn take_field(&self, name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<f64>> {
+        let g = self.inner.grid();
+        if a.shape() != [g.ny, g.nx] {
+            return Err(PyValueError::new_err(format!(
+                "{name} must have shape (ny, nx) = ({}, {}), got {:?}",
+                g.ny,
+                g.nx,
+                a.shape()
+            )));
+        }
+        Ok(a.as_array().iter().copied().collect())
+    }
+}
+
+#[pymethods]
+impl PyFluidSolver {
+    #[new]
+    #[pyo3(signature = (nx, ny, lx, ly, nu, *, origin = (0.0, 0.0), free_stream = (0.0, 0.0),
+                        dt_max = 1e-3, lcfl = 0.1, lambda_f = 1e4, rho_f = 1000.0,
+                        threshold = 1e-6, taper_cells = 8, eps_factor = 2.0 * std::f64::consts::SQRT_2,
+                        periodic = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        nx: usize,
+        ny: usize,
+        lx: f64,
+        ly: f64,
+        nu: f64,
+        origin: (f64, f64),
+        free_stream: (f64, f64),
+        dt_max: f64,
+        lcfl: f64,
+        lambda_f: f64,
+        rho_f: f64,
+        threshold: f64,
+        taper_cells: usize,
+        eps_factor: f64,
+        periodic: bool,
+    ) -> PyResult<Self> {
+        let grid = Grid::new(nx, ny, lx, ly, origin).map_err(err)?;
+        let mut p = Params::new(nu);
+        p.dt_max = dt_max;
+        p.lcfl = lcfl;
+        p.lambda_f = lambda_f;
+        p.rho_f = rho_f;
+        p.threshold = threshold;
+        p.taper_cells = taper_cells;
+        p.eps_factor = eps_factor;
+        p.boundary = if periodic {
+            Boundary::Periodic
+        } else {
+            Boundary::FreeSpace
+        };
+        let mut inner = FluidSolver::new(grid, p).map_err(err)?;
+        inner
+            .set_free_stream(free_stream.0, free_stream.1)
+            .map_err(err)?;
+        Ok(PyFluidSolver { inner })
+    }
+
+    /// Circle of radius `r` (m) centred at `(x, y)` with rigid velocity; returns the body index.
+    #[pyo3(signature = (x, y, r, vx = 0.0, vy = 0.0, omega = 0.0))]
+    fn add_circle(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<usize> {
+        self.inner.add_circle(x, y, r, (vx, vy, omega)).map_err(err)
+    }
+
+    /// Ellipse with semi-axes `a`, `b` (m), rotated by `angle` (rad); returns the body index.
+    #[pyo3(signature = (x, y, a, b, angle = 0.0, vx = 0.0, vy = 0.0, omega = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_ellipse(
+        &mut self,
+        x: f64,
+        y: f64,
+        a: f64,
+        b: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<usize> {
+        self.inner
+            .add_ellipse(x, y, a, b, angle, (vx, vy, omega))
+            .map_err(err)
+    }
+
+    /// Static body from signed distances `d` (shape (ny, nx), m, negative inside) sampled at the
+    /// cell centres; `(x, y)` is the reference point of its rigid velocity and moments.
+    #[pyo3(signature = (d, x, y, vx = 0.0, vy = 0.0, omega = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_body_sampled(
+        &mut self,
+        d: PyReadonlyArray2<'_, f64>,
+        x: f64,
+        y: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<usize> {
+        let d = self.take_field("sdf", &d)?;
+        if let Some(k) = d.iter().position(|v| v.is_nan()) {
+            return Err(PyValueError::new_err(format!(
+                "sdf must not contain NaN (index {k})"
+            )));
+        }
+        self.inner
+            .add_body(
+                Shape::Sampled { d },
+                Pose {
+                    x,
+                    y,
+                    angle: 0.0,
+                    vx,
+                    vy,
+                    omega,
+                },
+            )
+            .map_err(err)
+    }
+
+    /// Move body `k` and set its rigid velocity.
+    #[allow(clippy::too_many_arguments)]
+    fn set_pose(
+        &mut self,
+        k: usize,
+        x: f64,
+        y: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<()> {
+        self.inner
+            .set_pose(k, x, y, angle, vx, vy, omega)
+            .map_err(err)
+    }
+
+    /// Free stream U∞ (m/s) for the next step.
+    fn set_free_stream(&mut self, ux: f64, uy: f64) -> PyResult<()> {
+        self.inner.set_free_stream(ux, uy).map_err(err)
+    }
+
+    /// One step (GIL released); `dt=None` adaptive. Returns the Δt used (s).
+    #[pyo3(signature = (dt = None))]
+    fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(dt)).map_err(err)
+    }
+
+    /// Steps 1–2 of Algorithm 1 (Poisson, Δt, projection forces); returns Δt.
+    #[pyo3(signature = (dt = None))]
+    fn begin_step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.begin_step(dt)).map_err(err)
+    }
+
+    /// Steps 4–5 of Algorithm 1 (penalization + forces, advection, diffusion, taper).
+    fn finish_step(&mut self, py: Python<'_>) -> PyResult<()> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.finish_step()).map_err(err)
+    }
+
+    /// Adaptive steps up to `t_end` (GIL released); returns the number of steps.
+    fn advance(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.advance(t_end)).map_err(err)
+    }
+
+    /// Simulation time (s).
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.t()
+    }
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    /// Δt of the last step (s).
+    #[getter]
+    fn last_dt(&self) -> f64 {
+        self.inner.last_dt()
+    }
+    /// Cell size (m).
+    #[getter]
+    fn h(&self) -> f64 {
+        self.inner.grid().h
+    }
+    /// Number of bodies.
+    #[getter]
+    fn n_bodies(&self) -> usize {
+        self.inner.bodies().len()
+    }
+    /// Largest |ω| (1/s).
+    #[getter]
+    fn omega_max(&self) -> f64 {
+        self.inner.omega_max()
+    }
+
+    /// Vorticity (1/s), shape (ny, nx), a copy.
+    fn vorticity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.field(py, self.inner.vorticity())
+    }
+
+    /// Replace the vorticity (shape (ny, nx)).
+    fn set_vorticity(&mut self, omega: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let w = self.take_field("vorticity", &omega)?;
+        self.inner.set_vorticity(&w).map_err(err)
+    }
+
+    /// Velocity `(u, v)` (m/s) of the current vorticity and free stream, each (ny, nx).
+    fn velocity<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
+        let inner = &mut self.inner;
+        py.detach(|| inner.update_velocity());
+        let (u, v) = self.inner.velocity();
+        (self.field(py, u), self.field(py, v))
+    }
+
+    /// Composite characteristic function χ of all bodies, (ny, nx).
+    fn chi<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let c = self.inner.chi().to_vec();
+        self.field(py, &c)
+    }
+
+    /// Forces on body `k` in the last step (per unit depth): penalization (55c–d) and
+    /// projection (52a–b) force (N/m) and moment about the body centre (N·m/m).
+    fn forces<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+        let f = self.inner.body_forces(k).map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item("fx_pen", f.penalization[0])?;
+        d.set_item("fy_pen", f.penalization[1])?;
+        d.set_item("m_pen", f.penalization[2])?;
+        d.set_item("fx_proj", f.projection[0])?;
+        d.set_item("fy_proj", f.projection[1])?;
+        d.set_item("m_proj", f.projection[2])?;
+        Ok(d)
+    }
+}
+
+/// Register the fluid classes in `usr_rs._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyFluidSolver>()?;
+    Ok(())
+}

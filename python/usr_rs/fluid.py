@@ -1,0 +1,298 @@
+"""The 2-D fluid solver: vortex particle-mesh (VPM) Navier–Stokes with Brinkman penalization.
+
+Thin typed wrapper over the Rust core (``usr_rs._core.FluidSolver``, crate ``vpm_core``), Sec. VI /
+Algorithm 1 of the paper. Units are SI throughout; fields are numpy arrays of shape ``(ny, nx)``
+indexed ``[j, i]`` at the cell centres ``x_i = origin[0] + (i + 1/2) h``, ``y_j = origin[1] + (j + 1/2) h``.
+
+Example::
+
+    from usr_rs.fluid import FluidSolver
+    fs = FluidSolver(256, 128, 2.0, 1.0, nu=1e-4, free_stream=(0.1, 0.0))
+    k = fs.add_circle(0.5, 0.5, 0.05)
+    fs.advance(1.0)
+    fs.forces(k)["fx_pen"]          # drag per unit depth (N/m)
+
+Errors: invalid arguments raise ``ValueError`` naming the parameter and its allowed range (checked
+here and again in Rust); a non-finite field raises ``RuntimeError`` naming the step and the time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+import numpy as np
+
+from usr_rs import _core
+
+FreeStream = tuple[float, float] | Callable[[float], tuple[float, float]]
+
+_MAX_CELLS = 16384
+
+
+def _finite(name: str, value: float, *, positive: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(v) or (positive and v <= 0.0):
+        rng = "finite and > 0" if positive else "finite"
+        raise ValueError(f"invalid {name} = {value!r}: allowed {rng}")
+    return v
+
+
+def _cells(name: str, value: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer in [8, {_MAX_CELLS}], got {value!r}")
+    if not 8 <= int(value) <= _MAX_CELLS:
+        raise ValueError(f"invalid {name} = {value}: allowed an integer in [8, {_MAX_CELLS}]")
+    return int(value)
+
+
+class FluidSolver:
+    """VPM fluid solver on a uniform grid of ``nx × ny`` square cells covering ``lx × ly`` (m).
+
+    Args:
+        nx, ny: cells along x and y, integers in [8, 16384]; ``lx/nx`` must equal ``ly/ny``.
+        lx, ly: domain size (m), > 0.
+        nu: kinematic viscosity (m²/s), > 0.
+        origin: lower-left corner of the domain (m).
+        free_stream: U∞ (m/s), a constant ``(ux, uy)`` or a callable ``t -> (ux, uy)`` evaluated at
+            the start of every step.
+        dt_max: largest time step (s), > 0.
+        lcfl: Lagrangian CFL number, Δt·‖∇u‖∞ ≤ lcfl, in (0, 1].
+        lambda_f: penalization factor λf (1/s), > 0 (eq. 55).
+        rho_f: fluid density (kg/m³), > 0; scales the forces only.
+        threshold: particles are created where |ω| > threshold·max|ω|, in [0, 1); weaker vorticity
+            stays in place (circulation is conserved for any threshold).
+        taper_cells: width (cells) of the vorticity taper at the open boundaries.
+        eps_factor: mollification width ε = eps_factor·h of the body characteristic function.
+        periodic: doubly periodic domain instead of free space (tests; bodies allowed but no taper).
+    """
+
+    def __init__(
+        self,
+        nx: int,
+        ny: int,
+        lx: float,
+        ly: float,
+        nu: float,
+        *,
+        origin: tuple[float, float] = (0.0, 0.0),
+        free_stream: FreeStream = (0.0, 0.0),
+        dt_max: float = 1e-3,
+        lcfl: float = 0.1,
+        lambda_f: float = 1e4,
+        rho_f: float = 1000.0,
+        threshold: float = 1e-6,
+        taper_cells: int = 8,
+        eps_factor: float = 2.0 * math.sqrt(2.0),
+        periodic: bool = False,
+    ) -> None:
+        nx, ny = _cells("nx", nx), _cells("ny", ny)
+        lx, ly = _finite("lx", lx, positive=True), _finite("ly", ly, positive=True)
+        if abs(lx / nx - ly / ny) > 1e-9 * lx / nx:
+            raise ValueError(f"invalid ly = {ly}: allowed ly/ny == lx/nx = {lx / nx} (square cells)")
+        nu = _finite("nu", nu, positive=True)
+        dt_max = _finite("dt_max", dt_max, positive=True)
+        lcfl = _finite("lcfl", lcfl, positive=True)
+        if lcfl > 1.0:
+            raise ValueError(f"invalid lcfl = {lcfl}: allowed (0, 1]")
+        lambda_f = _finite("lambda_f", lambda_f, positive=True)
+        rho_f = _finite("rho_f", rho_f, positive=True)
+        threshold = _finite("threshold", threshold)
+        if not 0.0 <= threshold < 1.0:
+            raise ValueError(f"invalid threshold = {threshold}: allowed [0, 1)")
+        if not isinstance(taper_cells, (int, np.integer)) or not 0 <= taper_cells <= min(nx, ny) // 4:
+            raise ValueError(
+                f"invalid taper_cells = {taper_cells!r}: allowed an integer in [0, {min(nx, ny) // 4}]"
+            )
+        origin = (_finite("origin[0]", origin[0]), _finite("origin[1]", origin[1]))
+        self._free_stream: FreeStream = free_stream
+        u0 = self._stream_at(0.0)
+        self._s = _core.FluidSolver(
+            nx, ny, lx, ly, nu, origin=origin, free_stream=u0, dt_max=dt_max, lcfl=lcfl,
+            lambda_f=lambda_f, rho_f=rho_f, threshold=threshold, taper_cells=int(taper_cells),
+            eps_factor=float(eps_factor), periodic=bool(periodic),
+        )  # fmt: skip
+        self.nx, self.ny, self.lx, self.ly, self.nu = nx, ny, lx, ly, nu
+        self.origin = origin
+        self.rho_f = rho_f
+
+    # --- geometry -------------------------------------------------------------------------
+    @property
+    def h(self) -> float:
+        """Cell size (m)."""
+        return self._s.h
+
+    @property
+    def x(self) -> np.ndarray:
+        """Cell-centre x coordinates (m), shape (nx,)."""
+        return self.origin[0] + (np.arange(self.nx) + 0.5) * self.h
+
+    @property
+    def y(self) -> np.ndarray:
+        """Cell-centre y coordinates (m), shape (ny,)."""
+        return self.origin[1] + (np.arange(self.ny) + 0.5) * self.h
+
+    # --- bodies ---------------------------------------------------------------------------
+    def add_circle(
+        self, x: float, y: float, r: float, velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> int:
+        """Circle of radius ``r`` (m) at ``(x, y)`` (m) with rigid velocity ``(vx, vy, Ω)``
+        (m/s, m/s, rad/s). Returns the body index. ``ValueError`` if it leaves the domain."""
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        return self._s.add_circle(
+            _finite("x", x), _finite("y", y), _finite("r", r, positive=True), vx, vy, om
+        )
+
+    def add_ellipse(
+        self,
+        x: float,
+        y: float,
+        a: float,
+        b: float,
+        angle: float = 0.0,
+        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> int:
+        """Ellipse with semi-axes ``a`` (along its own x axis) and ``b`` (m), rotated by ``angle``
+        (rad), at ``(x, y)``, rigid velocity ``(vx, vy, Ω)``. Returns the body index."""
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        return self._s.add_ellipse(
+            _finite("x", x), _finite("y", y), _finite("a", a, positive=True),
+            _finite("b", b, positive=True), _finite("angle", angle), vx, vy, om,
+        )  # fmt: skip
+
+    def add_body_sdf(
+        self,
+        sdf: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        center: tuple[float, float] | None = None,
+    ) -> int:
+        """Static body from a vectorised signed-distance callable ``sdf(X, Y) -> d`` (m, negative
+        inside; ``X``, ``Y`` are (ny, nx) arrays of cell centres). ``velocity`` is its rigid
+        velocity about ``center`` (default: the centroid of the inside cells)."""
+        X, Y = np.meshgrid(self.x, self.y)
+        d = np.asarray(sdf(X, Y), dtype=np.float64)
+        if d.shape != X.shape:
+            raise ValueError(f"sdf must return an array of shape (ny, nx) = {X.shape}, got {d.shape}")
+        inside = d < 0
+        if not inside.any():
+            raise ValueError("sdf is non-negative everywhere: the body does not cover any cell")
+        if inside[0, :].any() or inside[-1, :].any() or inside[:, 0].any() or inside[:, -1].any():
+            raise ValueError("sdf body touches the domain boundary: allowed only bodies inside the domain")
+        if center is None:
+            center = (float(X[inside].mean()), float(Y[inside].mean()))
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        return self._s.add_body_sampled(
+            np.ascontiguousarray(d), _finite("center[0]", center[0]), _finite("center[1]", center[1]),
+            vx, vy, om,
+        )  # fmt: skip
+
+    def set_pose(
+        self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float
+    ) -> None:
+        """Move body ``k`` to ``(x, y, angle)`` with rigid velocity ``(vx, vy, Ω)`` (cheap; the body
+        is re-rasterised at the next step). ``ValueError`` if it would leave the domain."""
+        self._s.set_pose(int(k), float(x), float(y), float(angle), float(vx), float(vy), float(omega))
+
+    @property
+    def n_bodies(self) -> int:
+        """Number of bodies."""
+        return self._s.n_bodies
+
+    # --- time stepping --------------------------------------------------------------------
+    def _stream_at(self, t: float) -> tuple[float, float]:
+        fs = self._free_stream
+        u = fs(t) if callable(fs) else fs
+        try:
+            ux, uy = u
+        except (TypeError, ValueError):
+            raise ValueError(f"free_stream must give (ux, uy), got {u!r}") from None
+        return _finite("free_stream[0]", ux), _finite("free_stream[1]", uy)
+
+    def step(self, dt: float | None = None) -> float:
+        """One step of Algorithm 1 (GIL released). ``dt=None``: adaptive
+        Δt = min(lcfl/‖∇u‖∞, 0.9h²/(4ν), dt_max). Returns the Δt used (s)."""
+        if dt is not None:
+            dt = _finite("dt", dt, positive=True)
+        self._s.set_free_stream(*self._stream_at(self._s.t))
+        return self._s.step(dt)
+
+    def advance(self, t_end: float) -> int:
+        """Step adaptively until ``t`` reaches ``t_end`` (s). Returns the number of steps."""
+        t_end = _finite("t_end", t_end)
+        if not callable(self._free_stream):
+            self._s.set_free_stream(*self._stream_at(self._s.t))
+            return self._s.advance(t_end)
+        n = 0
+        while self._s.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            self._s.set_free_stream(*self._stream_at(self._s.t))
+            dt = self._s.begin_step(None)
+            if self._s.t + dt > t_end:
+                self._s.begin_step(t_end - self._s.t)
+            self._s.finish_step()
+            n += 1
+        return n
+
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+        return self._s.t
+
+    @property
+    def steps(self) -> int:
+        """Number of steps taken."""
+        return self._s.steps
+
+    @property
+    def last_dt(self) -> float:
+        """Δt of the last step (s)."""
+        return self._s.last_dt
+
+    # --- fields and forces ----------------------------------------------------------------
+    @property
+    def vorticity(self) -> np.ndarray:
+        """Vorticity ω (1/s), shape (ny, nx) (a copy)."""
+        return self._s.vorticity()
+
+    @vorticity.setter
+    def vorticity(self, omega: np.ndarray) -> None:
+        w = np.ascontiguousarray(omega, dtype=np.float64)
+        if w.shape != (self.ny, self.nx):
+            raise ValueError(f"vorticity must have shape (ny, nx) = {(self.ny, self.nx)}, got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError("vorticity must be finite everywhere")
+        self._s.set_vorticity(w)
+
+    @property
+    def velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity ``(u, v)`` (m/s) of the current vorticity plus the free stream, each (ny, nx)."""
+        return self._s.velocity()
+
+    @property
+    def chi(self) -> np.ndarray:
+        """Composite characteristic function χ ∈ [0, 1] of all bodies, (ny, nx)."""
+        return self._s.chi()
+
+    def forces(self, body: int) -> dict[str, float]:
+        """Forces on ``body`` by the fluid in the last step, per unit depth: penalization
+        (eqs. 55c–d) ``fx_pen, fy_pen`` (N/m), ``m_pen`` (N·m/m, about the body centre) and
+        projection (eqs. 52a–b) ``fx_proj, fy_proj, m_proj``."""
+        return self._s.forces(int(body))
+
+    def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
+        """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
+        f = self.forces(body)
+        q = 0.5 * self.rho_f * _finite("u_ref", u_ref, positive=True) ** 2 * _finite(
+            "length", length, positive=True
+        )
+        return f["fx_pen"] / q, f["fy_pen"] / q
+
+    def __repr__(self) -> str:
+        return (
+            f"FluidSolver({self.nx}x{self.ny}, h={self.h:.4g} m, nu={self.nu:g} m²/s, "
+            f"t={self.t:.4g} s, bodies={self.n_bodies})"
+        )
+
+
+__all__ = ["FluidSolver"]
