@@ -180,3 +180,24 @@ def test_cli_check_gains(capsys):
     assert "(115)" in capsys.readouterr().out
     assert main(["check-gains", "--vm", "-1"]) == 2
     assert "vm" in capsys.readouterr().err
+
+
+def test_34_and_113_cross_at_analytic_gain():
+    tr = dict(fake_trajectory(), g3=0.3 * np.exp(-np.arange(0.0, 200.0 + 1e-9, 0.1) / 5.0))
+    a = 6.0 + 2.0
+    kRs = bisect(lambda kR: check_gains(TableI(k_R=kR), vm=VM, trajectory=tr)["(34)"].margin, 1e-3, 10.0)
+    assert kRs == pytest.approx(0.3 / a / (2 * 0.1), rel=1e-8)
+    p = TableII()
+    G = p.lambda2 * p.vd_max * math.radians(p.alpha_deg) / 7  # sup|ᾱ| = α|sin(7δ/2)/sin(δ/2)|/7, δ = 60°
+    kRs = bisect(lambda kR: check_gains(p.replace(k_R=kR))["(113)"].margin, 1e-3, 100.0)
+    assert kRs == pytest.approx(G / (p.lambda1 + p.K_theta) / 0.2, rel=1e-6)
+
+
+def test_gait_bounds_closed_forms():
+    from usr_rs.stability.gait import gait_bounds_for
+
+    gi = gait_bounds_for(TableI())
+    assert gi.alpha_bar_max == pytest.approx(0.0, abs=1e-12)  # 9 joints × 40° = 360°: ēᵀα1 ≡ 0
+    assert gi.x_lambda_sign == -1.0 and gi.x_lambda_min > 0  # Xλ < 0, bounded away from 0 (DESIGN §3)
+    gh = gait_bounds_for(TableII())
+    assert gh.alpha_bar_max == pytest.approx(math.radians(40.0) / 7, rel=1e-4)

@@ -66,13 +66,14 @@ def gait_bounds(
     c = cp / (n_links * m)
     xl = c * np.einsum("lgi,ij,lgj->lg", phid, Bbar, np.broadcast_to(dalpha1, phid.shape))
     xp = c * np.einsum("lgi,ij,j->lg", phid, Bbar, np.ones(n))
-    abar = np.abs(alpha1.sum(axis=-1)) / n
+    # ēᵀα1(λ) = αγ1 Σ sin(λ + iδ) is one sinusoid of amplitude αγ1|Σ e^{jiδ}|: its sup exactly
+    abar_max = alpha * gamma1 * abs(np.exp(1j * delta * np.arange(n)).sum()) / n
     sign = float(np.sign(xl).max()) if np.all(np.sign(xl) == np.sign(xl).flat[0]) else 0.0
     return GaitBounds(
         x_lambda_min=float(np.abs(xl).min()),
         x_lambda_max=float(np.abs(xl).max()),
         x_phi_max=float(np.abs(xp).max()),
-        alpha_bar_max=float(abar.max()),
+        alpha_bar_max=float(abar_max),
         x_lambda_sign=sign,
     )
 
