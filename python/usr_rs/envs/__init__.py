@@ -1,0 +1,38 @@
+"""Gymnasium environments on the usr_rs models (optional extra: ``pip install usr_rs[gym]``).
+
+Registered ids (importing this module registers them)::
+
+    usr_rs/PositionHold-v0   hold position against a current, control-oriented model (10)
+                             (:class:`usr_rs.envs.position_hold.PositionHoldEnv`, docs/envs.md)
+
+    import gymnasium as gym
+    import usr_rs.envs                                   # registers the ids
+    env = gym.make("usr_rs/PositionHold-v0", render_mode="rgb_array")
+    # or without the import: gym.make("usr_rs.envs:usr_rs/PositionHold-v0")
+
+The paper's controller as a baseline policy of the same action space: :mod:`usr_rs.envs.baseline`.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ImportError as e:  # pragma: no cover - exercised only without the extra
+    raise ImportError(
+        "usr_rs.envs needs gymnasium (the optional 'gym' extra): pip install 'usr_rs[gym]' "
+        "or pip install 'gymnasium>=0.29'"
+    ) from e
+
+ENV_IDS = ("usr_rs/PositionHold-v0",)
+
+if "usr_rs/PositionHold-v0" not in gymnasium.registry:
+    gymnasium.register(
+        id="usr_rs/PositionHold-v0",
+        entry_point="usr_rs.envs.position_hold:PositionHoldEnv",
+        # episodes are truncated by the env itself after config.duration simulated seconds
+        max_episode_steps=None,
+    )
+
+from usr_rs.envs.position_hold import PositionHoldConfig, PositionHoldEnv  # noqa: E402
+
+__all__ = ["ENV_IDS", "PositionHoldConfig", "PositionHoldEnv"]

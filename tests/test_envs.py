@@ -1,0 +1,156 @@
+"""usr_rs.envs: Gymnasium's checker, seeding, the paper's controller as a baseline policy reproducing
+the ideal-case simulation, the reward as an integral cost, termination, render() and input checks."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import usr_rs.envs  # noqa: E402,F401  (registers the ids)
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from usr_rs import energy as en  # noqa: E402
+from usr_rs.envs.baseline import PaperControllerPolicy, run_episode  # noqa: E402
+from usr_rs.envs.position_hold import PositionHoldConfig, PositionHoldEnv, observation_names  # noqa: E402
+from usr_rs.ideal import simulate  # noqa: E402
+from usr_rs.params import TableI  # noqa: E402
+
+ID = "usr_rs/PositionHold-v0"
+
+
+def test_gymnasium_env_checker_passes_without_warnings() -> None:
+    env = gym.make(ID, render_mode="rgb_array")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert not [str(w.message) for w in caught]
+    n = env.unwrapped.n
+    assert env.observation_space.shape == (16 + 2 * n,) == (len(observation_names(n + 1)),)
+    assert env.action_space.shape == (2,)
+
+
+def _rollout(env, seed: int, steps: int = 60):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    O, R = [obs], []
+    for _ in range(steps):
+        obs, r, term, trunc, _ = env.step(rng.uniform(-0.3, 0.3, 2).astype(np.float32))
+        O.append(obs)
+        R.append(r)
+        assert not (term or trunc)
+    return np.array(O), np.array(R)
+
+
+def test_seeded_episode_is_reproducible() -> None:
+    o1, r1 = _rollout(gym.make(ID), seed=7)
+    o2, r2 = _rollout(gym.make(ID), seed=7)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2)
+    o3, _ = _rollout(gym.make(ID), seed=8)
+    assert not np.array_equal(o1[0], o3[0])  # a different seed samples a different start
+    env = gym.make(ID)
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset()  # the generator continues: the next start differs
+    assert not np.array_equal(a, b)
+
+
+def test_baseline_policy_holds_position_with_the_error_of_the_scenario_run() -> None:
+    """Paper's controller in the env (zero-order hold over control_dt = 10 ms) vs the ideal-case
+    simulator (controller evaluated inside every RK4 stage), same case (Table I, k = 0.1 — one of
+    paper-ideal's gains — from paper-ideal's start), 50 s: same trajectory to a few mm, same tail
+    errors, same mean positive joint power."""
+    T, p = 50.0, TableI(k=0.1)
+    run = simulate(p, t_end=T, record_dt=0.05, record=("ex", "ey", "u", "vphi"))
+    env = gym.make(ID, params=p, duration=T)
+    policy = PaperControllerPolicy(env)
+    ep = run_episode(env, policy, options={"initial_state": "params"})
+    assert ep["truncated"] and not ep["terminated"] and policy.clipped == 0
+    assert np.allclose(ep["t"][::5], run.t)
+    ex, ey = ep["ex"][::5], ep["ey"][::5]
+    sx, sy = run["ex"][0], run["ey"][0]
+    # the start is 2.7 m from the target; the two runs agree to a few mm throughout
+    assert np.hypot(ex - sx, ey - sy).max() < 5e-3
+    tail = run.t >= T - 10.0
+    for a, b in ((ex, sx), (ey, sy)):
+        assert np.abs(a[tail]).max() == pytest.approx(np.abs(b[tail]).max(), abs=2e-3)
+    assert np.hypot(sx, sy)[tail].max() < 0.25  # on station (|ey| follows the Vy oscillation)
+    # energy: the env's RK4-quadrature of P⁺ vs usr_rs.energy on the simulator's recorded u, v_φ
+    p_sim = en.mean_power(en.positive_power(run["u"][0], run["vphi"][0]), run.t)
+    p_env = np.sum(ep["power_pos"]) * 0.01 / T
+    assert p_env == pytest.approx(float(p_sim), rel=0.02)
+
+
+def test_reward_is_minus_the_integral_cost() -> None:
+    env = PositionHoldEnv(w_p=0.0)
+    env.reset(seed=1)
+    _, r, _, _, info = env.step(np.zeros(2, np.float32))
+    # e changes by < 1 mm over 10 ms: -∫ w_e‖e‖² dt ≈ -Δt w_e‖e‖²
+    assert r == pytest.approx(-0.01 * info["e_norm"] ** 2, rel=1e-3)
+    env = PositionHoldEnv(w_e=0.0, w_p=0.5)
+    obs, info = env.reset(seed=1)
+    policy = PaperControllerPolicy(env)
+    for _ in range(5):
+        obs, r, _, _, info = env.step(policy(obs, info))
+    assert info["power_pos"] > 0 and r == pytest.approx(-0.01 * 0.5 * info["power_pos"], rel=1e-12)
+
+
+def test_drifting_out_of_the_region_terminates_and_episodes_truncate() -> None:
+    env = PositionHoldEnv(region=3.0, start_ex=(-2.5, -2.5), start_ey=(0.0, 0.0), start_eta_deg=(0, 0))
+    env.reset(seed=0)
+    term, k = False, 0
+    while not term and k < 400:  # no propulsion: the current Vx = -0.08 m/s carries the robot away
+        _, _, term, trunc, info = env.step(np.zeros(2, np.float32))
+        k += 1
+    assert term and not trunc and info["status"] == "left region" and 50 < k < 400
+    env = PositionHoldEnv(duration=0.1)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(2, np.float32))[2:4] for _ in range(10)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+
+
+def test_render_returns_an_rgb_array_of_the_robot() -> None:
+    env = PositionHoldEnv(render_mode="rgb_array", render_size=(240, 320))
+    env.reset(seed=2)
+    img = env.render()
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+    blue = (img[..., 2] > 150) & (img[..., 0] < 80)  # the links (tab:blue)
+    assert blue.sum() > 50
+    for _ in range(100):
+        env.step(np.array([1.0, 0.0], np.float32))
+    assert not np.array_equal(env.render(), img)
+    env.close()
+    quiet = PositionHoldEnv()
+    quiet.reset(seed=0)
+    assert quiet.render() is None
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: PositionHoldEnv(control_dt=-0.01), "control_dt"),
+        (lambda: PositionHoldEnv(control_dt=0.013), "control_dt"),
+        (lambda: PositionHoldEnv(TableI(derivatives="lpf")), "derivatives"),
+        (lambda: PositionHoldEnv(render_mode="human"), "render_mode"),
+        (lambda: PositionHoldEnv(start_ex=(1.0, -1.0)), "start_ex"),
+        (lambda: PositionHoldEnv(w_p=-1.0), "w_p"),
+        (lambda: PositionHoldConfig(region=0.0), "region"),
+    ],
+)
+def test_bad_configuration_raises_value_error_naming_the_parameter(make, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_bad_actions_and_starts_raise_value_error() -> None:
+    env = PositionHoldEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must have shape"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="initial_state"):
+        env.reset(options={"initial_state": "paper"})
+    with pytest.raises(ValueError, match="ux - Vx"):  # 2 m ahead of the target: ex(0) > -Vx/k
+        env.reset(options={"initial_state": {"px": 2.5, "py": 0.0}})
