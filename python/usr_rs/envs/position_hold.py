@@ -178,7 +178,7 @@ class PositionHoldEnv(gym.Env):
         self._k = np.zeros((4, self.nx))
         self._Xs = np.zeros(self.nx)
         self._obs = np.zeros(len(hi), dtype=np.float32)
-        self.t = 0.0
+        self.t, self._n_steps = 0.0, 0
         self._trail = np.full((3000, 2), np.nan)  # render(): the last 3000 CM positions
         self._fig = None
 
@@ -243,7 +243,8 @@ class PositionHoldEnv(gym.Env):
             J += h / 6.0 * (c1 + 2.0 * (c2 + c3) + c4)
             E += h / 6.0 * (p1 + 2.0 * (p2 + p3) + p4)
             Ep += h / 6.0 * (q1 + 2.0 * (q2 + q3) + q4)
-            self.t = t + h
+            self._n_steps += 1
+            self.t = self._n_steps * h  # as in usr_rs.ideal.simulate: no drift from repeated sums
         return J, E, Ep
 
     # ------------------------------------------------------------------------------------------
@@ -307,7 +308,7 @@ class PositionHoldEnv(gym.Env):
         with np.errstate(all="ignore"):
             X0 = self.loop.initial_state(init)
         self.X[:] = X0[:, 0]
-        self.t = 0.0
+        self.t, self._n_steps = 0.0, 0
         sig = self._signals()
         if not sig[4] > 0:
             raise ValueError(
@@ -327,13 +328,13 @@ class PositionHoldEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {action!r}")
         ulam, uphi = np.clip(a, -1.0, 1.0) * self.action_scale
-        X_old, t_old = self.X.copy(), self.t
+        X_old = self.X.copy()
         with np.errstate(all="ignore"):
             J, E, Ep = self._advance(float(ulam), float(uphi))
         dt = self.config.control_dt
         status = "ok"
         if not (np.all(np.isfinite(self.X)) and math.isfinite(J)):
-            self.X[:], self.t = X_old, t_old + dt
+            self.X[:] = X_old  # keep the last finite state; time has advanced
             status = "non-finite"
             J = dt * self.config.w_e * self.config.region**2
             E = Ep = 0.0
