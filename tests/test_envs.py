@@ -82,6 +82,24 @@ def test_baseline_policy_holds_position_with_the_error_of_the_scenario_run() -> 
     assert p_env == pytest.approx(float(p_sim), rel=0.02)
 
 
+def test_env_dynamics_with_the_paper_commands_are_the_ideal_closed_loop() -> None:
+    """At random states, Ẋ of the env with (uλ, uφ) = the paper's commands equals ClosedLoop's Ẋ."""
+    env = PositionHoldEnv()
+    rng = np.random.default_rng(4)
+    n = env.n
+    for _ in range(5):
+        _, info = env.reset(seed=int(rng.integers(1000)))
+        X = info["state"]
+        X[:n] = rng.normal(0, 0.05, n)
+        X[n : 2 * n] = rng.normal(0, 0.1, n)
+        X[2 * n + 3 :] += rng.normal(0, 0.1, 10)
+        t = float(rng.uniform(0, 100))
+        ref = env.loop(X[:, None], t)[:, 0]
+        out = np.empty(env.nx)
+        env._rhs(X, t, ref[2 * n + 7], ref[2 * n + 9], out)
+        assert np.allclose(out, ref, rtol=1e-12, atol=1e-12)
+
+
 def test_reward_is_minus_the_integral_cost() -> None:
     env = PositionHoldEnv(w_p=0.0)
     env.reset(seed=1)
