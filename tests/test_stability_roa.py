@@ -75,3 +75,30 @@ def test_real_simulator_short():
     assert st.outcome.shape == (4,) and set(st.outcome) <= set(roa.OUTCOMES)
     assert np.all(np.isfinite(st.psi0)) and np.all(st.psi0 <= 2)
     assert st.ex.shape == (4, st.t.size)
+
+
+def test_cli_roa(monkeypatch, tmp_path, capsys):
+    import json
+
+    import usr_rs.ideal
+    from usr_rs.cli import main
+
+    monkeypatch.setattr(usr_rs.ideal, "simulate", fake_simulate)
+    args = [
+        "roa",
+        "--n",
+        "8",
+        "--duration",
+        "20",
+        "--backend",
+        "serial",
+        "--chunks",
+        "2",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n"] == 8 and out["chunks"] == 2 and sum(out["counts"].values()) == 8
+    assert (tmp_path / "roa.png").exists()
+    assert main(["roa", "--n", "0", "--out", str(tmp_path)]) == 2
