@@ -61,6 +61,8 @@ def _cmd_roa(args: argparse.Namespace) -> int:
         backend=args.backend,
         scheduler=args.scheduler,
         radius=args.radius,
+        tail=args.tail if args.tail is not None else min(50.0, 0.5 * args.duration),
+        joint=args.joint,
     )
     out = study.save(args.out)
     print(json.dumps({"out": str(out), **study.summary()}, indent=2))
@@ -85,6 +87,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=300.0, help="simulated time per state [s]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--radius", type=float, default=0.5, help="ball radius for 'converged' [m]")
+    p.add_argument("--tail", type=float, default=None, help="lim sup window [s] (default min(50, T/2))")
+    p.add_argument("--joint", type=float, default=0.05, help="initial joint displacements ±joint [m]")
     p.add_argument("--chunks", type=int, default=None, help="batches run in parallel (default: CPUs)")
     p.add_argument("--backend", default="local", choices=("local", "dask", "serial"))
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
