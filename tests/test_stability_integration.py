@@ -55,3 +55,12 @@ def test_paper_ideal_sweep_batched_equals_per_point(tmp_path):
         assert ra["status"] == rb["status"] == "ok"
         for key in ("ub_ex_1s", "ub_ey_1s"):
             assert math.isfinite(ra[key]) and ra[key] == pytest.approx(rb[key], rel=1e-9)
+
+
+def test_report_uses_the_case_gain():
+    from usr_rs import scenarios
+
+    res = scenarios.run_scenario("paper-ideal", duration=2.0, k_cases=(0.05, 0.2))
+    rep = check_gains(TableI(), trajectory=res, case=1, tail=1.0)
+    exp = float(np.min(-0.2 * res["ex"][1] - TableI().Vx))
+    assert rep["ux−Vx>0"].margin == pytest.approx(exp) and "k = 0.2" in rep.notes[0]

@@ -292,8 +292,13 @@ def check_gains(
     if not (0 < much_less <= 1):
         raise ValueError(f"much_less must be in (0, 1], got {much_less!r}")
     tr = None
+    notes = []
     if trajectory is not None:
         tr = select_case(arrays_of(trajectory), case)
+        k_case = _case_gain(trajectory, case)
+        if k_case is not None and hasattr(params, "k") and k_case != params.k:
+            params = params.replace(k=k_case)
+            notes.append(f"guidance gain k = {k_case:g} taken from the trajectory's case")
     vm_val, vm_src = resolve_vm(params, vm, tr)
     gb = gait_bounds_for(params)
     rep = GainReport(
@@ -301,6 +306,7 @@ def check_gains(
         vm=vm_val,
         vm_source=vm_src,
         beta=None,
+        notes=notes,
     )
     if _is_hifi(params):
         _rows_hifi(rep, params, vm_val, tr, gb, much_less)
@@ -308,6 +314,18 @@ def check_gains(
         _rows_ideal(rep, params, vm_val, tr, gb, much_less, tail)
     _rows_trajectory(rep, params, tr, gb, tail)
     return rep
+
+
+def _case_gain(trajectory: Any, case: int | None) -> float | None:
+    """The guidance gain k of the selected case: Result.cases["k"] or IdealRun.params[case].k."""
+    i = 0 if case is None else case
+    cases = getattr(trajectory, "cases", None)
+    if isinstance(cases, dict) and isinstance(cases.get("k"), (list, tuple)) and len(cases["k"]) > i:
+        return float(cases["k"][i])
+    plist = getattr(trajectory, "params", None)
+    if isinstance(plist, (list, tuple)) and len(plist) > i and hasattr(plist[i], "k"):
+        return float(plist[i].k)
+    return None
 
 
 def _psi0_y0(params, tr):
