@@ -40,6 +40,7 @@ def test_monotone_reports_violations():
     rows[1]["status"] = "non-finite state"
     m = monotone(rows, "k", "b")
     assert m["monotone_decreasing"] and m["excluded"][0]["k"] == 2
+    assert monotone(rows[:2], "k", "b")["monotone_decreasing"] is None  # one finished point only
 
 
 def test_local_pool_equals_serial_and_resume(tmp_path):

@@ -70,7 +70,8 @@ def monotone(rows: Sequence[dict[str, Any]], key: str, metric: str) -> dict[str,
     """Whether ``metric`` strictly decreases as ``key`` grows; lists the pairs where it does not.
 
     Points whose run did not finish (``status`` other than ``ok``) have no ultimate bound: they are
-    left out and listed under ``excluded`` with their status.
+    left out and listed under ``excluded`` with their status. With fewer than two finished points the
+    verdict is ``None``.
     """
     good = [r for r in rows if r.get("status", "ok") == "ok"]
     excluded = [
@@ -85,7 +86,9 @@ def monotone(rows: Sequence[dict[str, Any]], key: str, metric: str) -> dict[str,
     return {
         "key": key,
         "metric": metric,
-        "monotone_decreasing": not bad,
+        # None: fewer than two finished points, nothing to compare
+        "monotone_decreasing": (not bad) if len(pts) >= 2 else None,
+        "n_ok": len(pts),
         "violations": bad,
         "excluded": excluded,
     }

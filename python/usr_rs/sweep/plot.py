@@ -41,6 +41,9 @@ def plot_bounds(table, tails: Sequence[float], *, signals: Sequence[str] = ("ey"
                 if others:
                     lab += " (" + ", ".join(f"{o}={v}" for o, v in zip(others, gkey, strict=True)) + ")"
                 ax.plot([r[key] for r in rows], ys, "o-" if sig == "ey" else "s--", label=lab)
+    if not ax.lines:
+        plt.close(fig)
+        raise ValueError("no finished point with a positive ultimate bound to plot")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(key)
