@@ -187,7 +187,6 @@ pub fn advect_remesh(
     let nstrips = ny.div_ceil(strip);
     let outp = SharedMut(out.as_mut_ptr());
     let run_strip = |k: usize| {
-        let p = outp;
         for j in k * strip..((k + 1) * strip).min(ny) {
             for i in 0..nx {
                 let n = j * nx + i;
@@ -196,7 +195,7 @@ pub fn advect_remesh(
                     // Too weak to carry a particle: left in place (not advected), so the
                     // threshold never changes the circulation.
                     // SAFETY: node n is in this strip's own rows.
-                    unsafe { *p.0.add(n) += q };
+                    unsafe { *outp.get().add(n) += q };
                     continue;
                 }
                 let gx = i as f64 + 0.5 * s * u[n];
@@ -206,7 +205,7 @@ pub fn advect_remesh(
                 // `out` has nx*ny values.
                 unsafe {
                     scatter(
-                        p.0,
+                        outp.get(),
                         nx,
                         ny,
                         periodic,

@@ -117,3 +117,11 @@ pub fn max_over2(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync + Send) -> (f6
 pub(crate) struct SharedMut<T>(pub *mut T);
 unsafe impl<T> Send for SharedMut<T> {}
 unsafe impl<T> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    /// The pointer (a method, so that closures capture the whole `Send + Sync` wrapper).
+    #[inline(always)]
+    pub(crate) fn get(self) -> *mut T {
+        self.0
+    }
+}

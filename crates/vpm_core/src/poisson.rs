@@ -9,10 +9,12 @@
 //! Both share one pruned 2-D real FFT pipeline:
 //! 1. real→complex FFT along x of the `ny` data rows only (the zero-padded upper half of the
 //!    padded rows is never transformed);
-//! 2. transpose into columns `[kx][ky]` (the padded rows are written as zeros, not transformed);
-//! 3. complex FFT along y, multiply by `Ĝ` (real: `G` is even), inverse complex FFT along y;
-//! 4. complex→real inverse FFT along x of the `ny + 2` output rows we need (the data rows plus
-//!    one ghost row on each side) — the other `ny − 2` padded rows are never inverted.
+//! 2. in blocks of 16 columns: gather the block (the padded rows are zeros, never transformed),
+//!    complex FFT along y, multiply by `Ĝ` (real: `G` is even), inverse complex FFT along y,
+//!    scatter only the `ny + 2` output rows we need (the data rows plus one ghost row on each
+//!    side);
+//! 3. complex→real inverse FFT along x of those `ny + 2` rows — the other `ny − 2` padded rows
+//!    are never inverted.
 //!
 //! The output is `ψ` on the grid **plus one ghost layer** (`(nx+2) × (ny+2)`, row-major,
 //! `ext[(j+1)(nx+2) + (i+1)]` for `i ∈ [−1, nx]`). For the free-space solver the ghost values are
@@ -31,6 +33,9 @@ use rustfft::{Fft, FftPlanner};
 use crate::grid::Grid;
 use crate::par;
 
+/// Columns per block in the column pass (a block of `TB × py` complex values stays in L2).
+const TB: usize = 16;
+
 type C64 = Complex<f64>;
 
 /// Which Poisson problem is solved.
@@ -44,7 +49,8 @@ pub enum Boundary {
 
 struct Scratch {
     real: Vec<f64>,
-    spec: Vec<C64>,
+    /// `TB` columns of length `py`.
+    block: Vec<C64>,
     fft: Vec<C64>,
 }
 
@@ -64,10 +70,10 @@ pub struct PoissonSolver {
     inv: Arc<dyn Fft<f64>>,
     /// Spectral multiplier, `[kx][ky]`, normalisation and `h²` folded in.
     mult: Vec<f64>,
-    /// Row spectra, `(ny + 2) × nkx`.
+    /// Row spectra of the data rows, `ny × nkx`.
     rows: Vec<C64>,
-    /// Column spectra, `nkx × py`.
-    cols: Vec<C64>,
+    /// Output row spectra, `(ny + 2) × nkx`.
+    out_rows: Vec<C64>,
     scratch: Vec<Scratch>,
 }
 
@@ -150,7 +156,7 @@ impl PoissonSolver {
         let scratch = (0..nchunks)
             .map(|_| Scratch {
                 real: vec![0.0; px],
-                spec: vec![C64::default(); nkx],
+                block: vec![C64::default(); TB * py],
                 fft: vec![C64::default(); fft_len],
             })
             .collect();
@@ -165,8 +171,8 @@ impl PoissonSolver {
             fwd,
             inv,
             mult: vec![0.0; nkx * py],
-            rows: vec![C64::default(); (grid.ny + 2) * nkx],
-            cols: vec![C64::default(); nkx * py],
+            rows: vec![C64::default(); grid.ny * nkx],
+            out_rows: vec![C64::default(); (grid.ny + 2) * nkx],
             scratch,
         }
     }
@@ -252,19 +258,26 @@ impl PoissonSolver {
             },
         );
 
-        // 2.–3. Transpose into columns, FFT along y, multiply, inverse FFT along y.
+        // 2.–3. Column pass in blocks of TB columns: gather the block from the row spectra
+        // (contiguous runs of TB values per row), zero the padded half, FFT along y, multiply
+        // by Ĝ, inverse FFT, and scatter the ny + 2 needed rows into `out_rows`. No full
+        // transposed copy of the spectrum is ever made.
         let rows = &self.rows;
-        let cpc = nkx.div_ceil(nch);
-        par::for_chunks_with(
-            &mut self.cols,
-            cpc * py,
-            &mut self.scratch,
-            |k, chunk, s| {
-                for (c, col) in chunk.chunks_mut(py).enumerate() {
-                    let kx = k * cpc + c;
-                    for (q, v) in col[..ny].iter_mut().enumerate() {
-                        *v = rows[q * nkx + kx];
+        let outp = par::SharedMut(self.out_rows.as_mut_ptr());
+        let nblocks = nkx.div_ceil(TB);
+        let bpc = nblocks.div_ceil(nch);
+        par::for_each_task(&mut self.scratch, |k, s| {
+            for blk in k * bpc..((k + 1) * bpc).min(nblocks) {
+                let kx0 = blk * TB;
+                let nb = TB.min(nkx - kx0);
+                let buf = &mut s.block[..nb * py];
+                for q in 0..ny {
+                    for (c, v) in rows[q * nkx + kx0..q * nkx + kx0 + nb].iter().enumerate() {
+                        buf[c * py + q] = *v;
                     }
+                }
+                for (c, col) in buf.chunks_mut(py).enumerate() {
+                    let kx = kx0 + c;
                     col[ny..].iter_mut().for_each(|v| *v = C64::default());
                     fwd.process_with_scratch(col, &mut s.fft);
                     for (v, m) in col.iter_mut().zip(&mult[kx * py..(kx + 1) * py]) {
@@ -272,29 +285,46 @@ impl PoissonSolver {
                     }
                     inv.process_with_scratch(col, &mut s.fft);
                 }
-            },
-        );
-
-        // 4. Gather the ny + 2 needed output rows and inverse real FFT along x.
-        let cols = &self.cols;
-        let nxe = nx + 2;
-        let rpc = (ny + 2).div_ceil(nch);
-        par::for_chunks_with(psi_ext, rpc * nxe, &mut self.scratch, |k, chunk, s| {
-            for (r, out) in chunk.chunks_mut(nxe).enumerate() {
-                let jp = (k * rpc + r + py - 1) % py;
-                for (kx, v) in s.spec.iter_mut().enumerate() {
-                    *v = cols[kx * py + jp];
-                }
-                // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off.
-                s.spec[0].im = 0.0;
-                s.spec[nkx - 1].im = 0.0;
-                let res = c2r.process_with_scratch(&mut s.spec, &mut s.real, &mut s.fft);
-                debug_assert!(res.is_ok());
-                for (ie, v) in out.iter_mut().enumerate() {
-                    *v = s.real[(ie + px - 1) % px];
+                for r in 0..ny + 2 {
+                    let jp = (r + py - 1) % py;
+                    // SAFETY: columns kx0..kx0+nb of out_rows belong to this block only;
+                    // out_rows has (ny + 2) * nkx values.
+                    let dst = unsafe {
+                        std::slice::from_raw_parts_mut(outp.get().add(r * nkx + kx0), nb)
+                    };
+                    for (c, d) in dst.iter_mut().enumerate() {
+                        *d = buf[c * py + jp];
+                    }
                 }
             }
         });
+
+        // 4. Inverse real FFT along x of the ny + 2 output rows, straight into psi_ext.
+        let nxe = nx + 2;
+        let rpc = (ny + 2).div_ceil(nch);
+        let out = par::SharedMut(psi_ext.as_mut_ptr());
+        par::for_chunks_with(
+            &mut self.out_rows,
+            rpc * nkx,
+            &mut self.scratch,
+            |k, chunk, s| {
+                for (b, spec) in chunk.chunks_mut(nkx).enumerate() {
+                    let r = k * rpc + b;
+                    // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off.
+                    spec[0].im = 0.0;
+                    spec[nkx - 1].im = 0.0;
+                    let res = c2r.process_with_scratch(spec, &mut s.real, &mut s.fft);
+                    debug_assert!(res.is_ok());
+                    // SAFETY: row r of psi_ext is written by this chunk only; psi_ext has
+                    // (ny + 2) * nxe values (asserted above).
+                    let dst =
+                        unsafe { std::slice::from_raw_parts_mut(out.get().add(r * nxe), nxe) };
+                    for (ie, v) in dst.iter_mut().enumerate() {
+                        *v = s.real[(ie + px - 1) % px];
+                    }
+                }
+            },
+        );
     }
 }
 

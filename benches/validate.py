@@ -1,0 +1,106 @@
+"""Validation of the fluid solver against the literature (DESIGN §7); prints a table.
+
+    python benches/validate.py            # full: Re=100 on 3 grids, Re=40 on 2, Re=550 on 3
+    python benches/validate.py --quick    # coarse grids only (a couple of minutes)
+
+Each row: case, resolution D/h, grid, quantity, value, reference, relative error / band, pass/fail,
+wall time. Cases (all with the cylinder as a mollified Brinkman body, λf = 1e4 1/s, ε = h —
+see docs/fluid.md for why not the 2√2 h default — D = 0.1 m, U = 0.1 m/s):
+
+* Re = 100, 20 D × 5 D free-space domain, t = 60 D/U, window t ≥ 30 D/U:
+  St within 3 % of 0.164–0.165, mean Cd within 5 % of 1.33–1.35.
+* Re = 40 (steady), same domain, t = 60 D/U: Cd (mean of the last 10 D/U) in 1.50–1.58.
+* Impulsive start Re = 550, 8 D × 4 D, t* = Ut/R up to 7: Cd at t* = 0.8, 3, 7 vs the digitised
+  Koumoutsakos & Leonard (1995) curve (/work/shared/ref or $USR_RS_REF), pass if within 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from usr_rs.scenarios.cylinder import CylinderParams, shedding_metrics, simulate_cylinder  # noqa: E402
+
+REF_DIR = Path(os.environ.get("USR_RS_REF", "/work/shared/ref"))
+EPS = 1.0
+
+
+def band_err(v, lo, hi):
+    """Relative distance of v from the band [lo, hi] (0 inside)."""
+    if lo <= v <= hi:
+        return 0.0
+    return (lo - v) / lo if v < lo else (v - hi) / hi
+
+
+def re100(dh, rows):
+    p = CylinderParams(re=100.0, d_over_h=dh, eps_factor=EPS, snapshot=False)
+    t, cd, cl, fs, wall = simulate_cylinder(p)
+    m = shedding_metrics(t, cd, cl, p.window_start, p.d, p.u)
+    g = f"{fs.nx}x{fs.ny}"
+    e = band_err(m["strouhal"], 0.164, 0.165)
+    rows.append(("Re=100", dh, g, "St", m["strouhal"], "0.164-0.165", e, e <= 0.03, wall))
+    e = band_err(m["cd_mean"], 1.33, 1.35)
+    rows.append(("Re=100", dh, g, "mean Cd", m["cd_mean"], "1.33-1.35", e, e <= 0.05, wall))
+    e = band_err(m["cl_amplitude"], 0.33, 0.339)
+    rows.append(("Re=100", dh, g, "Cl amplitude", m["cl_amplitude"], "0.33-0.339", e, None, wall))
+
+
+def re40(dh, rows):
+    p = CylinderParams(re=40.0, d_over_h=dh, eps_factor=EPS, kick=0.0, window_start=50.0, snapshot=False)
+    t, cd, cl, fs, wall = simulate_cylinder(p)
+    v = float(cd[t >= 50.0].mean())
+    e = band_err(v, 1.50, 1.58)
+    rows.append(("Re=40 steady", dh, f"{fs.nx}x{fs.ny}", "Cd", v, "1.50-1.58", e, e == 0.0, wall))
+
+
+def re550(dh, rows):
+    ref = np.loadtxt(REF_DIR / "impulsive_cylinder_Re550_KL95.tsv")
+    p = CylinderParams(
+        re=550.0, d_over_h=dh, eps_factor=EPS, length=8.0, width=4.0, x_cyl=2.0, duration=3.5,
+        window_start=0.0, impulsive=True, snapshot=False, dt_max=0.1 * (0.1 / dh) / 0.1,
+    )  # fmt: skip
+    t, cd, cl, fs, wall = simulate_cylinder(p)
+    ts = t * p.u / (p.d / 2)
+    for tq in (0.8, 3.0, 7.0):
+        tq_ = min(tq, ts[-1])
+        v = float(np.interp(tq_, ts, cd))
+        r = float(np.interp(tq_, ref[:, 0], ref[:, 1]))
+        e = abs(v - r) / r
+        rows.append(("Re=550 impulsive", dh, f"{fs.nx}x{fs.ny}", f"Cd(t*={tq:g})", v, f"{r:.3f} (KL95)", e, e <= 0.10, wall))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="coarse grids only")
+    a = ap.parse_args(argv)
+    grids100, grids40, grids550 = ((16, 32), (16,), (32, 64)) if a.quick else ((16, 32, 64), (16, 32), (32, 64, 128))
+    rows: list = []
+    t0 = time.perf_counter()
+    for dh in grids550:
+        re550(dh, rows)
+    for dh in grids40:
+        re40(dh, rows)
+    for dh in grids100:
+        re100(dh, rows)
+    hdr = ("case", "D/h", "grid", "quantity", "value", "reference", "error", "pass", "wall s")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"{platform.platform()}; eps = {EPS} h")  # fmt: skip
+    print("| " + " | ".join(hdr) + " |")
+    print("|" + "---|" * len(hdr))
+    for r in rows:
+        ok = "-" if r[7] is None else ("PASS" if r[7] else "FAIL")
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]} | {100 * r[6]:.1f} % | {ok} | {r[8]:.0f} |")
+    print(f"total wall time {time.perf_counter() - t0:.0f} s")
+    return 0 if all(r[7] in (True, None) for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

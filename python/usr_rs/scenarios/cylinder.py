@@ -1,0 +1,174 @@
+"""Scenario ``cylinder-re100``: flow past a fixed circular cylinder (fluid-solver validation).
+
+A cylinder of diameter ``d`` sits ``x_cyl`` behind the inflow edge of a free-space domain of
+``length × width`` (in diameters) in a uniform stream ``u``; ν = u d / Re. The body is a mollified
+χ with Brinkman penalization (eq. 55); drag and lift come from the penalization force (55c).
+Shedding is triggered by spinning the cylinder at Ω = 0.5 u/d for the first ``kick`` seconds
+(an exactly symmetric start would shed only once round-off grows).
+
+Metrics over the converged window ``t ≥ window_start`` (whole shedding periods only):
+``strouhal`` = d/(T u) with T the mean period between upward zero crossings of Cl − mean(Cl);
+``cd_mean`` the mean of Cd over those periods; ``cl_amplitude`` = (max Cl − min Cl)/2.
+References (DESIGN §7): St 0.164–0.165, Cd 1.33–1.35, Cl ±0.33–0.34 (Liu et al. 1998; Park et al.
+1998).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from usr_rs.fluid import FluidSolver
+from usr_rs.params.base import Params, param
+from usr_rs.results import Result
+from usr_rs.scenarios import register
+
+
+@dataclass(frozen=True)
+class CylinderParams(Params):
+    """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain)."""
+
+    re: float = param(100.0, "", "Reynolds number u d / ν", gt=0.0, le=2000.0)
+    d: float = param(0.1, "m", "cylinder diameter", gt=0.0)
+    u: float = param(0.1, "m/s", "free-stream speed (along +x)", gt=0.0)
+    d_over_h: int = param(32, "", "resolution: cells per diameter", ge=8, le=512, integer=True)
+    length: float = param(20.0, "diameters", "domain length (x)", gt=2.0)
+    width: float = param(5.0, "diameters", "domain width (y)", gt=2.0)
+    x_cyl: float = param(2.5, "diameters", "cylinder centre behind the inflow edge", gt=1.0)
+    duration: float = param(60.0, "s", "simulated time", gt=0.0)
+    window_start: float = param(30.0, "s", "start of the converged averaging window", ge=0.0)
+    kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
+    dt_max: float = param(0.02, "s", "largest time step", gt=0.0)
+    lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
+    lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
+    eps_factor: float = param(1.0, "", "mollification width ε/h (DESIGN default 2√2)", ge=0.5, le=8.0)
+    rho_f: float = param(1000.0, "kg/m³", "fluid density", gt=0.0)
+    impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
+    snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
+
+    def validate(self) -> None:
+        if self.x_cyl + 1.0 > self.length:
+            raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
+        if self.window_start >= self.duration and not self.impulsive:
+            raise ValueError(
+                f"window_start must be < duration = {self.duration}, got {self.window_start}"
+            )
+
+    @property
+    def nu(self) -> float:
+        """Kinematic viscosity ν = u d / Re (m²/s)."""
+        return self.u * self.d / self.re
+
+
+def shedding_metrics(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, t0: float, d: float, u: float):
+    """St, mean Cd and Cl amplitude over whole shedding periods in ``t ≥ t0`` (NaN if < 2)."""
+    m = t >= t0
+    tt, cdd, cll = t[m], cd[m], cl[m]
+    c = cll - cll.mean() if cll.size else cll
+    up = np.nonzero((c[:-1] < 0) & (c[1:] >= 0))[0]
+    if up.size < 3:
+        return {"strouhal": math.nan, "cd_mean": float(cdd.mean()) if cdd.size else math.nan,
+                "cl_amplitude": math.nan, "periods": 0}  # fmt: skip
+    # Linear interpolation of the crossing times.
+    tc = tt[up] - c[up] * (tt[up + 1] - tt[up]) / (c[up + 1] - c[up])
+    period = float(np.mean(np.diff(tc)))
+    sel = (tt >= tc[0]) & (tt < tc[-1])
+    return {
+        "strouhal": d / (period * u),
+        "cd_mean": float(cdd[sel].mean()),
+        "cl_amplitude": float((cll[sel].max() - cll[sel].min()) / 2),
+        "periods": int(up.size - 1),
+    }
+
+
+def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
+    """Run the flow; returns ``(t, cd, cl, solver, wall_seconds)``."""
+    h = p.d / p.d_over_h
+    nx, ny = round(p.length * p.d_over_h), round(p.width * p.d_over_h)
+    ny += ny % 2
+    fs = FluidSolver(
+        nx, ny, nx * h, ny * h, p.nu, free_stream=(p.u, 0.0), dt_max=p.dt_max, lcfl=p.lcfl,
+        lambda_f=p.lambda_f, rho_f=p.rho_f, eps_factor=p.eps_factor,
+    )  # fmt: skip
+    xc, yc = p.x_cyl * p.d, ny * h / 2
+    k = fs.add_circle(xc, yc, p.d / 2)
+    kick = 0.0 if p.impulsive else p.kick
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=p.duration, desc="cylinder", unit="s")
+    ts, cds, cls = [], [], []
+    wall = time.perf_counter()
+    while fs.t < p.duration - 1e-12:
+        om = 0.5 * p.u / p.d if fs.t < kick else 0.0
+        fs.set_pose(k, xc, yc, 0.0, 0.0, 0.0, om)
+        dt = fs.step(min(p.dt_max, p.duration - fs.t) if fs.t + p.dt_max > p.duration else None)
+        cd, cl = fs.drag_lift(k, p.u, p.d)
+        ts.append(fs.t)
+        cds.append(cd)
+        cls.append(cl)
+        if bar is not None:
+            bar.update(dt)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - wall
+    return np.array(ts), np.array(cds), np.array(cls), fs, wall
+
+
+def _figures(p: CylinderParams, t, cd, cl, fs: FluidSolver):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    figs = {}
+    if p.snapshot:
+        w = fs.vorticity
+        lim = float(np.percentile(np.abs(w), 99.5)) or 1.0
+        fig, ax = plt.subplots(figsize=(10, 10 * p.width / p.length + 1.0))
+        ext = (0, fs.nx * fs.h, 0, fs.ny * fs.h)
+        im = ax.imshow(w, origin="lower", extent=ext, cmap="RdBu_r", vmin=-lim, vmax=lim)
+        ax.add_patch(Circle((p.x_cyl * p.d, fs.ny * fs.h / 2), p.d / 2, fc="0.6", ec="k", lw=0.8))
+        ax.set(xlabel="x (m)", ylabel="y (m)", title=f"vorticity at t = {fs.t:.1f} s, Re = {p.re:g}")
+        fig.colorbar(im, ax=ax, label="ω (1/s)", shrink=0.8)
+        figs["vorticity"] = fig
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+    a1.plot(t, cd, lw=0.8)
+    a1.set(ylabel="Cd", ylim=(0, max(3.0, float(np.nanmax(cd[t > 0.1 * t[-1]])) * 1.2)))
+    a2.plot(t, cl, lw=0.8)
+    a2.set(ylabel="Cl", xlabel="t (s)")
+    for a in (a1, a2):
+        a.axvline(p.window_start, color="0.5", ls="--", lw=0.7)
+        a.grid(alpha=0.3)
+    fig.suptitle(f"fixed cylinder, Re = {p.re:g}, D/h = {p.d_over_h}")
+    figs["forces"] = fig
+    return figs
+
+
+@register("cylinder-re100", CylinderParams, "Flow past a fixed cylinder at Re = 100 (solver validation)")
+def cylinder_re100(params: CylinderParams, *, progress: bool = False, out_dir=None) -> Result:
+    """Run the fixed-cylinder case; see the module docstring for the metrics."""
+    t, cd, cl, fs, wall = simulate_cylinder(params, progress=progress)
+    m = shedding_metrics(t, cd, cl, params.window_start, params.d, params.u)
+    metrics = {
+        **m,
+        "d_over_h": params.d_over_h,
+        "grid": [fs.nx, fs.ny],
+        "h": fs.h,
+        "steps": fs.steps,
+        "wall_seconds": wall,
+        "window": [params.window_start, params.duration],
+        "reference": {"strouhal": [0.164, 0.165], "cd_mean": [1.33, 1.35], "cl_amplitude": [0.33, 0.339]},
+    }
+    return Result(
+        scenario="cylinder-re100",
+        params=params.to_dict(),
+        arrays={"t": t, "cd": cd, "cl": cl, "vorticity": fs.vorticity},
+        metrics=metrics,
+        figures=_figures(params, t, cd, cl, fs),
+    )
