@@ -12,14 +12,29 @@ use vpm_core::{Boundary, FluidSolver, Grid, Params, PoissonSolver};
 
 const SIZES: [(usize, usize); 4] = [(256, 128), (512, 256), (1024, 512), (2048, 1024)];
 
-/// The paper's domain [0, 2] × [0, 1] m with a cylinder of D = 0.1 m at (0.5, 0.5) in a
-/// 0.16 m/s stream, ν = 1.6e-4 (Re = 100), run for 200 steps to get a developed vorticity field.
-fn developed(nx: usize, ny: usize) -> FluidSolver {
+/// The paper's domain [0, 2] × [0, 1] m (Table II grid spacing at 512 × 256) with a cylinder of
+/// D = 0.1 m at (0.5, 0.5) in a 0.16 m/s stream, ν = 1.6e-4 m²/s (Re = 100), and a synthetic
+/// developed wake: a street of alternating Gaussian vortices (σ = 4 cm) from x = 0.6 to 2 m, so
+/// that ~30 % of the nodes carry particles, as in a developed flow. 20 warm-up steps.
+pub fn developed(nx: usize, ny: usize) -> FluidSolver {
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).unwrap();
     let mut s = FluidSolver::new(g, Params::new(1.6e-4)).unwrap();
     s.set_free_stream(0.16, 0.0).unwrap();
     s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
-    for _ in 0..200 {
+    let w = g.sample(|x, y| {
+        (0..14)
+            .map(|k| {
+                let (xk, yk) = (
+                    0.6 + 0.1 * k as f64,
+                    0.5 + if k % 2 == 0 { 0.05 } else { -0.05 },
+                );
+                let sgn = if k % 2 == 0 { -1.0 } else { 1.0 };
+                sgn * 5.0 * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
+            })
+            .sum()
+    });
+    s.set_vorticity(&w).unwrap();
+    for _ in 0..20 {
         s.step(Some(1e-3)).unwrap();
     }
     s

@@ -19,7 +19,21 @@ fn main() {
     let mut s = FluidSolver::new(g, Params::new(1.6e-4)).unwrap();
     s.set_free_stream(0.16, 0.0).unwrap();
     s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
-    for _ in 0..200 {
+    // Synthetic developed wake (as in benches/fluid.rs).
+    let w0 = g.sample(|x, y| {
+        (0..14)
+            .map(|k| {
+                let (xk, yk) = (
+                    0.6 + 0.1 * k as f64,
+                    0.5 + if k % 2 == 0 { 0.05 } else { -0.05 },
+                );
+                let sgn = if k % 2 == 0 { -1.0 } else { 1.0 };
+                sgn * 5.0 * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
+            })
+            .sum()
+    });
+    s.set_vorticity(&w0).unwrap();
+    for _ in 0..20 {
         s.step(Some(1e-3)).unwrap();
     }
     let w = s.vorticity().to_vec();

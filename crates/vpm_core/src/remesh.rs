@@ -22,7 +22,10 @@ pub fn m4p(s: f64) -> f64 {
 /// `k0 = floor(g) − 1` and the four weights `W(g − k0 − m)`, `m = 0..3`.
 #[inline]
 pub fn stencil(g: f64) -> (isize, [f64; 4]) {
-    let f = g.floor();
+    // floor without the libm call (baseline x86-64 has no SSE4.1 `roundsd`).
+    let c = g as isize;
+    let fi = if (c as f64) > g { c - 1 } else { c };
+    let f = fi as f64;
     let t = g - f; // in [0, 1)
                    // Closed forms of W(t+1), W(t), W(1−t), W(2−t) (fewer branches than four m4p calls).
     let w0 = 0.5 * (1.0 - t) * (1.0 - t) * (-t); // W(1 + t) = ½(1−t)²(−t)
@@ -30,7 +33,7 @@ pub fn stencil(g: f64) -> (isize, [f64; 4]) {
     let s = 1.0 - t;
     let w2 = 1.0 - 2.5 * s * s + 1.5 * s * s * s; // W(1 − t)
     let w3 = 0.5 * t * t * (-s); // W(2 − t) = ½ t² (t − 1)
-    (f as isize - 1, [w0, w1, w2, w3])
+    (fi - 1, [w0, w1, w2, w3])
 }
 
 #[cfg(test)]

@@ -1,0 +1,104 @@
+"""Throughput of the fluid solver through the Python API; prints a table.
+
+    python benches/bench_fluid.py [--steps N] [--sizes 256x128,512x256,...]
+
+For every grid size and thread count (RAYON_NUM_THREADS = 1 and 2) a fresh process builds the
+paper's domain [0, 2] × [0, 1] m with a cylinder (D = 0.1 m) in a 0.16 m/s stream, a synthetic
+developed wake (the same vortex street as `benches/fluid.rs`, ~30 % of the nodes carry
+particles), warms up, and times full steps at Δt = 1 ms. Reported: ms/step, ratio to the
+reference Python vorticity solver (12 ms/step at 512 × 256 on one core, ISSUE 3), the reference's
+equivalent per simulated second (it needs ~4× smaller steps), peak resident memory per cell
+(RSS of the process after the run minus the RSS before the solver was built, / cells), and the
+machine. Phase timings (Poisson, advect+remesh) come from `cargo bench -p vpm_core --bench fluid`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+REF_MS = 12.0  # reference: 512x256, one core
+REF_DT_FACTOR = 4.0  # the reference grid scheme needs ~4x smaller steps
+
+CHILD = r"""
+import json, resource, sys, time
+import numpy as np
+sys.path.insert(0, sys.argv[4])
+def rss_kb():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+from usr_rs.fluid import FluidSolver
+nx, ny, steps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+base = rss_kb()
+fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(0.16, 0.0))
+fs.add_circle(0.5, 0.5, 0.05)
+X, Y = np.meshgrid(fs.x, fs.y)
+w = np.zeros_like(X)
+for k in range(14):
+    xk, yk = 0.6 + 0.1 * k, 0.5 + (0.05 if k % 2 == 0 else -0.05)
+    w += (-1.0 if k % 2 == 0 else 1.0) * 5.0 * np.exp(-((X - xk) ** 2 + (Y - yk) ** 2) / 0.0016)
+fs.vorticity = w
+del X, Y, w
+for _ in range(5):
+    fs.step(1e-3)
+t0 = time.perf_counter()
+for _ in range(steps):
+    fs.step(1e-3)
+ms = (time.perf_counter() - t0) * 1e3 / steps
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"ms": ms, "rss_kb": peak - base, "peak_kb": peak}))
+"""
+
+
+def machine() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        model = next(line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name"))
+    except Exception:  # noqa: BLE001 - best effort
+        model = platform.processor() or platform.machine()
+    return f"{model}, {os.cpu_count()} CPUs, {platform.platform()}, Python {platform.python_version()}"
+
+
+def run(nx: int, ny: int, threads: int, steps: int) -> dict:
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    py = str(Path(__file__).resolve().parents[1] / "python")
+    out = subprocess.run(
+        [sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py],
+        capture_output=True, text=True, env=env, check=True,
+    )  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="fluid-solver throughput table")
+    ap.add_argument("--steps", type=int, default=30)
+    ap.add_argument("--sizes", default="256x128,512x256,1024x512,2048x1024")
+    a = ap.parse_args(argv)
+    sizes = [tuple(int(v) for v in s.split("x")) for s in a.sizes.split(",")]
+    print(f"machine: {machine()}")
+    print(f"load average at start: {os.getloadavg()[0]:.2f}")
+    print("| case | size | threads | ms/step | vs ref 12 ms (per step) | vs ref per sim. second | peak RSS/cell (B) | peak RSS (MB) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for nx, ny in sizes:
+        steps = max(5, a.steps * 512 * 256 // (nx * ny)) if nx * ny > 512 * 256 else a.steps
+        for th in (1, 2):
+            r = run(nx, ny, th, steps)
+            ref = REF_MS * nx * ny / (512 * 256)  # reference scaled linearly with cells
+            print(
+                f"| full step | {nx}x{ny} | {th} | {r['ms']:.2f} | {ref / r['ms']:.1f}x | "
+                f"{REF_DT_FACTOR * ref / r['ms']:.0f}x | {1024 * r['rss_kb'] / (nx * ny):.0f} | "
+                f"{r['peak_kb'] / 1024:.0f} |"
+            )
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
