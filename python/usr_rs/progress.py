@@ -8,6 +8,8 @@ from typing import Any
 
 
 class _Null:
+    n: float = 0.0
+
     def update(self, n: float = 1) -> None:  # noqa: D401 - trivial
         pass
 

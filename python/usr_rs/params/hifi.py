@@ -38,8 +38,16 @@ class TableII(Params):
     delta_deg: float = param(60.0, "deg", "phase shift δ between joints", gt=0.0, lt=180.0)
     phi0_max_deg: float = param(20.0, "deg", "turning offset bound φ0,max", gt=0.0, lt=90.0)
     # --- gains (Table II, App. D) ---
-    k_phi1: float = param(2.0, "1/s", "joint gain Kφ,1", gt=0.0)
-    k_phi2: float = param(2.0, "1/s²", "joint gain Kφ,2", gt=0.0)
+    # Table II prints Kφ1 = Kφ2 = 2 with the joint law scaled by m = 0.61 kg. In the multibody model
+    # the link inertias are ~1e-3 kg·m²/m, so that law has a 1 rad/s slow joint pole and cannot
+    # track a 1 Hz gait (measured joint error > 1 rad). Re-tuned (ω_n = 50 rad/s, ζ = 1) with the
+    # law scaled by a joint inertia; set joint_scale=0.61, k_phi1=2, k_phi2=2 for the printed law.
+    k_phi1: float = param(100.0, "1/s", "joint gain Kφ,1 (Table II prints 2; see comment)", gt=0.0)
+    k_phi2: float = param(2500.0, "1/s²", "joint gain Kφ,2 (Table II prints 2; see comment)", gt=0.0)
+    joint_scale: float = param(
+        0.005, "kg·m²/m", "scale of the joint law u = s (DDᵀ)⁻¹ ū in place of m (Table II: m)", gt=0.0
+    )
+    u_max: float = param(100.0, "N·m/m", "joint torque saturation", gt=0.0)
     k_lambda1: float = param(1000.0, "1/s", "velocity gain Kλ,1", gt=0.0)
     k_lambda2: float = param(2000.0, "1/s", "velocity gain Kλ,2", gt=0.0)
     k_i: float = param(10.0, "1/s²", "integral gain of the velocity loop (Sec. VI-C (ii))", ge=0.0)
@@ -48,6 +56,15 @@ class TableII(Params):
     kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
     ky: float = param(0.2, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     vd_max: float | None = param(0.16, "m/s", "saturation of Vd for far targets (None: off)", gt=0.0)
+    lam_dot_max: float = param(
+        4.0 * math.pi, "rad/s", "upper bound of the gait frequency λ̇ (physical actuator limit)", gt=0.0
+    )
+    meas_omega: float = param(
+        3.0,
+        "rad/s",
+        "bandwidth of the third-order LPFs on the measured CM velocity and mean link rate",
+        gt=0.0,
+    )
     lpf_omega: float = param(
         10.0, "rad/s", "bandwidth of the third-order LPF giving ĝ2 and derivatives", gt=0.0
     )
@@ -70,6 +87,14 @@ class TableII(Params):
     Vm: float = param(0.16, "m/s", "velocity scale of Re (maximal tangential velocity reference)", gt=0.0)
     lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
     dt_max: float = param(0.001, "s", "maximal time step Δt_max", gt=0.0)
+    lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
+    added_mass: float = param(
+        2.0, "kg/m", "added-mass estimate per link for the partitioned-coupling correction", ge=0.0
+    )
+    n_sub: int = param(
+        10, "", "MBS sub-steps per fluid step (joint loop closed per sub-step)", ge=1, integer=True
+    )
+    control_dt: float = param(0.01, "s", "control period of the outer (Python) loops", gt=0.0)
     duration: float = param(100.0, "s", "simulated time", gt=0.0)
 
     @property

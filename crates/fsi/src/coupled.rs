@@ -1,0 +1,523 @@
+//! One coupled fluid–structure step of Algorithm 1 (eqs. 51–56) for the N-link snake.
+//!
+//! Order of operations per step (the paper's, unchanged):
+//! 1. `FluidSolver::begin_step`: Poisson (51), time step, projection momenta/forces from
+//!    `χⁿ, uⁿ` (52a–b).
+//! 2. Hydrodynamic link loads `τ_hyd = F(F_projⁿ⁺¹ + F_penⁿ, M_projⁿ⁺¹ + M_penⁿ)` (53a): forces at
+//!    each link CM and moments about it, world frame.
+//! 3. MBS step (57) with the joint torques held over the step (53b), `n_sub` sub-steps.
+//! 4. Link poses and rigid velocities → `χⁿ⁺¹, u_sⁿ⁺¹` (54a) via `FluidSolver::set_pose`.
+//! 5. `FluidSolver::finish_step`: penalization (55a–d), advection–diffusion (56).
+//!
+//! Links are ellipses with semi-axes `a, b` centred at the link CMs (61) and aligned with θᵢ.
+
+use snake_mbs::{LinkLoads, SnakeMbs, StepWork};
+use vpm_core::FluidSolver;
+
+use crate::error::FsiError;
+
+/// Free stream `U∞(t) = (Vx, −A sin(ωt))` of the paper's current (Sec. VII-A, VIII-A).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Current {
+    /// Constant current along x (m/s).
+    pub vx: f64,
+    /// Amplitude A of the transverse current (m/s).
+    pub vy_amp: f64,
+    /// Angular frequency ω of the transverse current (rad/s).
+    pub vy_freq: f64,
+}
+
+impl Current {
+    /// `U∞(t)`.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        (self.vx, -self.vy_amp * (self.vy_freq * t).sin())
+    }
+}
+
+/// Hydrodynamic load on one link in the last step: `[Fx, Fy, M]` (N/m, N·m/m), world frame,
+/// moment about the link CM, split into its projection (52) and penalization (55c–d) parts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LinkLoad {
+    /// Projection part `F_projⁿ⁺¹, M_projⁿ⁺¹`.
+    pub projection: [f64; 3],
+    /// Penalization part `F_penⁿ, M_penⁿ` (from the previous step's penalization).
+    pub penalization: [f64; 3],
+}
+
+impl LinkLoad {
+    /// Total load applied to the MBS.
+    pub fn total(&self) -> [f64; 3] {
+        [
+            self.projection[0] + self.penalization[0],
+            self.projection[1] + self.penalization[1],
+            self.projection[2] + self.penalization[2],
+        ]
+    }
+}
+
+/// Joint controller (13) evaluated inside the coupled loop at every fluid step, without the drag
+/// cancellation terms (Sec. VI-C (i)): `u = m (DDᵀ)⁻¹ [φ̈d − Kφ1 (φ̇ − φ̇d) − Kφ2 (φ − φd)]`.
+///
+/// The references are given at `t0` with their first two derivatives and extrapolated to second
+/// order inside the control period, so the stiff joint loop is closed at the fluid rate while the
+/// outer (Python) loops run once per control period.
+#[derive(Debug, Clone)]
+pub struct JointPd {
+    /// `m (DDᵀ)⁻¹`, row-major (N−1)×(N−1).
+    scale: Vec<f64>,
+    kp: f64,
+    kd: f64,
+    t0: f64,
+    phi_d: Vec<f64>,
+    phi_d_dot: Vec<f64>,
+    phi_d_ddot: Vec<f64>,
+    u_max: f64,
+    // scratch
+    phi: Vec<f64>,
+    phi_dot: Vec<f64>,
+    ubar: Vec<f64>,
+}
+
+impl JointPd {
+    /// Joint law with model mass `m`, gains `Kφ1 = kd`, `Kφ2 = kp`, torque bound `u_max`.
+    pub fn new(n_links: usize, m: f64, kd: f64, kp: f64, u_max: f64) -> Result<Self, FsiError> {
+        for (name, v) in [("m", m), ("k_phi1", kd), ("k_phi2", kp), ("u_max", u_max)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(FsiError::Invalid {
+                    name,
+                    value: v,
+                    allowed: "finite and > 0",
+                });
+            }
+        }
+        let mats = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| FsiError::Invalid {
+            name: "n_links",
+            value: e.given as f64,
+            allowed: "an integer >= 2",
+        })?;
+        let n = n_links - 1;
+        let scale = (0..n * n)
+            .map(|k| m * mats.ddt_inv[(k / n, k % n)])
+            .collect();
+        let z = || vec![0.0; n];
+        Ok(Self {
+            scale,
+            kp,
+            kd,
+            t0: 0.0,
+            phi_d: z(),
+            phi_d_dot: z(),
+            phi_d_ddot: z(),
+            u_max,
+            phi: z(),
+            phi_dot: z(),
+            ubar: z(),
+        })
+    }
+
+    /// New references `φd, φ̇d, φ̈d` valid from time `t0`.
+    pub fn set_reference(
+        &mut self,
+        t0: f64,
+        phi_d: &[f64],
+        phi_d_dot: &[f64],
+        phi_d_ddot: &[f64],
+    ) -> Result<(), FsiError> {
+        let n = self.phi_d.len();
+        for (name, v) in [
+            ("phi_d", phi_d),
+            ("phi_d_dot", phi_d_dot),
+            ("phi_d_ddot", phi_d_ddot),
+        ] {
+            if v.len() != n {
+                return Err(FsiError::Invalid {
+                    name,
+                    value: v.len() as f64,
+                    allowed: "of length N-1",
+                });
+            }
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(FsiError::Invalid {
+                    name,
+                    value: *x,
+                    allowed: "finite",
+                });
+            }
+        }
+        self.t0 = t0;
+        self.phi_d.copy_from_slice(phi_d);
+        self.phi_d_dot.copy_from_slice(phi_d_dot);
+        self.phi_d_ddot.copy_from_slice(phi_d_ddot);
+        Ok(())
+    }
+
+    /// Torques for the snake's current state at time `t`, written into `u`; saturated at ±u_max.
+    fn torques(&mut self, snake: &SnakeMbs, t: f64, u: &mut [f64]) {
+        let th = snake.state().theta.as_slice();
+        let thd = snake.state().theta_dot.as_slice();
+        snake_mbs::kinematics::joint_angles(th, &mut self.phi);
+        snake_mbs::kinematics::joint_angles(thd, &mut self.phi_dot);
+        let tau = t - self.t0;
+        for i in 0..self.phi.len() {
+            let (p, v, a) = (self.phi_d[i], self.phi_d_dot[i], self.phi_d_ddot[i]);
+            let pd = p + v * tau + 0.5 * a * tau * tau;
+            let vd = v + a * tau;
+            self.ubar[i] = a - self.kd * (self.phi_dot[i] - vd) - self.kp * (self.phi[i] - pd);
+        }
+        let n = self.phi.len();
+        for (i, ui) in u.iter_mut().enumerate() {
+            let row = &self.scale[i * n..(i + 1) * n];
+            let v: f64 = row.iter().zip(&self.ubar).map(|(s, b)| s * b).sum();
+            *ui = v.clamp(-self.u_max, self.u_max);
+        }
+    }
+}
+
+/// The coupled fluid + multibody simulation. Owns both solvers; allocation-free per step.
+pub struct CoupledSim {
+    fluid: FluidSolver,
+    snake: SnakeMbs,
+    links: Vec<usize>,
+    current: Current,
+    n_sub: usize,
+    check_overlap: bool,
+    loads: Vec<LinkLoad>,
+    fx: Vec<f64>,
+    fy: Vec<f64>,
+    tau: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    ang: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    om: Vec<f64>,
+    work: StepWork,
+    joint_work_total: f64,
+    external_work_total: f64,
+    pd: Option<JointPd>,
+    u: Vec<f64>,
+}
+
+impl CoupledSim {
+    /// Couple `fluid` and `snake`: one ellipse body per link is added to `fluid` at the snake's
+    /// current pose (existing fluid bodies, e.g. fixed obstacles, stay as they are).
+    pub fn new(
+        mut fluid: FluidSolver,
+        snake: SnakeMbs,
+        current: Current,
+    ) -> Result<Self, FsiError> {
+        let n = snake.n_links();
+        let g = *snake.geometry();
+        let (mut x, mut y, mut ang) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut vx, mut vy, mut om) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        snake.link_poses_into(&mut x, &mut y, &mut ang);
+        snake.link_velocities_into(&mut vx, &mut vy, &mut om);
+        let mut links = Vec::with_capacity(n);
+        for i in 0..n {
+            links.push(fluid.add_ellipse(x[i], y[i], g.a, g.b, ang[i], (vx[i], vy[i], om[i]))?);
+        }
+        let (ux, uy) = current.at(fluid.t());
+        fluid.set_free_stream(ux, uy)?;
+        let z = || vec![0.0; n];
+        let sim = Self {
+            fluid,
+            snake,
+            links,
+            current,
+            n_sub: 1,
+            check_overlap: true,
+            loads: vec![LinkLoad::default(); n],
+            fx: z(),
+            fy: z(),
+            tau: z(),
+            x,
+            y,
+            ang,
+            vx,
+            vy,
+            om,
+            work: StepWork::default(),
+            joint_work_total: 0.0,
+            external_work_total: 0.0,
+            pd: None,
+            u: vec![0.0; n - 1],
+        };
+        sim.overlap()?;
+        Ok(sim)
+    }
+
+    /// Number of MBS sub-steps per fluid step (≥ 1).
+    pub fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
+        if n_sub == 0 {
+            return Err(FsiError::Invalid {
+                name: "n_sub",
+                value: 0.0,
+                allowed: "an integer >= 1",
+            });
+        }
+        self.n_sub = n_sub;
+        Ok(())
+    }
+
+    /// Enable/disable the non-adjacent link overlap check (on by default).
+    pub fn set_overlap_check(&mut self, on: bool) {
+        self.check_overlap = on;
+    }
+
+    /// The fluid solver (fields, obstacles, forces on obstacles).
+    pub fn fluid(&self) -> &FluidSolver {
+        &self.fluid
+    }
+
+    /// Mutable fluid solver (e.g. to add a fixed obstacle before the run).
+    pub fn fluid_mut(&mut self) -> &mut FluidSolver {
+        &mut self.fluid
+    }
+
+    /// The multibody model.
+    pub fn snake(&self) -> &SnakeMbs {
+        &self.snake
+    }
+
+    /// Mutable multibody model (e.g. `set_state`); the link bodies follow at the next step.
+    pub fn snake_mut(&mut self) -> &mut SnakeMbs {
+        &mut self.snake
+    }
+
+    /// Fluid body index of each link.
+    pub fn link_bodies(&self) -> &[usize] {
+        &self.links
+    }
+
+    /// Simulation time (s).
+    pub fn t(&self) -> f64 {
+        self.fluid.t()
+    }
+
+    /// The current.
+    pub fn current(&self) -> Current {
+        self.current
+    }
+
+    /// Hydrodynamic loads applied in the last step, per link.
+    pub fn loads(&self) -> &[LinkLoad] {
+        &self.loads
+    }
+
+    /// Work of the joint torques and of the hydrodynamic loads in the last step (J/m).
+    pub fn last_work(&self) -> StepWork {
+        self.work
+    }
+
+    /// Accumulated joint work and hydrodynamic work since construction (J/m).
+    pub fn total_work(&self) -> (f64, f64) {
+        (self.joint_work_total, self.external_work_total)
+    }
+
+    /// Restore accumulated work counters (checkpoint resume).
+    pub fn set_total_work(&mut self, joint: f64, external: f64) {
+        self.joint_work_total = joint;
+        self.external_work_total = external;
+    }
+
+    /// Approximate overlap test of non-adjacent links: centres closer than `a + b`.
+    fn overlap(&self) -> Result<(), FsiError> {
+        if !self.check_overlap {
+            return Ok(());
+        }
+        let g = self.snake.geometry();
+        let lim2 = (g.a + g.b) * (g.a + g.b);
+        let n = self.x.len();
+        for i in 0..n {
+            for j in i + 2..n {
+                let (dx, dy) = (self.x[i] - self.x[j], self.y[i] - self.y[j]);
+                if dx * dx + dy * dy < lim2 {
+                    return Err(FsiError::Overlap {
+                        i,
+                        j,
+                        t: self.fluid.t(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One coupled step with joint torques `u` (N−1) held over it; `dt = None` uses the fluid's
+    /// adaptive step (LCFL, diffusion bound, Δt_max). Returns the Δt taken.
+    pub fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
+        if u.len() != self.u.len() {
+            return Err(FsiError::Invalid {
+                name: "joint_torques",
+                value: u.len() as f64,
+                allowed: "of length N-1",
+            });
+        }
+        let mut held = std::mem::take(&mut self.u);
+        held.copy_from_slice(u);
+        let res = self.step_with(dt, &mut |_, _, _| {}, &mut held);
+        self.u = held;
+        res
+    }
+
+    /// One coupled step; `torques(snake, t, u)` is called before each of the `n_sub` MBS
+    /// sub-steps (the hydrodynamic loads are held over the fluid step). Closing a stiff joint
+    /// loop per sub-step is what keeps it stable: Table II's joint gains scaled by `m (DDᵀ)⁻¹`
+    /// give joint-space rates of order 10⁴ 1/s against link inertias of 10⁻⁴ kg·m²/m.
+    fn step_with(
+        &mut self,
+        dt: Option<f64>,
+        torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
+        u: &mut [f64],
+    ) -> Result<f64, FsiError> {
+        let (ux, uy) = self.current.at(self.fluid.t());
+        self.fluid.set_free_stream(ux, uy)?;
+        let dt = self.fluid.begin_step(dt)?;
+        for (k, &b) in self.links.iter().enumerate() {
+            let f = self.fluid.body_forces(b)?;
+            let load = LinkLoad {
+                projection: f.projection,
+                penalization: f.penalization,
+            };
+            let tot = load.total();
+            self.loads[k] = load;
+            self.fx[k] = tot[0];
+            self.fy[k] = tot[1];
+            self.tau[k] = tot[2];
+        }
+        let loads = LinkLoads {
+            fx: &self.fx,
+            fy: &self.fy,
+            torque: &self.tau,
+        };
+        let h = dt / self.n_sub as f64;
+        let t0 = self.fluid.t();
+        let mut work = StepWork::default();
+        for s in 0..self.n_sub {
+            torques(&self.snake, t0 + s as f64 * h, u);
+            let w = self.snake.step(h, loads, u, 1)?;
+            work.joint += w.joint;
+            work.external += w.external;
+        }
+        self.work = work;
+        self.joint_work_total += work.joint;
+        self.external_work_total += work.external;
+        self.sync_bodies()?;
+        self.overlap()?;
+        self.fluid.finish_step()?;
+        Ok(dt)
+    }
+
+    /// Copy the link poses and rigid velocities into the fluid bodies (54a).
+    pub fn sync_bodies(&mut self) -> Result<(), FsiError> {
+        self.snake
+            .link_poses_into(&mut self.x, &mut self.y, &mut self.ang);
+        self.snake
+            .link_velocities_into(&mut self.vx, &mut self.vy, &mut self.om);
+        for (k, &b) in self.links.iter().enumerate() {
+            self.fluid.set_pose(
+                b,
+                self.x[k],
+                self.y[k],
+                self.ang[k],
+                self.vx[k],
+                self.vy[k],
+                self.om[k],
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Install the in-loop joint controller (see [`JointPd`]).
+    pub fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError> {
+        if pd.phi.len() + 1 != self.snake.n_links() {
+            return Err(FsiError::Invalid {
+                name: "joint controller size",
+                value: pd.phi.len() as f64,
+                allowed: "N-1 joints",
+            });
+        }
+        self.pd = Some(pd);
+        Ok(())
+    }
+
+    /// The in-loop joint controller, if installed.
+    pub fn joint_pd_mut(&mut self) -> Option<&mut JointPd> {
+        self.pd.as_mut()
+    }
+
+    /// Joint torques applied in the last step.
+    pub fn last_torques(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Step until `t_end` with the in-loop joint controller computing the torques every step.
+    pub fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError> {
+        let mut pd = self.pd.take().ok_or(FsiError::Invalid {
+            name: "joint controller",
+            value: 0.0,
+            allowed: "installed with set_joint_pd before advance_pd",
+        })?;
+        let mut u = std::mem::take(&mut self.u);
+        let res = self.advance_with(t_end, &mut |snake, t, u| pd.torques(snake, t, u), &mut u);
+        self.u = u;
+        self.pd = Some(pd);
+        res
+    }
+
+    /// Step until `t_end` with the joint torques `u` held (one control period). The last step is
+    /// shortened to land on `t_end`. Returns the number of steps.
+    pub fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
+        if u.len() != self.u.len() {
+            return Err(FsiError::Invalid {
+                name: "joint_torques",
+                value: u.len() as f64,
+                allowed: "of length N-1",
+            });
+        }
+        let mut held = std::mem::take(&mut self.u);
+        held.copy_from_slice(u);
+        let res = self.advance_with(t_end, &mut |_, _, _| {}, &mut held);
+        self.u = held;
+        res
+    }
+
+    fn advance_with(
+        &mut self,
+        t_end: f64,
+        torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
+        u: &mut [f64],
+    ) -> Result<u64, FsiError> {
+        if !t_end.is_finite() {
+            return Err(FsiError::Invalid {
+                name: "t_end",
+                value: t_end,
+                allowed: "finite",
+            });
+        }
+        let mut steps = 0;
+        let tol = 1e-12 * t_end.abs().max(1.0);
+        while self.fluid.t() < t_end - tol {
+            let dt_auto = self.fluid_dt_estimate();
+            let remaining = t_end - self.fluid.t();
+            let dt = if dt_auto >= remaining {
+                Some(remaining)
+            } else {
+                None
+            };
+            self.step_with(dt, torques, u)?;
+            steps += 1;
+        }
+        Ok(steps)
+    }
+
+    /// Upper bound of the next adaptive step (Δt_max); used to land exactly on control times.
+    fn fluid_dt_estimate(&self) -> f64 {
+        let dt = self.fluid.last_dt();
+        if dt > 0.0 {
+            dt
+        } else {
+            self.fluid.params().dt_max
+        }
+    }
+}

@@ -1,0 +1,338 @@
+//! Bindings for `fsi::CoupledSim` as `usr_rs._core.CoupledSim`: conversion and GIL release only.
+//! The Python side (`usr_rs.hifi.coupled`) validates parameters first; anything that still goes
+//! wrong in Rust comes back as `ValueError` (bad input) or `RuntimeError` (a diverged step).
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+use fsi::{CoupledSim, Current, FsiError, JointPd};
+use nalgebra::{DVector, Vector2};
+use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs, State};
+use vpm_core::{FluidSolver, Grid, Params, VpmError};
+
+fn err(e: FsiError) -> PyErr {
+    match e {
+        FsiError::Fluid(VpmError::NonFinite { .. })
+        | FsiError::Mbs(snake_mbs::MbsError::Diverged { .. })
+        | FsiError::Overlap { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+fn vec_of(name: &str, a: &PyReadonlyArray1<'_, f64>, n: usize) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = a.as_array().iter().copied().collect();
+    if v.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have length {n}, got {}",
+            v.len()
+        )));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name}[{i}] must be finite, got {}",
+            v[i]
+        )));
+    }
+    Ok(v)
+}
+
+/// Fluid (VPM, Algorithm 1) + N-link snake (eqs. 57–62), stepped together in Rust.
+#[pyclass(name = "CoupledSim", module = "usr_rs._core", unsendable)]
+pub struct PyCoupledSim {
+    inner: CoupledSim,
+}
+
+#[pymethods]
+impl PyCoupledSim {
+    #[new]
+    #[pyo3(signature = (*, nx, ny, lx, ly, nu, n_links, a, b, c, rho_s, rho_f, lambda_f, dt_max,
+                        lcfl, origin = (0.0, 0.0), vx = 0.0, vy_amp = 0.0, vy_freq = 0.0,
+                        added_mass = 0.0, added_inertia = 0.0, added_mass_correction = false,
+                        n_sub = 1, threshold = 1e-8, obstacles = Vec::new(),
+                        p0 = (0.0, 0.0), heading = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        nx: usize,
+        ny: usize,
+        lx: f64,
+        ly: f64,
+        nu: f64,
+        n_links: usize,
+        a: f64,
+        b: f64,
+        c: f64,
+        rho_s: f64,
+        rho_f: f64,
+        lambda_f: f64,
+        dt_max: f64,
+        lcfl: f64,
+        origin: (f64, f64),
+        vx: f64,
+        vy_amp: f64,
+        vy_freq: f64,
+        added_mass: f64,
+        added_inertia: f64,
+        added_mass_correction: bool,
+        n_sub: usize,
+        threshold: f64,
+        obstacles: Vec<(f64, f64, f64)>,
+        p0: (f64, f64),
+        heading: f64,
+    ) -> PyResult<Self> {
+        let e = |e: VpmError| PyValueError::new_err(e.to_string());
+        let grid = Grid::new(nx, ny, lx, ly, origin).map_err(e)?;
+        let mut p = Params::new(nu);
+        p.rho_f = rho_f;
+        p.lambda_f = lambda_f;
+        p.dt_max = dt_max;
+        p.lcfl = lcfl;
+        p.threshold = threshold;
+        let mut fluid = FluidSolver::new(grid, p).map_err(e)?;
+        for (x, y, r) in obstacles {
+            fluid.add_circle(x, y, r, (0.0, 0.0, 0.0)).map_err(e)?;
+        }
+        let me = |e: snake_mbs::MbsError| PyValueError::new_err(e.to_string());
+        let geom = LinkGeometry::new(a, b, c, rho_s).map_err(me)?;
+        let added = AddedMass::new(added_mass, added_inertia, added_mass_correction).map_err(me)?;
+        let mut snake = SnakeMbs::new(n_links, geom, added).map_err(me)?;
+        let mut start = snake.state().clone();
+        start.p_cm = Vector2::new(p0.0, p0.1);
+        start.theta.fill(heading);
+        start.p_cm_dot = Vector2::new(vx, 0.0);
+        snake.set_state(start).map_err(me)?;
+        let current = Current {
+            vx,
+            vy_amp,
+            vy_freq,
+        };
+        let mut inner = CoupledSim::new(fluid, snake, current).map_err(err)?;
+        inner.set_substeps(n_sub).map_err(err)?;
+        Ok(Self { inner })
+    }
+
+    /// Set the MBS state (CM position/velocity, absolute link angles/rates); bodies follow.
+    fn set_state(
+        &mut self,
+        p_cm: PyReadonlyArray1<'_, f64>,
+        theta: PyReadonlyArray1<'_, f64>,
+        p_cm_dot: PyReadonlyArray1<'_, f64>,
+        theta_dot: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let n = self.inner.snake().n_links();
+        let p = vec_of("p_cm", &p_cm, 2)?;
+        let pd = vec_of("p_cm_dot", &p_cm_dot, 2)?;
+        let th = vec_of("theta", &theta, n)?;
+        let thd = vec_of("theta_dot", &theta_dot, n)?;
+        let state = State {
+            p_cm: Vector2::new(p[0], p[1]),
+            theta: DVector::from_vec(th),
+            p_cm_dot: Vector2::new(pd[0], pd[1]),
+            theta_dot: DVector::from_vec(thd),
+        };
+        self.inner
+            .snake_mut()
+            .set_state(state)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        self.inner.sync_bodies().map_err(err)
+    }
+
+    /// `(p_cm, theta, p_cm_dot, theta_dot)` as arrays.
+    #[allow(clippy::type_complexity)]
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    ) {
+        let s = self.inner.snake().state();
+        (
+            Array1::from(s.p_cm.as_slice().to_vec()).into_pyarray(py),
+            Array1::from(s.theta.as_slice().to_vec()).into_pyarray(py),
+            Array1::from(s.p_cm_dot.as_slice().to_vec()).into_pyarray(py),
+            Array1::from(s.theta_dot.as_slice().to_vec()).into_pyarray(py),
+        )
+    }
+
+    /// One coupled step with joint torques `u` (N−1); returns Δt.
+    #[pyo3(signature = (u, dt = None))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        u: PyReadonlyArray1<'_, f64>,
+        dt: Option<f64>,
+    ) -> PyResult<f64> {
+        let n = self.inner.snake().n_links();
+        let u = vec_of("joint_torques", &u, n - 1)?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(&u, dt)).map_err(err)
+    }
+
+    /// Step until `t_end` holding the joint torques `u`; returns the number of steps.
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        t_end: f64,
+        u: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<u64> {
+        let n = self.inner.snake().n_links();
+        let u = vec_of("joint_torques", &u, n - 1)?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.advance(t_end, &u)).map_err(err)
+    }
+
+    /// Install the in-loop joint controller (13) without drag cancellation (Sec. VI-C):
+    /// `u = m (DDᵀ)⁻¹ [φ̈d − Kφ1 (φ̇ − φ̇d) − Kφ2 (φ − φd)]`, clamped at ±`u_max`.
+    fn set_joint_pd(&mut self, m: f64, k_phi1: f64, k_phi2: f64, u_max: f64) -> PyResult<()> {
+        let n = self.inner.snake().n_links();
+        let pd = JointPd::new(n, m, k_phi1, k_phi2, u_max).map_err(err)?;
+        self.inner.set_joint_pd(pd).map_err(err)
+    }
+
+    /// Joint references valid from now, extrapolated to second order inside the control period.
+    fn set_joint_reference(
+        &mut self,
+        phi_d: PyReadonlyArray1<'_, f64>,
+        phi_d_dot: PyReadonlyArray1<'_, f64>,
+        phi_d_ddot: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let n = self.inner.snake().n_links() - 1;
+        let a = vec_of("phi_d", &phi_d, n)?;
+        let b = vec_of("phi_d_dot", &phi_d_dot, n)?;
+        let c = vec_of("phi_d_ddot", &phi_d_ddot, n)?;
+        let t = self.inner.t();
+        let pd = self
+            .inner
+            .joint_pd_mut()
+            .ok_or_else(|| PyValueError::new_err("call set_joint_pd before set_joint_reference"))?;
+        pd.set_reference(t, &a, &b, &c).map_err(err)
+    }
+
+    /// Step until `t_end` with the in-loop joint controller; returns the number of steps.
+    fn advance_pd(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.advance_pd(t_end)).map_err(err)
+    }
+
+    /// Joint torques applied in the last step (N−1).
+    fn last_torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.inner.last_torques().to_vec()).into_pyarray(py)
+    }
+
+    /// Simulation time (s).
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.t()
+    }
+
+    /// Fluid steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.fluid().steps()
+    }
+
+    /// Last Δt (s).
+    #[getter]
+    fn last_dt(&self) -> f64 {
+        self.inner.fluid().last_dt()
+    }
+
+    /// Link CM poses `(N, 3)`: x, y, angle.
+    fn link_poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.inner.snake().n_links();
+        let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        self.inner.snake().link_poses_into(&mut x, &mut y, &mut a);
+        Array2::from_shape_fn((n, 3), |(i, k)| [x[i], y[i], a[i]][k]).into_pyarray(py)
+    }
+
+    /// Link CM velocities `(N, 3)`: vx, vy, omega.
+    fn link_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.inner.snake().n_links();
+        let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        self.inner
+            .snake()
+            .link_velocities_into(&mut x, &mut y, &mut a);
+        Array2::from_shape_fn((n, 3), |(i, k)| [x[i], y[i], a[i]][k]).into_pyarray(py)
+    }
+
+    /// Hydrodynamic loads of the last step `(N, 2, 3)`: [projection, penalization] × [Fx, Fy, M].
+    fn loads<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let l = self.inner.loads();
+        Array3::from_shape_fn((l.len(), 2, 3), |(i, s, k)| {
+            if s == 0 {
+                l[i].projection[k]
+            } else {
+                l[i].penalization[k]
+            }
+        })
+        .into_pyarray(py)
+    }
+
+    /// `[Fx, Fy, M]` (penalization + projection) on fluid body `k` (obstacles first, then links).
+    fn body_force<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let f = self
+            .inner
+            .fluid()
+            .body_forces(k)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let v: Vec<f64> = (0..3)
+            .map(|i| f.penalization[i] + f.projection[i])
+            .collect();
+        Ok(Array1::from(v).into_pyarray(py))
+    }
+
+    /// Accumulated (joint work, hydrodynamic work) in J per unit depth.
+    fn total_work(&self) -> (f64, f64) {
+        self.inner.total_work()
+    }
+
+    /// Restore the accumulated work counters (resume).
+    fn set_total_work(&mut self, joint: f64, external: f64) {
+        self.inner.set_total_work(joint, external)
+    }
+
+    /// Vorticity `(ny, nx)`.
+    fn vorticity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let g = *self.inner.fluid().grid();
+        let w = self.inner.fluid().vorticity();
+        Array2::from_shape_vec((g.ny, g.nx), w.to_vec())
+            .expect("grid-sized field")
+            .into_pyarray(py)
+    }
+
+    /// Replace the vorticity (resume from a checkpoint) and the simulation time.
+    fn set_vorticity(&mut self, omega: PyReadonlyArray2<'_, f64>, t: f64) -> PyResult<()> {
+        let w: Vec<f64> = omega.as_array().iter().copied().collect();
+        let f = self.inner.fluid_mut();
+        f.set_vorticity(&w)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        f.set_t(t);
+        Ok(())
+    }
+
+    /// Characteristic function χ `(ny, nx)` of all bodies.
+    fn chi<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let g = *self.inner.fluid().grid();
+        let c = self.inner.fluid_mut().chi().to_vec();
+        Array2::from_shape_vec((g.ny, g.nx), c)
+            .expect("grid-sized field")
+            .into_pyarray(py)
+    }
+
+    /// Grid `(nx, ny, h, x0, y0)`.
+    fn grid(&self) -> (usize, usize, f64, f64, f64) {
+        let g = self.inner.fluid().grid();
+        let e = g.extent();
+        (g.nx, g.ny, g.h, e[0], e[2])
+    }
+}
+
+/// Register the coupled simulation class.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyCoupledSim>()?;
+    Ok(())
+}

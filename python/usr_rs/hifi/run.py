@@ -1,0 +1,186 @@
+"""The high-fidelity closed loop: the Rust coupled solver (Algorithm 1) driven by the adjusted
+controllers (Sec. VI-C), with recording, checkpoints, field dumps and progress.
+
+Per control period ``control_dt`` Python is called once: it reads the MBS state, runs the outer
+loops (:class:`~usr_rs.hifi.controller.AdjustedController`) and hands joint references to the
+in-loop joint law (13), which Rust evaluates at every MBS sub-step of every fluid step.
+
+Checkpoints (``checkpoint.npz``, written atomically every ``checkpoint_every`` simulated seconds)
+hold the vorticity, the MBS state, the controller states, the work counters and the records so far;
+``resume=True`` continues from the last one. The fluid's per-body force history (the projection
+momentum of the previous step) is not in the checkpoint, so the first step after a resume sees no
+projection force: the resumed trajectory agrees with an uninterrupted one to a tolerance, not bit for
+bit (tested).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usr_rs._core import CoupledSim
+from usr_rs.hifi.controller import AdjustedController, ControllerError, Measurement
+from usr_rs.io.vtk import write_vti
+from usr_rs.params.hifi import TableII
+from usr_rs.progress import sim_progress
+from usr_rs.results import atomic_savez
+
+#: Signals recorded once per control period (besides t and the arrays below).
+SIGNALS = ("px", "py", "ex", "ey", "eta", "vt", "vn", "Vd", "r", "rd", "rd_hat", "eR", "g2", "lambda_dot")
+
+
+@dataclass
+class HifiRun:
+    """Time series of a high-fidelity run (one row per control period)."""
+
+    params: TableII
+    arrays: dict[str, np.ndarray]
+    snapshots: list[dict[str, Any]] = field(default_factory=list)
+    wall_time_s: float = 0.0
+    steps: int = 0
+    status: str = "ok"
+    warnings: list[str] = field(default_factory=list)
+
+
+def build_sim(p: TableII, *, obstacles: tuple[tuple[float, float, float], ...] = ()) -> CoupledSim:
+    """The coupled solver for ``p``, swimmer straight at (x0, y0) moving with the current."""
+    n = p.n_links
+    b = p.b
+    sim = CoupledSim(
+        nx=p.nx, ny=p.ny, lx=p.lx, ly=p.ly, nu=p.nu, n_links=n, a=p.a, b=b, c=p.c,
+        rho_s=p.rho_s, rho_f=p.rho_f, lambda_f=p.lambda_f, dt_max=p.dt_max, lcfl=p.lcfl,
+        vx=p.Vx, vy_amp=p.vy_amp, vy_freq=p.vy_freq,
+        added_mass=p.added_mass, added_inertia=p.added_mass * p.half_length**2 / 3.0,
+        added_mass_correction=p.added_mass > 0.0, n_sub=p.n_sub, obstacles=list(obstacles),
+        p0=(p.x0, p.y0), heading=math.radians(p.eta0_deg),
+    )  # fmt: skip
+    sim.set_joint_pd(p.joint_scale, p.k_phi1, p.k_phi2, p.u_max)
+    return sim
+
+
+def resolution_warning(p: TableII) -> str | None:
+    """A warning when the links are thinner than the grid resolves well (< 4 cells across)."""
+    cells = 2 * p.b / p.h
+    if cells < 4.0:
+        return (
+            f"links are {cells:.1f} grid cells thick (2b = {2 * p.b * 1e3:.1f} mm, h = {p.h * 1e3:.2f} mm): "
+            "forces are resolution-limited; refine nx, ny for converged values"
+        )
+    return None
+
+
+def _controller_state(c: AdjustedController) -> np.ndarray:
+    filt = [f.x for f in (c.g2_filter, c.rd_filter, *c.meas_filters)]
+    return np.concatenate([[c.lam, c.lam_dot, c.integral, float(c._initialised)], *filt])
+
+
+def _set_controller_state(c: AdjustedController, s: np.ndarray) -> None:
+    c.lam, c.lam_dot, c.integral = float(s[0]), float(s[1]), float(s[2])
+    c._initialised = bool(s[3])
+    for i, f in enumerate((c.g2_filter, c.rd_filter, *c.meas_filters)):
+        f.x = np.array(s[4 + 3 * i : 7 + 3 * i])
+
+
+def run_hifi(
+    p: TableII,
+    *,
+    progress: bool = False,
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    obstacles: tuple[tuple[float, float, float], ...] = (),
+    checkpoint_every: float | None = 5.0,
+    dump_every: float | None = None,
+    snapshot_times: tuple[float, ...] = (),
+    desc: str = "hifi",
+) -> HifiRun:
+    """Run the coupled closed loop for ``p.duration`` seconds (see the module docstring)."""
+    out = Path(out_dir) if out_dir is not None else None
+    sim = build_sim(p, obstacles=obstacles)
+    ctl = AdjustedController(p)
+    warnings = [w for w in [resolution_warning(p)] if w]
+    rec: dict[str, list[Any]] = {k: [] for k in ("t", *SIGNALS, "phi", "u", "power", "loads")}
+    ckpt = out / "checkpoint.npz" if out is not None else None
+    if resume:
+        if ckpt is None or not ckpt.exists():
+            raise ValueError(f"--resume: no checkpoint.npz in {out_dir}")
+        with np.load(ckpt) as z:
+            sim.set_vorticity(z["omega"], float(z["t"]))
+            sim.set_state(z["p_cm"], z["theta"], z["p_cm_dot"], z["theta_dot"])
+            sim.set_total_work(float(z["work"][0]), float(z["work"][1]))
+            _set_controller_state(ctl, z["controller"])
+            for k in rec:
+                rec[k] = list(z[f"rec_{k}"])
+    t_end = p.duration
+    n_ctrl = int(round(t_end / p.control_dt))
+    k0 = int(round(sim.t / p.control_dt))
+    next_ckpt = (
+        (math.floor(sim.t / checkpoint_every) + 1) * checkpoint_every if checkpoint_every else math.inf
+    )
+    next_dump = (math.floor(sim.t / dump_every) + 1) * dump_every if dump_every else math.inf
+    pending_snaps = sorted(ts for ts in snapshot_times if ts > sim.t)
+    snapshots: list[dict[str, Any]] = []
+    status = "ok"
+    w0 = time.perf_counter()
+    steps0 = sim.steps
+    with sim_progress(t_end, enabled=progress, desc=desc, t0=sim.t) as bar:
+        for k in range(k0, n_ctrl):
+            t = sim.t
+            p_cm, th, p_dot, th_dot = sim.state()
+            phi, phi_dot = np.diff(th), np.diff(th_dot)
+            try:
+                refs = ctl.references(Measurement(t, p_cm, p_dot, th, th_dot, phi, phi_dot), p.control_dt)
+                sim.set_joint_reference(*refs)
+                sim.advance_pd((k + 1) * p.control_dt)
+            except (ControllerError, RuntimeError, ValueError) as e:
+                status = f"stopped at t = {t:.3f} s: {e}"
+                warnings.append(status)
+                break
+            s = ctl.signals
+            rec["t"].append(t)
+            s = {**s, "px": p_cm[0], "py": p_cm[1]}
+            for name in SIGNALS:
+                rec[name].append(s[name])
+            u = sim.last_torques()
+            rec["phi"].append(phi)
+            rec["u"].append(u)
+            rec["power"].append(float(u @ phi_dot))
+            rec["loads"].append(sim.loads().sum(axis=1))
+            bar.update(sim.t - bar.n)
+            bar.set_postfix(steps_per_s=f"{(sim.steps - steps0) / max(time.perf_counter() - w0, 1e-9):.0f}",
+                            x=f"{p_cm[0]:.3f}", y=f"{p_cm[1]:.3f}")  # fmt: skip
+            if pending_snaps and sim.t >= pending_snaps[0] - 1e-9:
+                pending_snaps.pop(0)
+                snapshots.append({"t": sim.t, "omega": sim.vorticity(), "poses": sim.link_poses()})
+            if out is not None and sim.t >= next_dump - 1e-9:
+                next_dump += dump_every  # type: ignore[operator]
+                nx_, ny_, h, x0, y0 = sim.grid()
+                write_vti(out / "fields" / f"omega_{sim.t:08.3f}.vti", {"vorticity": sim.vorticity(),
+                          "chi": sim.chi()}, h=h, origin=(x0, y0), time=sim.t)  # fmt: skip
+            if ckpt is not None and sim.t >= next_ckpt - 1e-9:
+                next_ckpt += checkpoint_every  # type: ignore[operator]
+                _checkpoint(ckpt, sim, ctl, rec)
+    if ckpt is not None and status == "ok":
+        _checkpoint(ckpt, sim, ctl, rec)
+    arrays = {k: np.asarray(v) for k, v in rec.items()}
+    arrays["joint_work"] = np.asarray(sim.total_work()[0])
+    return HifiRun(
+        params=p, arrays=arrays, snapshots=snapshots, wall_time_s=time.perf_counter() - w0,
+        steps=sim.steps - steps0, status=status, warnings=warnings,
+    )  # fmt: skip
+
+
+def _checkpoint(path: Path, sim: CoupledSim, ctl: AdjustedController, rec: dict[str, list[Any]]) -> None:
+    p_cm, th, p_dot, th_dot = sim.state()
+    data = {
+        "omega": sim.vorticity(), "t": np.asarray(sim.t), "p_cm": p_cm, "theta": th,
+        "p_cm_dot": p_dot, "theta_dot": th_dot, "work": np.asarray(sim.total_work()),
+        "controller": _controller_state(ctl),
+    }  # fmt: skip
+    for k, v in rec.items():
+        data[f"rec_{k}"] = np.asarray(v)
+    atomic_savez(path, data)

@@ -1,0 +1,58 @@
+"""Figures of the high-fidelity study: Fig. 8 (six panels) and Fig. 7 (vorticity snapshots)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Ellipse
+
+
+def fig8(arrays: dict[str, np.ndarray], p: Any, *, zoom: float = 50.0) -> Figure:
+    """y, x, vt vs Vd (full + first ``zoom`` s), r vs rd (full + zoom), as in Fig. 8."""
+    t = arrays["t"]
+    fig = Figure(figsize=(12, 9), layout="constrained")
+    ax = fig.subplots(3, 2)
+    ax[0, 0].plot(t, arrays["py"], label="CM y")
+    ax[0, 0].plot(t, arrays["ey"] + p.yd, label="position point y (44)", alpha=0.8)
+    ax[0, 0].axhline(p.yd, color="k", ls="--", lw=1, label="target")
+    ax[0, 0].set(xlabel="t [s]", ylabel="y [m]", title="(a) position along y")
+    ax[0, 1].plot(t, arrays["px"], label="CM x")
+    ax[0, 1].plot(t, arrays["ex"] + p.xd, label="position point x (44)", alpha=0.8)
+    ax[0, 1].axhline(p.xd, color="k", ls="--", lw=1, label="target")
+    ax[0, 1].set(xlabel="t [s]", ylabel="x [m]", title="(b) position along x")
+    z = t <= t[0] + zoom
+    rows = [("vt", "Vd", "tangential velocity", "m/s"), ("r", "rd", "angular velocity", "rad/s")]
+    for row, (a, b, name, unit) in enumerate(rows, start=1):
+        for col, mask in enumerate([slice(None), z]):
+            axx = ax[row, col]
+            axx.plot(t[mask], arrays[a][mask], lw=0.8, label=a)
+            axx.plot(t[mask], arrays[b][mask], lw=1.2, label=b)
+            if b == "rd":
+                axx.plot(t[mask], arrays["rd_hat"][mask], lw=1.0, ls="--", label="rd (filtered)")
+            letter = "cdef"[2 * (row - 1) + col]
+            suffix = f", first {zoom:g} s" if col else ""
+            axx.set(xlabel="t [s]", ylabel=f"{a} [{unit}]", title=f"({letter}) {name}{suffix}")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc="best")
+    fig.suptitle(f"High-fidelity study: {p.n_links} links, {p.nx}×{p.ny} grid, Vx = {p.Vx} m/s")
+    return fig
+
+
+def vorticity_figure(snapshots: list[dict[str, Any]], p: Any, *, extent: tuple[float, ...]) -> Figure:
+    """Vorticity snapshots with the swimmer's links drawn (Fig. 7)."""
+    k = max(len(snapshots), 1)
+    fig = Figure(figsize=(10, 3.2 * k), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(k, 1))
+    for ax, s in zip(axes, snapshots, strict=False):
+        w = s["omega"]
+        lim = max(np.percentile(np.abs(w), 99.5), 1e-9)
+        im = ax.imshow(w, origin="lower", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
+        for x, y, ang in s["poses"]:
+            ax.add_patch(Ellipse((x, y), 2 * p.a, 2 * p.b, angle=np.degrees(ang), fc="k", ec="k"))
+        ax.plot(p.xd, p.yd, "x", color="lime", ms=8, mew=2, label="target")
+        ax.set(xlabel="x [m]", ylabel="y [m]", title=f"vorticity at t = {s['t']:.2f} s")
+        fig.colorbar(im, ax=ax, label="ω [1/s]", shrink=0.9)
+    return fig

@@ -1,0 +1,76 @@
+"""Scenario ``paper-hifi``: Table II / Figs. 7–8 — the swimmer in a 2-D Navier–Stokes flow.
+
+The Rust coupled solver (VPM fluid + N-link MBS, Algorithm 1) driven by the implementation-adjusted
+controllers (Sec. VI-C, App. D). Defaults: Table II, 512×256 on [0, 2]×[0, 1] m, Re = 100 as the
+paper defines it (ν = Vm·2a/Re = 1e-4 m²/s), Vx = -0.5 m/s, Vy = -0.01 sin(0.1 t) m/s, start
+(0.50, 0.525), kx = 0.1, ky = 0.2, target (1.0, 0.5) (not printed in the paper).
+
+Table II is not self-consistent (DESIGN.md §6): near the target Vd ≥ |ux - Vx| ≈ 0.5 m/s, far above
+the ±0.16 m/s the text reports. The result states the measured maximum sustained vt; the variant
+``--set Vx=-0.05`` matches the printed velocity range.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from usr_rs.hifi.run import run_hifi
+from usr_rs.params.hifi import TableII
+from usr_rs.plots.hifi import fig8, vorticity_figure
+from usr_rs.results import Result
+from usr_rs.scenarios import register
+
+
+def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.3) -> dict[str, float]:
+    """Tail errors, velocity tracking, max sustained vt and energy of a high-fidelity run."""
+    t = a["t"]
+    if t.size < 2:
+        return {"duration_s": float(t[-1]) if t.size else 0.0}
+    tail = t >= t[-1] - tail_fraction * (t[-1] - t[0])
+    dt = np.gradient(t)
+    # 1-s moving average: the gait makes vt oscillate within a cycle.
+    win = max(int(round(1.0 / np.median(dt))), 1)
+    vt_avg = np.convolve(a["vt"], np.ones(win) / win, mode="valid") if a["vt"].size >= win else a["vt"]
+    return {
+        "duration_s": float(t[-1]),
+        "tail_window_s": float(tail_fraction * (t[-1] - t[0])),
+        "tail_max_abs_ex": float(np.max(np.abs(a["ex"][tail]))),
+        "tail_max_abs_ey": float(np.max(np.abs(a["ey"][tail]))),
+        "tail_mean_ex": float(np.mean(a["ex"][tail])),
+        "tail_mean_ey": float(np.mean(a["ey"][tail])),
+        "tail_rms_vt_minus_Vd": float(np.sqrt(np.mean((a["vt"] - a["Vd"])[tail] ** 2))),
+        "tail_mean_vt_minus_Vd": float(np.mean((a["vt"] - a["Vd"])[tail])),
+        "max_sustained_vt": float(np.max(vt_avg)),
+        "mean_joint_power_W_per_m": float(np.mean(a["power"])),
+        "mean_positive_joint_power_W_per_m": float(np.mean(np.maximum(a["power"], 0.0))),
+        "joint_work_J_per_m": float(a["joint_work"]),
+    }
+
+
+@register("paper-hifi", TableII, "Table II / Figs. 7-8: swimmer in the VPM Navier-Stokes solver")
+def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None = None, resume: bool = False):
+    snaps = tuple(params.duration * f for f in (0.1, 0.5, 1.0))
+    run = run_hifi(params, progress=progress, out_dir=out_dir, resume=resume, snapshot_times=snaps,
+                   dump_every=params.duration / 10 if out_dir is not None else None)  # fmt: skip
+    a = run.arrays
+    metrics = hifi_metrics(a, params)
+    metrics.update({"status": run.status, "fluid_steps": run.steps, "sim_wall_time_s": run.wall_time_s,
+                    "cells_across_link": 2 * params.b / params.h})  # fmt: skip
+    warnings = list(run.warnings)
+    need = abs(params.Vx)
+    if metrics.get("max_sustained_vt", 0.0) < need:
+        warnings.append(
+            f"the swimmer cannot hold station against Vx = {params.Vx} m/s with this gait: maximum "
+            f"sustained vt = {metrics.get('max_sustained_vt', 0.0):.3f} m/s < |Vx|; "
+            "see the documented variant --set Vx=-0.05"
+        )
+    arrays = {k: v for k, v in a.items() if k != "loads"}
+    arrays["link_forces"] = a["loads"]
+    x0, x1 = 0.0, params.lx
+    figs = {"fig8": fig8(a, params)} if a["t"].size > 1 else {}
+    if run.snapshots:
+        figs["fig7"] = vorticity_figure(run.snapshots, params, extent=(x0, x1, 0.0, params.ly))
+    return Result(scenario="paper-hifi", params=params.to_dict(), arrays=arrays, metrics=metrics,
+                  figures=figs, warnings=warnings)  # fmt: skip

@@ -1,0 +1,74 @@
+"""High-fidelity loop: result contract, checkpoints/resume, field dumps and bad input (coarse grid)."""
+
+import json
+
+import numpy as np
+import pytest
+from usr_rs.hifi.run import resolution_warning, run_hifi
+from usr_rs.io.vtk import read_vti, write_vti
+from usr_rs.params import TableII
+
+COARSE = dict(nx=256, ny=128, Vx=-0.05)
+
+
+def test_vti_round_trip(tmp_path):
+    w = np.arange(12.0).reshape(3, 4)
+    path = write_vti(tmp_path / "f.vti", {"vorticity": w}, h=0.5, origin=(0.0, 0.0), time=1.5)
+    assert np.array_equal(read_vti(path)["vorticity"], w)
+    with pytest.raises(ValueError, match="2-D"):
+        write_vti(tmp_path / "g.vti", {"a": np.zeros(3)}, h=1.0, origin=(0, 0), time=0.0)
+
+
+def test_thin_links_are_reported_with_the_cell_count():
+    msg = resolution_warning(TableII())
+    assert msg is not None and "3.2 grid cells thick" in msg
+    assert resolution_warning(TableII(nx=2048, ny=1024)) is None
+
+
+def test_square_cells_are_required():
+    with pytest.raises(ValueError, match="square"):
+        TableII(nx=512, ny=512)
+
+
+def test_short_run_records_and_resumes(tmp_path):
+    p = TableII(**COARSE, duration=0.4)
+    full = run_hifi(p)
+    assert full.status == "ok"
+    a = full.arrays
+    assert a["t"].size == 40 and a["phi"].shape == (40, 7) and a["loads"].shape == (40, 8, 3)
+    assert np.all(np.isfinite(a["vt"])) and np.all(np.isfinite(a["u"]))
+    # interrupted at 0.2 s (checkpoint), resumed to 0.4 s
+    half = run_hifi(p.replace(duration=0.2), out_dir=tmp_path, checkpoint_every=0.1)
+    assert (tmp_path / "checkpoint.npz").exists() and half.arrays["t"].size == 20
+    resumed = run_hifi(p, out_dir=tmp_path, resume=True, checkpoint_every=0.1)
+    b = resumed.arrays
+    assert b["t"].size == 40 and np.allclose(b["t"], a["t"])
+    # the records before the checkpoint are carried over exactly
+    assert np.array_equal(b["px"][:20], half.arrays["px"])
+    assert np.array_equal(b["phi"][:20], half.arrays["phi"])
+    # documented: not bit-identical (projection-force history not checkpointed; rayon reductions are
+    # not deterministic), so the trajectories agree to a tolerance
+    assert np.max(np.abs(b["px"] - a["px"])) < 2e-2
+    assert np.max(np.abs(b["py"] - a["py"])) < 2e-2
+
+
+def test_cli_contract(tmp_path):
+    from usr_rs.cli import main
+
+    out = tmp_path / "hifi"
+    sets = [f"--set={k}={v}" for k, v in COARSE.items()]
+    assert main(["run", "paper-hifi", "--out", str(out), "--duration", "0.3", "--no-progress", *sets]) == 0
+    with np.load(out / "result.npz") as z:
+        for key in ("t", "px", "py", "ex", "ey", "vt", "Vd", "r", "rd", "phi", "u", "link_forces", "power"):
+            assert key in z.files, key
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["metrics"]["status"] == "ok"
+    assert summary["metrics"]["cells_across_link"] == pytest.approx(1.6)
+    assert any("grid cells thick" in w for w in summary["warnings"])
+    assert (out / "fig8.png").exists() and (out / "fig7.png").exists()
+    assert list((out / "fields").glob("omega_*.vti"))
+
+
+def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="no checkpoint"):
+        run_hifi(TableII(**COARSE, duration=0.1), out_dir=tmp_path, resume=True)
