@@ -53,6 +53,7 @@ class SweepTable:
     grid: dict[str, list[Any]]
     wall_time_s: float = math.nan
     computed: int = 0
+    scenario: str = ""
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -247,7 +248,9 @@ def run_sweep(
     wall = time.perf_counter() - t0
     csv_path = store.write_csv(order)
     rows = store.ordered(order)
-    tab = SweepTable(rows, csv_path, store.dir, grid, wall_time_s=wall, computed=len(specs))
+    tab = SweepTable(
+        rows, csv_path, store.dir, grid, wall_time_s=wall, computed=len(specs), scenario=scenario
+    )
     _write_summary(tab, tails, backend)
     if plot and rows:
         from usr_rs.sweep.plot import plot_bounds

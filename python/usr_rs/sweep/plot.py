@@ -48,7 +48,11 @@ def plot_bounds(table, tails: Sequence[float], *, signals: Sequence[str] = ("ey"
     ax.set_yscale("log")
     ax.set_xlabel(key)
     ax.set_ylabel("ultimate bound [m]")
-    ax.set_title(f"{table.rows[0].get('scenario', '')} ultimate bound vs {key}".strip())
+    ax.set_title(f"{getattr(table, 'scenario', '')} ultimate bound vs {key}".strip())
+    stopped = [r for r in table.rows if r.get("status", "ok") != "ok"]
+    if stopped:
+        txt = "not shown (stopped): " + ", ".join(f"{key}={r[key]:g}" for r in stopped)
+        ax.text(0.01, 0.01, txt, transform=ax.transAxes, fontsize=7, va="bottom")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     buf = io.BytesIO()
