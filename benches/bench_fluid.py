@@ -60,7 +60,8 @@ print(json.dumps({"ms": ms, "rss_kb": peak - base, "peak_kb": peak}))
 def machine() -> str:
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        model = next(line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name"))
+        lines = out.splitlines()
+        model = next(ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("Model name"))
     except Exception:  # noqa: BLE001 - best effort
         model = platform.processor() or platform.machine()
     return f"{model}, {os.cpu_count()} CPUs, {platform.platform()}, Python {platform.python_version()}"
@@ -84,7 +85,10 @@ def main(argv=None) -> int:
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.sizes.split(",")]
     print(f"machine: {machine()}")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
-    print("| case | size | threads | ms/step | vs ref 12 ms (per step) | vs ref per sim. second | peak RSS/cell (B) | peak RSS (MB) |")
+    print(
+        "| case | size | threads | ms/step | vs ref 12 ms (per step) | vs ref per sim. second "
+        "| peak RSS/cell (B) | peak RSS (MB) |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for nx, ny in sizes:
         steps = max(5, a.steps * 512 * 256 // (nx * ny)) if nx * ny > 512 * 256 else a.steps

@@ -74,30 +74,33 @@ def re550(dh, rows):
         v = float(np.interp(tq_, ts, cd))
         r = float(np.interp(tq_, ref[:, 0], ref[:, 1]))
         e = abs(v - r) / r
-        rows.append(("Re=550 impulsive", dh, f"{fs.nx}x{fs.ny}", f"Cd(t*={tq:g})", v, f"{r:.3f} (KL95)", e, e <= 0.10, wall))
+        q, g = f"Cd(t*={tq:g})", f"{fs.nx}x{fs.ny}"
+        rows.append(("Re=550 impulsive", dh, g, q, v, f"{r:.3f} (KL95)", e, e <= 0.10, wall))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="coarse grids only")
     a = ap.parse_args(argv)
-    grids100, grids40, grids550 = ((16, 32), (16,), (32, 64)) if a.quick else ((16, 32, 64), (16, 32), (32, 64, 128))
-    rows: list = []
-    t0 = time.perf_counter()
-    for dh in grids550:
-        re550(dh, rows)
-    for dh in grids40:
-        re40(dh, rows)
-    for dh in grids100:
-        re100(dh, rows)
+    if a.quick:
+        grids100, grids40, grids550 = (16, 32), (16,), (32, 64)
+    else:
+        grids100, grids40, grids550 = (16, 32, 64), (16, 32), (32, 64, 128)
     hdr = ("case", "D/h", "grid", "quantity", "value", "reference", "error", "pass", "wall s")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"{platform.platform()}; eps = {EPS} h")  # fmt: skip
     print("| " + " | ".join(hdr) + " |")
-    print("|" + "---|" * len(hdr))
-    for r in rows:
-        ok = "-" if r[7] is None else ("PASS" if r[7] else "FAIL")
-        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]} | {100 * r[6]:.1f} % | {ok} | {r[8]:.0f} |")
+    print("|" + "---|" * len(hdr), flush=True)
+    rows: list = []
+    t0 = time.perf_counter()
+    jobs = [(re550, d) for d in grids550] + [(re40, d) for d in grids40] + [(re100, d) for d in grids100]
+    for fn, dh in jobs:
+        n0 = len(rows)
+        fn(dh, rows)
+        for r in rows[n0:]:
+            ok = "-" if r[7] is None else ("PASS" if r[7] else "FAIL")
+            print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]} | {100 * r[6]:.1f} % "
+                  f"| {ok} | {r[8]:.0f} |", flush=True)  # fmt: skip
     print(f"total wall time {time.perf_counter() - t0:.0f} s")
     return 0 if all(r[7] in (True, None) for r in rows) else 1
 

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-
 from usr_rs.scenarios import run_scenario
 from usr_rs.scenarios.cylinder import CylinderParams, shedding_metrics
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+
 import numpy as np
 
 from usr_rs import _core
@@ -140,7 +141,7 @@ class FluidSolver:
     ) -> int:
         """Circle of radius ``r`` (m) at ``(x, y)`` (m) with rigid velocity ``(vx, vy, Ω)``
         (m/s, m/s, rad/s). Returns the body index. ``ValueError`` if it leaves the domain."""
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
         return self._s.add_circle(
             _finite("x", x), _finite("y", y), _finite("r", r, positive=True), vx, vy, om
         )
@@ -156,7 +157,7 @@ class FluidSolver:
     ) -> int:
         """Ellipse with semi-axes ``a`` (along its own x axis) and ``b`` (m), rotated by ``angle``
         (rad), at ``(x, y)``, rigid velocity ``(vx, vy, Ω)``. Returns the body index."""
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
         return self._s.add_ellipse(
             _finite("x", x), _finite("y", y), _finite("a", a, positive=True),
             _finite("b", b, positive=True), _finite("angle", angle), vx, vy, om,
@@ -182,15 +183,13 @@ class FluidSolver:
             raise ValueError("sdf body touches the domain boundary: allowed only bodies inside the domain")
         if center is None:
             center = (float(X[inside].mean()), float(Y[inside].mean()))
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity))
+        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
         return self._s.add_body_sampled(
             np.ascontiguousarray(d), _finite("center[0]", center[0]), _finite("center[1]", center[1]),
             vx, vy, om,
         )  # fmt: skip
 
-    def set_pose(
-        self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float
-    ) -> None:
+    def set_pose(self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float) -> None:
         """Move body ``k`` to ``(x, y, angle)`` with rigid velocity ``(vx, vy, Ω)`` (cheap; the body
         is re-rasterised at the next step). ``ValueError`` if it would leave the domain."""
         self._s.set_pose(int(k), float(x), float(y), float(angle), float(vx), float(vy), float(omega))
@@ -283,8 +282,11 @@ class FluidSolver:
     def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
         """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
         f = self.forces(body)
-        q = 0.5 * self.rho_f * _finite("u_ref", u_ref, positive=True) ** 2 * _finite(
-            "length", length, positive=True
+        q = (
+            0.5
+            * self.rho_f
+            * _finite("u_ref", u_ref, positive=True) ** 2
+            * _finite("length", length, positive=True)
         )
         return f["fx_pen"] / q, f["fy_pen"] / q
 

@@ -53,9 +53,7 @@ class CylinderParams(Params):
         if self.x_cyl + 1.0 > self.length:
             raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
         if self.window_start >= self.duration and not self.impulsive:
-            raise ValueError(
-                f"window_start must be < duration = {self.duration}, got {self.window_start}"
-            )
+            raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
 
     @property
     def nu(self) -> float:
