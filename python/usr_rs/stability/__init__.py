@@ -8,6 +8,7 @@
 - :mod:`usr_rs.stability.cli`        -- ``usr-rs check-gains`` and ``usr-rs roa``
 """
 
+from usr_rs.stability import roa
 from usr_rs.stability.bounds import tail_effect, time_outside_ball, ultimate_bound
 from usr_rs.stability.conditions import Condition, GainReport, check_gains
 from usr_rs.stability.lyapunov import lyapunov
@@ -17,6 +18,7 @@ __all__ = [
     "GainReport",
     "check_gains",
     "lyapunov",
+    "roa",
     "tail_effect",
     "time_outside_ball",
     "ultimate_bound",
