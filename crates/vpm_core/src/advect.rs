@@ -314,4 +314,35 @@ mod tests {
         assert!((c1 - c0).abs() < 1e-13 * c0);
         assert!(((xc(&out) - xc(&w)) / c0 - 0.7 * dt).abs() < 1e-12);
     }
+
+    #[cfg(feature = "parallel")]
+    #[test]
+    fn strip_parallel_remeshing_equals_serial_to_round_off() {
+        // Large displacements (up to ~3 cells) and a rough field, one and four threads.
+        let g = Grid::new(96, 80, 1.2, 1.0, (0.0, 0.0)).unwrap();
+        let mut seed = 11u64;
+        let w: Vec<f64> = (0..g.len()).map(|_| lcg(&mut seed) - 0.5).collect();
+        let u: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+        let v: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+        let dt = 3.0 * g.h;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut out = g.zeros();
+            pool.install(|| {
+                advect_remesh(&g, Boundary::FreeSpace, &w, &u, &v, 1.0, dt, 0.1, &mut out)
+            });
+            out
+        };
+        let (a, b) = (run(1), run(4));
+        let err = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-13, "{err}");
+        assert!((g.integrate(&a) - g.integrate(&b)).abs() < 1e-12);
+    }
 }
