@@ -188,3 +188,12 @@ def test_lamb_oseen_circulation_conserved_and_decay_through_binding():
     w = fs.vorticity
     assert w.sum() * fs.h**2 == pytest.approx(1.0, abs=1e-9)
     assert np.max(np.abs(w - lo(4.0))) / lo(4.0).max() < 5e-3
+
+
+def test_step_until_lands_on_the_end_time_without_exceeding_the_stable_step():
+    fs = small(dt_max=0.02)
+    fs.add_circle(0.5, 0.5, 0.05)
+    while fs.t < 0.1:
+        dt = fs.step_until(0.1)
+        assert 0 < dt <= 0.9 * fs.h**2 / (4 * 1e-4) * (1 + 1e-12) or fs.t == pytest.approx(0.1)
+    assert fs.t == pytest.approx(0.1, abs=1e-12)

@@ -217,6 +217,16 @@ class FluidSolver:
         self._s.set_free_stream(*self._stream_at(self._s.t))
         return self._s.step(dt)
 
+    def step_until(self, t_end: float) -> float:
+        """One adaptive step, shortened if needed to land exactly on ``t_end`` (s). Returns Δt."""
+        t_end = _finite("t_end", t_end)
+        self._s.set_free_stream(*self._stream_at(self._s.t))
+        dt = self._s.begin_step(None)
+        if self._s.t + dt > t_end > self._s.t:
+            dt = self._s.begin_step(t_end - self._s.t)
+        self._s.finish_step()
+        return dt
+
     def advance(self, t_end: float) -> int:
         """Step adaptively until ``t`` reaches ``t_end`` (s). Returns the number of steps."""
         t_end = _finite("t_end", t_end)

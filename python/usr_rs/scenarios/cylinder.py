@@ -104,7 +104,7 @@ def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     while fs.t < p.duration - 1e-12:
         om = 0.5 * p.u / p.d if fs.t < kick else 0.0
         fs.set_pose(k, xc, yc, 0.0, 0.0, 0.0, om)
-        dt = fs.step(min(p.dt_max, p.duration - fs.t) if fs.t + p.dt_max > p.duration else None)
+        dt = fs.step_until(p.duration)
         cd, cl = fs.drag_lift(k, p.u, p.d)
         ts.append(fs.t)
         cds.append(cd)
