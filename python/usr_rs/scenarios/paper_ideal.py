@@ -11,6 +11,11 @@ k = 0.2 work from this start (without it, k = 0.2 drives g2 into saturation with
 Metrics (per case, ``metrics["cases"]``): tail maxima over the last ``tail_window`` seconds (at most
 half the run), settle times (first time after which the error stays below a threshold, see
 :data:`SETTLE`), the fraction of the run with Vd saturated and with |g2| > 0.9 φ0,max, and the status.
+
+Energy (:mod:`usr_rs.energy`, docs/energy.md): ``power`` P = Σ uᵢ v_φ,i, ``power_pos`` P⁺ (per joint)
+and ``energy`` (running ∫P⁺ dt) per case in ``result.npz``; per case ``energy_*`` metrics — mean P
+and P⁺ over the tail window, ∫P⁺ dt, the power on station (‖e‖ < :data:`STATION_RADIUS`) and in
+transit (the rest of the run), the time on station and the cost of transport; figure ``power``.
 """
 
 from __future__ import annotations
@@ -19,13 +24,17 @@ from typing import Any
 
 import numpy as np
 
-from usr_rs.ideal import IdealRun, simulate
+from usr_rs import energy as en
+from usr_rs.ideal import RECORDED, IdealRun, simulate
 from usr_rs.params.ideal import TableI
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
 #: Settling thresholds: |ex| [m], |vt - Vd| [m/s], |r - rd| [rad/s].
 SETTLE = {"x": 0.05, "vt": 1e-3, "r": 1e-3}
+
+#: Radius [m] of the disc ‖e‖ < R around the target that counts as "on station" (energy metrics).
+STATION_RADIUS = 0.2
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, tol: float) -> float:
@@ -72,6 +81,30 @@ def case_metrics(run: IdealRun, i: int, tail_window: float) -> dict[str, Any]:
     }
 
 
+def energy_case_metrics(run: IdealRun, tail_window: float) -> list[dict[str, float]]:
+    """Per case: ``energy_*`` metrics of :func:`usr_rs.energy.energy_metrics` plus the power in transit.
+
+    ``energy_transit_power_pos`` is the mean P⁺ over the sample intervals not on station (nan if the
+    robot is on station all the time).
+    """
+    t, u, vphi = run.t, run["u"], run["vphi"]
+    window = min(tail_window, 0.5 * t[-1])
+    p = run.params[0]
+    em = en.energy_metrics(t=t, u=u, phi_dot=vphi, ex=run["ex"], ey=run["ey"], px=run["px"], py=run["py"],
+                           total_mass=p.n_links * p.m, radius=STATION_RADIUS,
+                           window=(t[-1] - window, t[-1]))  # fmt: skip
+    out = []
+    for e in em.as_dicts():
+        t_transit = float(t[-1] - t[0]) - e["time_on_station"]
+        on = e["station_power_pos"] * e["time_on_station"] if e["time_on_station"] > 0 else 0.0
+        transit = (e["energy_pos"] - on) / t_transit if t_transit > 0 else float("nan")
+        m = {f"energy_{k}": v for k, v in e.items()}
+        m["energy_transit_power_pos"] = transit
+        m["energy_station_radius"] = STATION_RADIUS
+        out.append(m)
+    return out
+
+
 def run_warnings(run: IdealRun, metrics: list[dict[str, Any]]) -> list[str]:
     out = list(run.warnings)
     for m in metrics:
@@ -92,18 +125,25 @@ def run_warnings(run: IdealRun, metrics: list[dict[str, Any]]) -> list[str]:
 def paper_ideal(params: TableI, *, progress: bool = False, out_dir=None) -> Result:
     """Run the Table I batch over ``params.k_cases`` for ``params.duration`` seconds."""
     plist = [params.replace(k=k) for k in params.k_cases]
-    run = simulate(plist, progress=progress)
+    run = simulate(plist, progress=progress, record=RECORDED + ("u", "vphi"))
     metrics = [case_metrics(run, i, params.tail_window) for i in range(len(plist))]
+    for m, e in zip(metrics, energy_case_metrics(run, params.tail_window), strict=True):
+        m.update(e)
     from usr_rs.plots.ideal import fig5
 
     arrays = dict(run.arrays)
     arrays["status"] = run.arrays["status"]
+    arrays.update(en.energy_arrays(run["u"], run["vphi"], run.t))
+    labels = [f"k = {k:g}" for k in params.k_cases]
     return Result(
         scenario="paper-ideal",
         params=params.to_dict(),
         arrays=arrays,
         metrics={"cases": metrics, "settle_thresholds": SETTLE},
         cases={"k": list(params.k_cases)},
-        figures={"fig5": fig5(run)},
+        figures={
+            "fig5": fig5(run),
+            "power": en.power_figure(run.t, arrays["power"], arrays["power_pos"], labels),
+        },
         warnings=run_warnings(run, metrics),
     )
