@@ -9,7 +9,10 @@ particles), warms up, and times full steps at Δt = 1 ms. Reported: ms/step, rat
 reference Python vorticity solver (12 ms/step at 512 × 256 on one core, ISSUE 3), the reference's
 equivalent per simulated second (it needs ~4× smaller steps), peak resident memory per cell
 (RSS of the process after the run minus the RSS before the solver was built, / cells), and the
-machine. Phase timings (Poisson, advect+remesh) come from `cargo bench -p vpm_core --bench fluid`.
+machine. CPU ms/step is the process CPU time (all threads, incl. rayon's spin-waiting): on a
+shared, oversubscribed machine the one-thread CPU time is the best estimate of the unloaded
+single-core wall time; the load average is printed before and after. Phase timings (Poisson,
+advect+remesh) come from `cargo bench -p vpm_core --bench fluid`.
 """
 
 from __future__ import annotations
@@ -48,12 +51,13 @@ fs.vorticity = w
 del X, Y, w
 for _ in range(5):
     fs.step(1e-3)
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 for _ in range(steps):
     fs.step(1e-3)
 ms = (time.perf_counter() - t0) * 1e3 / steps
+cpu = (time.process_time() - c0) * 1e3 / steps
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"ms": ms, "rss_kb": peak - base, "peak_kb": peak}))
+print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak}))
 """
 
 
@@ -86,17 +90,17 @@ def main(argv=None) -> int:
     print(f"machine: {machine()}")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     print(
-        "| case | size | threads | ms/step | vs ref 12 ms (per step) | vs ref per sim. second "
-        "| peak RSS/cell (B) | peak RSS (MB) |"
+        "| case | size | threads | wall ms/step | CPU ms/step | vs ref 12 ms (per step) "
+        "| vs ref per sim. second | peak RSS/cell (B) | peak RSS (MB) |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for nx, ny in sizes:
         steps = max(5, a.steps * 512 * 256 // (nx * ny)) if nx * ny > 512 * 256 else a.steps
         for th in (1, 2):
             r = run(nx, ny, th, steps)
             ref = REF_MS * nx * ny / (512 * 256)  # reference scaled linearly with cells
             print(
-                f"| full step | {nx}x{ny} | {th} | {r['ms']:.2f} | {ref / r['ms']:.1f}x | "
+                f"| full step | {nx}x{ny} | {th} | {r['ms']:.2f} | {r['cpu']:.2f} | {ref / r['ms']:.1f}x | "
                 f"{REF_DT_FACTOR * ref / r['ms']:.0f}x | {1024 * r['rss_kb'] / (nx * ny):.0f} | "
                 f"{r['peak_kb'] / 1024:.0f} |"
             )

@@ -56,6 +56,21 @@ fn main() {
         vpm_core::par::threads(),
         100.0 * active as f64 / g.len() as f64
     );
+    if std::env::var("STEP_ONLY").is_ok() {
+        let cpu = |f: &mut dyn FnMut()| {
+            let t = std::time::Instant::now();
+            let c0 = cpu_time();
+            f();
+            (t.elapsed().as_secs_f64(), cpu_time() - c0)
+        };
+        let (wall, c) = cpu(&mut || {
+            for _ in 0..n {
+                s.step(Some(1e-3)).unwrap();
+            }
+        });
+        println!("step: wall {:.3} ms, cpu {:.3} ms (process CPU time per step)", wall * 1e3 / n as f64, c * 1e3 / n as f64);
+        return;
+    }
     time("poisson", &mut || ps.solve(&w, &mut ext));
     time("velocity", &mut || {
         velocity_from_streamfunction(&g, &ext, (0.16, 0.0), &mut u, &mut v)
@@ -82,4 +97,14 @@ fn main() {
     time("step", &mut || {
         s.step(Some(1e-3)).unwrap();
     });
+}
+
+/// Process CPU time (user + system) in seconds, from /proc/self/stat.
+fn cpu_time() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let tick = 100.0; // CLK_TCK on Linux
+    let ut: f64 = f.get(11).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+    let st: f64 = f.get(12).and_then(|v| v.parse().ok()).unwrap_or(0.0);
+    (ut + st) / tick
 }
