@@ -1,9 +1,9 @@
 """Energy accounting wired into the scenarios: arrays in result.npz, metrics in summary.json, figure.
 
-paper-ideal on a shortened batch (100 s, dt = 20 ms, two gains, start (-1.2, 0.5) m): the measured property is that the
-robot pays more per second while it travels to the target than while it holds station there (on
-station the gait only has to make vt ≈ |Vx| against the current; in transit Vd is larger). For the
-full 300 s defaults: 2.27 / 2.25 / 2.24 W on station against 3.5 / 4.7 / 8.3 W in transit for
+paper-ideal on a shortened batch (100 s, dt = 20 ms, two gains, start (-1.2, 0.5) m): the measured
+property is that the robot pays more per second while it travels to the target than while it holds
+station there (on station the gait only has to make vt ≈ |Vx| against the current; in transit Vd is
+larger). For the full 300 s defaults: 2.27 / 2.25 / 2.24 W on station against 3.5 / 4.7 / 8.3 W in transit for
 k = 0.025 / 0.05 / 0.1 (docs/energy.md).
 """
 

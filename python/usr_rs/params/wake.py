@@ -1,0 +1,149 @@
+"""Parameters of the ``wake-station-keeping`` scenario: Table II's swimmer behind a fixed cylinder.
+
+Geometry (the current flows toward -x, so "upstream" is larger x)::
+
+      x = 0 (outflow)                                           x = lx (inflow side)
+      |   tail ====== CM ====== head  <----- distance_D · D ----->  ( cylinder )  |
+      |         station point  <-L/2->                            x_cyl         |
+
+The robot at station lies on the wake centreline y = y_cyl, heading into the current, its head
+``distance_D`` diameters behind the cylinder centre; the *station point* is where its centre of
+mass (CM) then sits, x_station = x_cyl - distance_D·D - L/2. The controllers (Sec. VI-C) regulate
+the position point (44) p + ε(cos η, sin η), ε = -0.853 m for Table II (|ε| > L/2: the point lies
+0.52 m behind the tail); its target is therefore (x_station + ε, y_cyl), so that the CM sits on
+the station point when the robot heads into the current (η = 0). ``xd, yd, x0, y0`` of Table II are
+derived here and must stay ``None``.
+
+Defaults and why (docs/wake.md): D = 0.125 m ≈ L/5.3 (L = 0.66 m) and exactly 16 cells at 256×128
+(32 at 512×256); distance_D = 4 (the head 4 D behind the cylinder centre, the body over 4–9.3 D,
+where the Kármán street is established); Vx = -0.05 m/s (the variant of DESIGN §6 that matches Table II's
+±0.16 m/s velocity range); ν = 4e-5 m²/s (``Re`` = Vm·2a/ν = 250) so that Re_D = |Vx| D/ν = 156:
+well above the shedding onset (≈ 47), inside Williamson's fit (49–180) and below the 3-D transition
+(≈ 190) where a 2-D simulation stops being physical; no cross current (vy_amp = 0: the wake stays on
+its centreline); kx = ky = 0.05 1/s (Table II's 0.1/0.2 with |ε| = 0.85 m makes the guidance loop
+gain ky|ε|/|Vx| = 3.4 near the target). Grid 256×128 and 60 s keep the default run within minutes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from usr_rs.params.base import param
+from usr_rs.params.hifi import TableII
+
+#: Shedding onset of a circular cylinder (Re_D ≈ 47, Provansal et al. 1987).
+RE_SHEDDING_ONSET = 47.0
+
+
+@dataclass(frozen=True)
+class WakeParams(TableII):
+    """Table II swimmer holding station in a cylinder wake (and the free-stream companion run)."""
+
+    # --- Table II fields with other defaults (see the module docstring) ---
+    Vx: float = param(-0.05, "m/s", "constant current along x (< 0: flows toward -x)", lt=0.0)
+    vy_amp: float = param(0.0, "m/s", "amplitude A of Vy(t) = -A sin(ω t) (0: no cross current)", ge=0.0)
+    kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.05, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    Re: float = param(250.0, "", "Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)", gt=0.0)
+    nx: int = param(256, "", "grid cells along x (production: 512)", ge=16, integer=True)
+    ny: int = param(128, "", "grid cells along y (production: 256)", ge=16, integer=True)
+    duration: float = param(60.0, "s", "simulated time of each coupled run", gt=0.0)
+    # --- derived from the geometry below: must stay None ---
+    xd: float | None = param(None, "m", "derived: x_station + ε (do not set; use distance_D)")
+    yd: float | None = param(None, "m", "derived: y_cyl (do not set; use y_cyl)")
+    x0: float | None = param(None, "m", "derived: x_station - start_dx (do not set; use start_dx)")
+    y0: float | None = param(None, "m", "derived: y_cyl + start_dy (do not set; use start_dy)")
+    # --- cylinder and station ---
+    D: float = param(0.125, "m", "cylinder diameter (default ≈ robot length / 5.3)", gt=0.0)
+    distance_D: float = param(4.0, "D", "robot's head at station behind the cylinder centre", gt=0.0)
+    x_cyl: float = param(1.75, "m", "cylinder centre x (upstream: larger x)")
+    y_cyl: float = param(0.5, "m", "cylinder centre y = wake centreline")
+    start_dx: float = param(0.1, "m", "start of the CM this far downstream of the station point")
+    start_dy: float = param(0.02, "m", "start of the CM this far beside the centreline (breaks symmetry)")
+    clearance_D: float = param(0.5, "D", "least gap between the robot and the cylinder surface", ge=0.0)
+    # --- analysis ---
+    tail_fraction: float = param(
+        0.5, "", "fraction of each run (its end) used for the metrics", gt=0.0, le=1.0
+    )
+    fluid_duration: float = param(150.0, "s", "duration of the fluid-only run measuring the shedding", gt=0.0)
+    fluid_window: float = param(
+        0.5, "", "fraction of the fluid-only run (its end) used for St", gt=0.0, lt=1.0
+    )
+    fluid_dt_max: float = param(0.02, "s", "largest time step of the fluid-only run", gt=0.0)
+    kick: float = param(5.0, "s", "fluid-only run: spin the cylinder (Ω = 0.5|Vx|/D) this long", ge=0.0)
+    workers: int = param(2, "", "processes for the three runs (1: one after the other)", ge=1, integer=True)
+
+    # ---- derived geometry --------------------------------------------------------------------
+    @property
+    def robot_length(self) -> float:
+        """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
+        return self.n_links * 2.0 * self.half_length
+
+    @property
+    def x_station(self) -> float:
+        """x of the station point (the CM when the head is distance_D·D behind the cylinder) [m]."""
+        return self.x_cyl - self.distance_D * self.D - self.robot_length / 2
+
+    @property
+    def Re_D(self) -> float:
+        """Cylinder Reynolds number |Vx| D / ν."""
+        return abs(self.Vx) * self.D / self.nu
+
+    def hifi(self) -> TableII:
+        """The Table II parameters of the coupled runs (target and start from the geometry)."""
+        names = TableII.__dataclass_fields__
+        d = {k: v for k, v in self.to_dict().items() if k in names}
+        d.update(xd=self.x_station + self.epsilon, yd=self.y_cyl, x0=self.x_station - self.start_dx,
+                 y0=self.y_cyl + self.start_dy, eta0_deg=0.0)  # fmt: skip
+        return TableII.from_dict(d)
+
+    def validate(self) -> None:
+        super().validate()
+        for k in ("xd", "yd", "x0", "y0"):
+            if getattr(self, k) is not None:
+                hint = {"xd": "distance_D", "yd": "y_cyl", "x0": "start_dx", "y0": "start_dy"}[k]
+                raise ValueError(f"{k} is derived from the wake geometry and must stay None; set {hint}")
+        R, L, c = self.D / 2, self.robot_length, self.clearance_D * self.D
+        margin = 8 * self.h + 2 * self.b  # the vorticity taper at the open boundaries plus a link
+        if not (margin + R <= self.x_cyl <= self.lx - margin - R):
+            raise ValueError(
+                f"x_cyl must keep the cylinder (D = {self.D:g} m) inside the domain [0, {self.lx:g}] m "
+                f"({margin:.3g} m margin): allowed [{margin + R:.4g}, {self.lx - margin - R:.4g}], "
+                f"got {self.x_cyl!r}"
+            )
+        if not (margin + R <= self.y_cyl <= self.ly - margin - R):
+            raise ValueError(
+                f"y_cyl must keep the cylinder inside the domain [0, {self.ly:g}] m: allowed "
+                f"[{margin + R:.4g}, {self.ly - margin - R:.4g}], got {self.y_cyl!r}"
+            )
+        # at station the robot lies along x, head upstream: [x_station - L/2, x_station + L/2]
+        head = self.x_station + L / 2
+        if head > self.x_cyl - R - c:
+            raise ValueError(
+                f"distance_D must be >= {(R + c) / self.D:.3g} (clearance_D = {self.clearance_D:g} from the "
+                f"cylinder surface; the head at station would be at {head:.3g} m), got {self.distance_D!r}"
+            )
+        if self.x_station - L / 2 < margin:
+            dmax = (self.x_cyl - L - margin) / self.D
+            raise ValueError(
+                f"distance_D must be <= {dmax:.3g}: the robot's tail at station would leave the domain "
+                f"(x < {margin:.3g} m), got {self.distance_D!r}"
+            )
+        x0, y0 = self.x_station - self.start_dx, self.y_cyl + self.start_dy
+        if x0 + L / 2 > self.x_cyl - R - c:
+            raise ValueError(
+                f"start_dx = {self.start_dx!r} puts the robot's head at {x0 + L / 2:.3g} m, overlapping the "
+                f"cylinder (surface at {self.x_cyl - R:.3g} m, clearance {c:.3g} m); increase start_dx"
+            )
+        if x0 - L / 2 < margin:
+            raise ValueError(
+                f"start_dx = {self.start_dx!r} puts the robot's tail at {x0 - L / 2:.3g} m, outside the "
+                f"domain (allowed >= {margin:.3g} m)"
+            )
+        if not (margin <= y0 <= self.ly - margin):
+            raise ValueError(
+                f"start_dy = {self.start_dy!r} puts the robot outside the domain (y0 = {y0:.3g} m)"
+            )
+        if not math.isfinite(self.Re_D):
+            raise ValueError(f"Re_D = |Vx| D / ν is not finite (Vx = {self.Vx}, D = {self.D}, ν = {self.nu})")

@@ -1,0 +1,242 @@
+"""Scenario ``wake-station-keeping``: Table II's swimmer holding station in the wake of a cylinder.
+
+Three runs (in ``workers`` processes; geometry and defaults: :mod:`usr_rs.params.wake`):
+
+1. **wake** — the coupled solver (Algorithm 1) with a fixed cylinder (a penalized obstacle) upstream,
+   the implementation-adjusted controllers (Sec. VI-C) regulating the robot onto the station point
+   on the wake centreline;
+2. **free** — the same run without the cylinder (same target, same current);
+3. **cylinder only** — the fluid solver alone, same grid, ν, current and cylinder, measuring the
+   shedding frequency from the lift force (zero crossings, :func:`usr_rs.scenarios.cylinder.
+   shedding_metrics`; the cylinder is spun for ``kick`` s to start the shedding). St = f D/|Vx| is
+   checked against Williamson's fit St = 0.2175 - 5.1064/Re_D (49 < Re_D < 180; Roshko's
+   0.212(1 - 21.2/Re_D) is reported too). The coupled runs do not record the obstacle force
+   (``run_hifi`` has no hook for it), so the wake's frequency is that of the cylinder alone.
+
+Metrics (over the last ``tail_fraction`` of each run, whatever its length): ``position_error_*`` the
+RMS of ‖e‖, the error of the controlled position point (44); ``cm_error_*`` the RMS distance of the
+CM from the station point; ``mean_joint_power_*`` the mean of P = Σ uᵢ φ̇ᵢ (synced samples,
+:func:`usr_rs.scenarios.paper_hifi.synced_joint_signals`) and ``mean_joint_power_exact_*`` Rust's
+joint-work counter over the whole run; ``*_difference`` = wake - free (either sign). A run that
+stops (a link leaves the domain, the guidance law loses ux - Vx > 0) is reported with its status
+and the time it lasted, and the comparison is then over unequal windows (a warning says so).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usr_rs import energy as en
+from usr_rs.params.wake import RE_SHEDDING_ONSET, WakeParams
+from usr_rs.results import Result
+from usr_rs.scenarios import register
+from usr_rs.scenarios.cylinder import shedding_metrics
+from usr_rs.scenarios.paper_hifi import synced_joint_signals
+
+#: Signals of each coupled run kept in result.npz (the free-stream run's with prefix ``free_``).
+KEPT = ("t", "px", "py", "eta", "ex", "ey", "vt", "Vd", "r", "rd", "phi", "u", "power")
+
+
+def strouhal_williamson(re: float) -> float:
+    """St(Re) = 0.2175 - 5.1064/Re, Williamson (1988), parallel shedding, 49 < Re < 180."""
+    return 0.2175 - 5.1064 / re
+
+
+def strouhal_roshko(re: float) -> float:
+    """St(Re) = 0.212 (1 - 21.2/Re), Roshko (1954), 50 < Re < 150."""
+    return 0.212 * (1.0 - 21.2 / re)
+
+
+@dataclass
+class CoupledOut:
+    """What a worker returns from one coupled run (picklable)."""
+
+    arrays: dict[str, np.ndarray]
+    status: str
+    warnings: list[str]
+    wall_time_s: float
+    steps: int
+    snapshots: list[dict[str, Any]]
+
+
+def run_coupled(p: WakeParams, with_cylinder: bool) -> CoupledOut:
+    """One coupled run of the pair (top level: runs in a worker process)."""
+    from usr_rs.hifi.run import run_hifi
+
+    obstacles = ((p.x_cyl, p.y_cyl, p.D / 2),) if with_cylinder else ()
+    snaps = (p.duration / 2, p.duration) if with_cylinder else (p.duration,)
+    run = run_hifi(p.hifi(), obstacles=obstacles, snapshot_times=snaps, checkpoint_every=None,
+                   desc="wake" if with_cylinder else "free")  # fmt: skip
+    return CoupledOut(run.arrays, run.status, run.warnings, run.wall_time_s, run.steps, run.snapshots)
+
+
+def run_cylinder_only(p: WakeParams) -> dict[str, Any]:
+    """The fluid solver alone with the cylinder: lift/drag history and the shedding metrics."""
+    from usr_rs.fluid import FluidSolver
+
+    U = abs(p.Vx)
+    fs = FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, free_stream=(p.Vx, 0.0), dt_max=p.fluid_dt_max,
+                     lcfl=p.lcfl, lambda_f=p.lambda_f, rho_f=p.rho_f)  # fmt: skip
+    k = fs.add_circle(p.x_cyl, p.y_cyl, p.D / 2)
+    spin = 0.5 * U / p.D
+    ts, cds, cls = [], [], []
+    w0 = time.perf_counter()
+    while fs.t < p.fluid_duration - 1e-12:
+        fs.set_pose(k, p.x_cyl, p.y_cyl, 0.0, 0.0, 0.0, spin if fs.t < p.kick else 0.0)
+        fs.step()
+        cd, cl = fs.drag_lift(k, U, p.D)
+        ts.append(fs.t)
+        cds.append(-cd)  # the current flows toward -x: drag is the force along -x
+        cls.append(cl)
+    t, cd, cl = np.array(ts), np.array(cds), np.array(cls)
+    t0 = p.fluid_duration * (1.0 - p.fluid_window)
+    m = shedding_metrics(t, cd, cl, max(t0, p.kick), p.D, U)
+    return {"t": t, "cd": cd, "cl": cl, "metrics": m, "wall_time_s": time.perf_counter() - w0,
+            "steps": fs.steps, "omega": fs.vorticity}  # fmt: skip
+
+
+def _tail(t: np.ndarray, frac: float) -> np.ndarray:
+    return t >= t[-1] - frac * (t[-1] - t[0])
+
+
+def run_metrics(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, float]:
+    """Position error, CM error and joint power of one coupled run over its tail window."""
+    t = a["t"]
+    if t.size < 3:
+        nan = math.nan
+        return {"position_error": nan, "cm_error": nan, "mean_joint_power": nan, "mean_joint_power_pos": nan,
+                "mean_joint_power_exact": nan, "duration_s": float(t[-1]) if t.size else 0.0}  # fmt: skip
+    tail = _tail(t, p.tail_fraction)
+    e = np.hypot(a["ex"], a["ey"])
+    cm = np.hypot(a["px"] - p.x_station, a["py"] - p.y_cyl)
+    u, phi_dot = synced_joint_signals(a)
+    P, Pp = en.joint_power(u, phi_dot), en.positive_power(u, phi_dot)
+    window = (float(t[tail][0]), float(t[-1]))
+    return {
+        "position_error": float(np.sqrt(np.mean(e[tail] ** 2))),
+        "cm_error": float(np.sqrt(np.mean(cm[tail] ** 2))),
+        "mean_ex": float(np.mean(a["ex"][tail])),
+        "mean_ey": float(np.mean(a["ey"][tail])),
+        "mean_joint_power": float(en.mean_power(P, t, window=window)),
+        "mean_joint_power_pos": float(en.mean_power(Pp, t, window=window)),
+        "mean_joint_power_exact": float(a["joint_work"]) / (float(t[-1]) + p.control_dt),
+        "mean_vt": float(np.mean(a["vt"][tail])),
+        "duration_s": float(t[-1] + p.control_dt),
+    }
+
+
+def _in_daemon() -> bool:
+    return bool(multiprocessing.current_process().daemon)
+
+
+def run_all(p: WakeParams) -> tuple[CoupledOut, CoupledOut, dict[str, Any]]:
+    """The three runs, in ``p.workers`` processes (serially inside a daemon worker, e.g. a sweep)."""
+    if p.workers <= 1 or _in_daemon():
+        return run_coupled(p, True), run_coupled(p, False), run_cylinder_only(p)
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(p.workers, 3), mp_context=ctx) as ex:
+        fw, ff = ex.submit(run_coupled, p, True), ex.submit(run_coupled, p, False)
+        fc = ex.submit(run_cylinder_only, p)
+        return fw.result(), ff.result(), fc.result()
+
+
+@register("wake-station-keeping", WakeParams, "Station keeping behind a fixed cylinder vs the free stream")
+def wake_station_keeping(
+    params: WakeParams, *, progress: bool = False, out_dir: Path | None = None
+) -> Result:
+    """Run the wake / free-stream pair and the cylinder-only shedding run (module docstring)."""
+    from usr_rs.plots.wake import comparison_figure, wake_snapshot_figure
+
+    p = params
+    w0 = time.perf_counter()
+    wake, free, cyl = run_all(p)
+    wall = time.perf_counter() - w0
+    mw, mf = run_metrics(wake.arrays, p), run_metrics(free.arrays, p)
+    sm = cyl["metrics"]
+    st_ref = strouhal_williamson(p.Re_D)
+    f_shed = sm["strouhal"] * abs(p.Vx) / p.D if math.isfinite(sm["strouhal"]) else math.nan
+    metrics: dict[str, Any] = {
+        "shedding_frequency_Hz": f_shed,
+        "strouhal_measured": sm["strouhal"],
+        "strouhal_reference": st_ref,
+        "strouhal_reference_roshko": strouhal_roshko(p.Re_D),
+        "strouhal_relative_error": (sm["strouhal"] - st_ref) / st_ref,
+        "shedding_periods": sm["periods"],
+        "cylinder_cd_mean": sm["cd_mean"],
+        "cylinder_cl_amplitude": sm["cl_amplitude"],
+        "Re_D": p.Re_D,
+        "nu": p.nu,
+        "D": p.D,
+        "distance_D": p.distance_D,
+        "station_point": [p.x_station, p.y_cyl],
+        "controller_target": [p.hifi().xd, p.hifi().yd],
+        "grid": [p.nx, p.ny],
+        "h": p.h,
+        "cells_per_D": p.D / p.h,
+        "cells_across_link": 2 * p.b / p.h,
+        "tail_fraction": p.tail_fraction,
+        "status_wake": wake.status,
+        "status_free": free.status,
+        "fluid_steps_wake": wake.steps,
+        "fluid_steps_free": free.steps,
+        "sim_wall_time_wake_s": wake.wall_time_s,
+        "sim_wall_time_free_s": free.wall_time_s,
+        "sim_wall_time_cylinder_s": cyl["wall_time_s"],
+        "wall_time_runs_s": wall,
+    }
+    for name, m in (("wake", mw), ("free", mf)):
+        for k, v in m.items():
+            metrics[f"{k}_{name}"] = v
+    for k in (
+        "position_error",
+        "cm_error",
+        "mean_joint_power",
+        "mean_joint_power_pos",
+        "mean_joint_power_exact",
+    ):
+        metrics[f"{k}_difference"] = mw[k] - mf[k]
+    warnings = [*dict.fromkeys(wake.warnings + free.warnings)]
+    if p.Re_D < RE_SHEDDING_ONSET:
+        warnings.append(
+            f"Re_D = {p.Re_D:.3g} < {RE_SHEDDING_ONSET:g}: the cylinder does not shed a Kármán street"
+        )
+    elif not 49.0 < p.Re_D < 180.0:
+        warnings.append(
+            f"Re_D = {p.Re_D:.3g} is outside Williamson's fit (49, 180): St reference extrapolated"
+        )
+    if not math.isfinite(sm["strouhal"]):
+        warnings.append(
+            "fewer than 3 shedding periods in the fluid-only window: no St; increase fluid_duration"
+        )
+    if (
+        abs(mw["duration_s"] - mf["duration_s"]) > 2 * p.control_dt
+        or wake.status != "ok"
+        or free.status != "ok"
+    ):
+        warnings.append(
+            f"the runs lasted {mw['duration_s']:.2f} s (wake, {wake.status}) and {mf['duration_s']:.2f} s "
+            f"(free, {free.status}): the comparison is over their own tail windows, not a held station"
+        )
+    arrays: dict[str, np.ndarray] = {}
+    for prefix, run in (("", wake), ("free_", free)):
+        a = run.arrays
+        for k in KEPT:
+            arrays[prefix + k] = a[k]
+        if a["t"].size > 2:
+            e = en.energy_arrays(*synced_joint_signals(a), a["t"])
+            arrays[prefix + "power_pos"] = e["power_pos"]
+            arrays[prefix + "energy"] = e["energy"]
+    arrays.update(cyl_t=cyl["t"], cyl_cd=cyl["cd"], cyl_cl=cyl["cl"], cyl_vorticity=cyl["omega"])
+    figs = {"comparison": comparison_figure(arrays, metrics, p)}
+    if wake.snapshots:
+        figs["wake_vorticity"] = wake_snapshot_figure(wake.snapshots, p)
+    return Result(scenario="wake-station-keeping", params=p.to_dict(), arrays=arrays, metrics=metrics,
+                  figures=figs, warnings=warnings)  # fmt: skip

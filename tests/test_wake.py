@@ -1,0 +1,84 @@
+"""wake-station-keeping: CLI contract on a tiny grid, the Strouhal check at reduced cost, bad geometry.
+
+The coupled runs on the 128×64 contract grid are not physical (links 0.8 cells thick; the MBS stops
+within a fraction of a second): the contract test checks the files and keys, not the numbers. The
+measured numbers of the default set-up are in docs/wake.md.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from usr_rs.params.wake import WakeParams
+from usr_rs.scenarios.wake import run_cylinder_only, strouhal_roshko, strouhal_williamson
+
+KEYS = ("shedding_frequency_Hz", "strouhal_measured", "strouhal_reference", "position_error_wake",
+        "position_error_free", "mean_joint_power_wake", "mean_joint_power_free", "grid")  # fmt: skip
+
+
+def test_cli_end_to_end_on_a_tiny_grid(tmp_path):
+    from usr_rs.cli import main
+
+    out = tmp_path / "wake"
+    sets = ["nx=128", "ny=64", "duration=1", "fluid_duration=30", "fluid_dt_max=0.05", "workers=1"]
+    args = ["run", "wake-station-keeping", "--out", str(out), "--no-progress"]
+    assert main(args + [f"--set={s}" for s in sets]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    m = s["metrics"]
+    for k in KEYS:
+        assert k in m, k
+    assert m["grid"] == [128, 64]
+    assert m["Re_D"] == pytest.approx(0.05 * 0.125 / 4e-5)
+    assert m["strouhal_reference"] == pytest.approx(strouhal_williamson(156.25))
+    assert m["station_point"] == pytest.approx([1.75 - 4 * 0.125 - 0.33, 0.5])
+    with np.load(out / "result.npz") as z:
+        for k in ("t", "ex", "ey", "px", "power", "free_t", "free_ex", "free_power", "cyl_t", "cyl_cl"):
+            assert k in z.files, k
+        assert z["cyl_t"][-1] == pytest.approx(30.0, abs=0.06)
+    assert (out / "comparison.png").exists()
+
+
+def test_strouhal_of_the_cylinder_alone_at_reduced_cost():
+    # Re_D = 0.1 · 0.125 / 1e-4 = 125, D/h = 16 (the default grid), 80 s: four shedding periods.
+    # Measured St = 0.161 vs Williamson 0.177 (-9 %; -23 % at D/h = 8): tolerance 15 %.
+    p = WakeParams(Vx=-0.1, Re=100.0, fluid_duration=80.0, kick=5.0)
+    assert p.Re_D == pytest.approx(125.0) and p.D / p.h == pytest.approx(16.0)
+    c = run_cylinder_only(p)
+    m = c["metrics"]
+    assert m["periods"] >= 3
+    st_ref = strouhal_williamson(p.Re_D)
+    assert abs(m["strouhal"] - st_ref) / st_ref < 0.15, (m["strouhal"], st_ref)
+    assert 1.0 < m["cd_mean"] < 2.2  # ~1.35 resolved; coarse penalized cylinders overpredict
+    assert abs(strouhal_roshko(p.Re_D) - st_ref) < 0.01  # the two fits agree at this Re
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        (dict(distance_D=0.8), "distance_D"),  # head inside the cylinder's clearance
+        (dict(distance_D=9.0), "distance_D"),  # tail beyond the outflow edge
+        (dict(x_cyl=1.95), "x_cyl"),  # cylinder outside the domain
+        (dict(y_cyl=0.05), "y_cyl"),
+        (dict(D=0.6), "x_cyl"),  # too large for the domain at this x_cyl
+        (dict(start_dx=-0.5), "start_dx"),  # robot start overlapping the cylinder
+        (dict(start_dx=0.9), "start_dx"),  # start outside the domain
+        (dict(xd=1.0), "xd"),  # derived from the geometry
+        (dict(Vx=0.05), "Vx"),  # the cylinder must be upstream: Vx < 0
+        (dict(D=-0.1), "D"),
+    ],
+)
+def test_bad_geometry_is_a_value_error_naming_the_parameter(kw, name):
+    with pytest.raises(ValueError, match=name):
+        WakeParams(**kw)
+
+
+def test_geometry_and_sweep_points():
+    p = WakeParams()
+    hp = p.hifi()
+    assert hp.xd == pytest.approx(p.x_station + p.epsilon) and hp.yd == p.y_cyl
+    assert hp.x0 == pytest.approx(p.x_station - p.start_dx) and hp.y0 == pytest.approx(0.52)
+    assert math.isclose(p.robot_length, 0.66)
+    for d in (3.0, 4.0, 5.0):  # the documented sweep grid is valid
+        assert WakeParams(distance_D=d).x_station == pytest.approx(1.75 - d * 0.125 - 0.33)
+    assert WakeParams(D=0.1, distance_D=3).Re_D == pytest.approx(125.0)
