@@ -183,6 +183,8 @@ def wake_station_keeping(
         "cells_per_D": p.D / p.h,
         "cells_across_link": 2 * p.b / p.h,
         "tail_fraction": p.tail_fraction,
+        # for the sweep table (usr_rs.sweep reads metrics["status"])
+        "status": "ok" if wake.status == free.status == "ok" else f"wake: {wake.status}; free: {free.status}",
         "status_wake": wake.status,
         "status_free": free.status,
         "fluid_steps_wake": wake.steps,
