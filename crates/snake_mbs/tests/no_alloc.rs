@@ -1,6 +1,7 @@
 //! `SnakeMbs::step` must not allocate (STYLE: allocate in `new()`, never in `step()`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use snake_mbs::{AddedMass, Integrator, LinkGeometry, LinkLoads, SnakeMbs};
@@ -8,9 +9,17 @@ use snake_mbs::{AddedMass, Integrator, LinkGeometry, LinkLoads, SnakeMbs};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only allocations made on the measuring thread count: the test harness's own threads
+    // (output capture, timers) may allocate at any time.
+    static MEASURING: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if MEASURING.with(|m| m.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -43,9 +52,11 @@ fn step_allocates_nothing() {
         };
         s.step(1e-3, loads, &u, 2).unwrap(); // warm-up
         let before = ALLOCS.load(Ordering::SeqCst);
+        MEASURING.with(|m| m.set(true));
         for _ in 0..50 {
             s.step(1e-3, loads, &u, 2).unwrap();
         }
+        MEASURING.with(|m| m.set(false));
         let allocs = ALLOCS.load(Ordering::SeqCst) - before;
         assert_eq!(
             allocs, 0,
