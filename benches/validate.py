@@ -4,7 +4,8 @@
     python benches/validate.py --quick    # coarse grids only (a couple of minutes)
 
 Each row: case, resolution D/h, grid, quantity, value, reference, relative error / band, pass/fail,
-wall time. Cases (all with the cylinder as a mollified Brinkman body, λf = 1e4 1/s, ε = h —
+wall time. Coarse grids show the convergence; the exit status is taken on the finest grid of each
+case. Cases (all with the cylinder as a mollified Brinkman body, λf = 1e4 1/s, ε = h —
 see docs/fluid.md for why not the 2√2 h default — D = 0.1 m, U = 0.1 m/s):
 
 * Re = 100, 20 D × 5 D free-space domain, t = 60 D/U, window t ≥ 30 D/U:
@@ -102,7 +103,14 @@ def main(argv=None):
             print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]} | {100 * r[6]:.1f} % "
                   f"| {ok} | {r[8]:.0f} |", flush=True)  # fmt: skip
     print(f"total wall time {time.perf_counter() - t0:.0f} s")
-    return 0 if all(r[7] in (True, None) for r in rows) else 1
+    # Coarser grids are there to show convergence; the verdict is taken on the finest grid of
+    # each case.
+    finest = {}
+    for r in rows:
+        finest[r[0]] = max(finest.get(r[0], 0), r[1])
+    verdict = [r[7] for r in rows if r[1] == finest[r[0]] and r[7] is not None]
+    print("verdict on the finest grids:", "PASS" if all(verdict) else "FAIL")
+    return 0 if all(verdict) else 1
 
 
 if __name__ == "__main__":

@@ -68,7 +68,11 @@ fn main() {
                 s.step(Some(1e-3)).unwrap();
             }
         });
-        println!("step: wall {:.3} ms, cpu {:.3} ms (process CPU time per step)", wall * 1e3 / n as f64, c * 1e3 / n as f64);
+        println!(
+            "step: wall {:.3} ms, cpu {:.3} ms (process CPU time per step)",
+            wall * 1e3 / n as f64,
+            c * 1e3 / n as f64
+        );
         return;
     }
     time("poisson", &mut || ps.solve(&w, &mut ext));
@@ -102,7 +106,12 @@ fn main() {
 /// Process CPU time (user + system) in seconds, from /proc/self/stat.
 fn cpu_time() -> f64 {
     let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let f: Vec<&str> = s.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let f: Vec<&str> = s
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
     let tick = 100.0; // CLK_TCK on Linux
     let ut: f64 = f.get(11).and_then(|v| v.parse().ok()).unwrap_or(0.0);
     let st: f64 = f.get(12).and_then(|v| v.parse().ok()).unwrap_or(0.0);

@@ -718,6 +718,50 @@ mod tests {
     }
 
     #[test]
+    fn projection_force_of_accelerating_body_is_displaced_mass_times_acceleration() {
+        // Eq. (52): a disc accelerating uniformly (u_s = a t, spin Ω = β t) in fluid at rest, held
+        // in place: once the penalization has built the bound vorticity, the fluid inside moves
+        // rigidly, so F_proj = ρ ∫χ · a and M_proj = ρ ∫χ r² · β (about the centre).
+        let g = Grid::new(128, 128, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut p = Params::new(1e-4);
+        p.rho_f = 1000.0;
+        let mut s = FluidSolver::new(g, p).unwrap();
+        let (a, beta, dt) = (0.5, 2.0, 1e-3);
+        let k = s.add_circle(0.5, 0.5, 0.15, (0.0, 0.0, 0.0)).unwrap();
+        for n in 0..60 {
+            let t = n as f64 * dt;
+            s.set_pose(k, 0.5, 0.5, 0.0, a * t, 0.0, beta * t).unwrap();
+            s.step(Some(dt)).unwrap();
+        }
+        s.begin_step(Some(dt)).unwrap();
+        let b = &s.bodies()[k];
+        let (mut m0, mut j0) = (0.0, 0.0);
+        let w = b.cells.width();
+        for jj in b.cells.j0..b.cells.j1 {
+            for ii in b.cells.i0..b.cells.i1 {
+                let c = b.chi[(jj - b.cells.j0) * w + (ii - b.cells.i0)];
+                m0 += c * g.h * g.h * 1000.0;
+                j0 += c * g.h * g.h * 1000.0 * ((g.x(ii) - 0.5).powi(2) + (g.y(jj) - 0.5).powi(2));
+            }
+        }
+        let f = s.body_forces(k).unwrap().projection;
+        println!("F_proj {f:?}, expected [{}, 0, {}]", m0 * a, j0 * beta);
+        assert!(
+            (f[0] - m0 * a).abs() < 0.01 * m0 * a,
+            "F = {} vs {}",
+            f[0],
+            m0 * a
+        );
+        assert!(f[1].abs() < 0.01 * m0 * a, "Fy = {}", f[1]);
+        assert!(
+            (f[2] - j0 * beta).abs() < 0.01 * j0 * beta,
+            "M = {} vs {}",
+            f[2],
+            j0 * beta
+        );
+    }
+
+    #[test]
     fn taylor_green_decays_as_exp_minus_2_nu_k2_t_through_the_full_periodic_solver() {
         // Projected amplitude within 3e-4 (relative) of exp(−2νk²t) at n = 64 and converging;
         // the shape residual (everything that is not the initial mode) below 1 % of the initial
