@@ -111,9 +111,9 @@ class AdjustedController:
         self.integral = 0.0
         self.g2_filter = ReferenceFilter3(p.lpf_omega)
         self.rd_filter = ReferenceFilter3(p.lpf_omega)
-        # Measured CM velocity and mean link rate oscillate at the gait frequency (8 links: the mean
-        # link angle (62) is a poor heading); the outer loops see them through third-order LPFs.
-        self.meas_filters = [ReferenceFilter3(p.meas_omega) for _ in range(3)]
+        # Measured CM velocity, mean link rate and mean link angle oscillate at the gait frequency
+        # (8 links: (62) is a poor heading); the outer loops see them through third-order LPFs.
+        self.meas_filters = [ReferenceFilter3(p.meas_omega) for _ in range(4)]
         self._initialised = False
         self.signals: dict[str, float] = {}
 
@@ -135,12 +135,12 @@ class AdjustedController:
         """Joint references (12) for the measurement ``m``; advances the controller states by ``dt``."""
         p = self.p
         n = p.n_links
-        eta = float(np.mean(m.theta))  # (62)
-        raw = (float(m.p_dot[0]), float(m.p_dot[1]), float(np.mean(m.theta_dot)))
+        # (62): heading = mean link angle (unwrapped), filtered like the rates
+        raw = (float(m.p_dot[0]), float(m.p_dot[1]), float(np.mean(m.theta_dot)), float(np.mean(m.theta)))
         if not self._initialised:
             for f, v in zip(self.meas_filters, raw, strict=True):
                 f.reset(v)
-        pdx, pdy, r = (f.x[0] for f in self.meas_filters)
+        pdx, pdy, r, eta = (f.x[0] for f in self.meas_filters)
         self._raw = raw
         p_dot = np.array([pdx, pdy])
         vx, vy = p.Vx, self.vy(m.t)
@@ -177,8 +177,8 @@ class AdjustedController:
         rd_hat, rd_hat_dot = self.rd_filter.x[0], self.rd_filter.x[1]
         e_R = math.sin(eta - eta_d)
         # (109): turning offset commanded directly
-        u_theta = (p.lambda1 * rd_hat - p.K_theta * (r - rd_hat) + rd_hat_dot - p.k_R * e_R) / (
-            p.lambda2 * vd
+        u_theta = p.turn_gain * (
+            (p.lambda1 * rd_hat - p.K_theta * (r - rd_hat) + rd_hat_dot - p.k_R * e_R) / (p.lambda2 * vd)
         )
         g2_cmd = self.g2_max * math.tanh(u_theta / self.g2_max)
         if first:
@@ -196,20 +196,24 @@ class AdjustedController:
         psi1 = 2 * k_p * float(self.e @ m.phi) * vn + r * (vx * s - vy * c) - vy_dot * s - vd_dot
         zeta1 = (psi1 + p.k_lambda1 * z1 + p.k_i * self.integral - x_phi * g2_dot) / x_lam
         # joint references (12) and joint law (13) without the cn/cp cancellation
-        phi_d_dot = da_l * self.lam_dot + g2_dot
         z2 = self.lam_dot - zeta1
         # λ̈ = uλ = -Kλ2 z2 + Xλ z1 (19) without ζ̇1 (unavailable here), written as a first-order
         # lag towards the clamped target so that the feedforward φ̈d matches the λ actually used.
         lam_target = self._lam_target(zeta1, x_lam, z1)
-        u_lam = p.k_lambda2 * (lam_target - self.lam_dot)
-        phi_d_ddot = dda_l * self.lam_dot**2 + da_l * u_lam + g2_ddot
+        # λ̇ reaches the target within 1/Kλ2 = 0.5 ms, far inside the control period: the references
+        # handed to the in-loop joint law (extrapolated to second order over the period) use the
+        # settled λ̇; extrapolating the initial impulse uλ over 10 ms would drive φd far off the gait.
+        lam_dot_ref = lam_target
+        phi_d_dot = da_l * lam_dot_ref + g2_dot
+        phi_d_ddot = dda_l * lam_dot_ref**2 + g2_ddot
         refs = (phi_d, phi_d_dot, phi_d_ddot)
         if not all(np.all(np.isfinite(r)) for r in refs):
             raise ControllerError(f"non-finite joint reference at t = {m.t:.3f} s")
         self.signals = {
             "eta": eta, "r": r, "vt": vt, "vn": vn, "ex": ex, "ey": ey, "Vd": vd, "Vd_raw": vd_raw,
             "eta_d": eta_d, "rd": rd, "rd_hat": rd_hat, "eR": e_R, "g2": g2, "g2_cmd": g2_cmd,
-            "z1": z1, "z2": z2, "lambda_dot": self.lam_dot, "X_lambda": x_lam,
+            "z1": z1, "z2": z2, "lambda_dot": self.lam_dot, "X_lambda": x_lam, "zeta1": zeta1,
+            "psi1": psi1, "lam_target": lam_target,
         }  # fmt: skip
         self._advance(dt, lam_target, z1, g2_cmd, rd)
         return refs

@@ -53,6 +53,12 @@ class TableII(Params):
     k_i: float = param(10.0, "1/s²", "integral gain of the velocity loop (Sec. VI-C (ii))", ge=0.0)
     k_R: float = param(200.0, "1/s²", "attitude gain KR", gt=0.0)
     K_theta: float = param(100.0, "1/s", "heading-rate gain Kθ of (109) (Table II's 'K1')", gt=0.0)
+    turn_gain: float = param(
+        1.0,
+        "",
+        "scale of the turning command (109); the MBS turns ~10x slower per radian than λ2 implies",
+        gt=0.0,
+    )
     kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
     ky: float = param(0.2, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     vd_max: float | None = param(0.16, "m/s", "saturation of Vd for far targets (None: off)", gt=0.0)
