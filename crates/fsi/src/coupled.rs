@@ -346,6 +346,15 @@ impl CoupledSim {
     /// One coupled step with joint torques `u` (N−1) held over it; `dt = None` uses the fluid's
     /// adaptive step (LCFL, diffusion bound, Δt_max). Returns the Δt taken.
     pub fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
+        self.with_held(u, |sim, held| sim.step_with(dt, &mut |_, _, _| {}, held))
+    }
+
+    /// Run `f` with the torque buffer holding `u` (checked to be N−1 long).
+    fn with_held<R>(
+        &mut self,
+        u: &[f64],
+        f: impl FnOnce(&mut Self, &mut [f64]) -> Result<R, FsiError>,
+    ) -> Result<R, FsiError> {
         if u.len() != self.u.len() {
             return Err(FsiError::Invalid {
                 name: "joint_torques",
@@ -355,7 +364,7 @@ impl CoupledSim {
         }
         let mut held = std::mem::take(&mut self.u);
         held.copy_from_slice(u);
-        let res = self.step_with(dt, &mut |_, _, _| {}, &mut held);
+        let res = f(self, &mut held);
         self.u = held;
         res
     }
@@ -468,18 +477,9 @@ impl CoupledSim {
     /// Step until `t_end` with the joint torques `u` held (one control period). The last step is
     /// shortened to land on `t_end`. Returns the number of steps.
     pub fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
-        if u.len() != self.u.len() {
-            return Err(FsiError::Invalid {
-                name: "joint_torques",
-                value: u.len() as f64,
-                allowed: "of length N-1",
-            });
-        }
-        let mut held = std::mem::take(&mut self.u);
-        held.copy_from_slice(u);
-        let res = self.advance_with(t_end, &mut |_, _, _| {}, &mut held);
-        self.u = held;
-        res
+        self.with_held(u, |sim, held| {
+            sim.advance_with(t_end, &mut |_, _, _| {}, held)
+        })
     }
 
     fn advance_with(

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from usr_rs._core import snake_matrices
+from usr_rs.controllers.filters import state_space
 from usr_rs.params.hifi import TableII
 
 
@@ -45,10 +46,9 @@ class ReferenceFilter3:
     _cache: dict = field(default_factory=dict, repr=False)
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        w, z = self.omega, self.zeta
-        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-(w**3), -(1 + 2 * z) * w**2, -(1 + 2 * z) * w]])
-        b = np.array([0.0, 0.0, w**3])
-        return a, b
+        """(A, B) of the filter, from :func:`usr_rs.controllers.filters.state_space`."""
+        a, b, _, _ = state_space(self.omega, self.zeta)
+        return a, b[:, 0]
 
     def reset(self, y0: float) -> None:
         self.x = np.array([y0, 0.0, 0.0])
@@ -236,7 +236,7 @@ class AdjustedController:
         self.lam_dot = lam_dot_new
         # Anti-windup: integrate only while the frequency command is not clamped.
         if 0.0 < target < self.p.lam_dot_max:
-            self.integral = float(np.clip(self.integral + z1 * dt, -1.0, 1.0))
+            self.integral = float(np.clip(self.integral + z1 * dt, -100.0, 100.0))
         self.g2_filter.step(g2_cmd, dt)
         self.rd_filter.step(rd, dt)
         for f, v in zip(self.meas_filters, self._raw, strict=True):
