@@ -3,7 +3,8 @@
 Decisions on the paper's gaps (DESIGN.md §4, §6): Table II's "K1 = 100" is the heading-rate gain Kθ
 of (109); links are ellipses with semi-axes a, b = 0.2a and joints c beyond each tip (half link length
 l = a + c); joints are revolute here, so α and φ0,max are angles; ν = Vm·2a/Re with Vm = 0.16 m/s;
-the target position is not printed: (1.0, 0.5) m.
+the target position is not printed: (0.3, 0.5) m for the position point (44), i.e. the CM
+settles near x = 1.15 m (DESIGN's (1.0, 0.5) would put the head outside the domain).
 """
 
 from __future__ import annotations
@@ -79,7 +80,9 @@ class TableII(Params):
     vy_amp: float = param(0.01, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
     vy_freq: float = param(0.1, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
     # --- target and start ---
-    xd: float = param(1.0, "m", "target x (not printed in the paper)")
+    # The target is for the position point (44), |ε| = 0.85 m behind the CM for Table II: DESIGN's
+    # xd = 1.0 would put the CM at 1.85 m and the head outside the 2 m domain.
+    xd: float = param(0.3, "m", "target x of the position point (44) (not printed in the paper)")
     yd: float = param(0.5, "m", "target y (not printed in the paper)")
     x0: float = param(0.50, "m", "initial x of the CM")
     y0: float = param(0.525, "m", "initial y of the CM")

@@ -3,7 +3,8 @@
 The Rust coupled solver (VPM fluid + N-link MBS, Algorithm 1) driven by the implementation-adjusted
 controllers (Sec. VI-C, App. D). Defaults: Table II, 512×256 on [0, 2]×[0, 1] m, Re = 100 as the
 paper defines it (ν = Vm·2a/Re = 1e-4 m²/s), Vx = -0.5 m/s, Vy = -0.01 sin(0.1 t) m/s, start
-(0.50, 0.525), kx = 0.1, ky = 0.2, target (1.0, 0.5) (not printed in the paper).
+(0.50, 0.525), kx = 0.1, ky = 0.2, target (0.3, 0.5) for the position point (44), which sits
+|ε| = 0.85 m behind the CM (the paper prints no target; see TableII).
 
 Table II is not self-consistent (DESIGN.md §6): near the target Vd ≥ |ux - Vx| ≈ 0.5 m/s, far above
 the ±0.16 m/s the text reports. The result states the measured maximum sustained vt; the variant
