@@ -40,18 +40,19 @@ def test_penalization_force_matches_the_vortex_impulse_momentum_balance() -> Non
 
 
 def test_free_swimmer_with_a_fixed_gait_swims_towards_its_head() -> None:
-    p = TableII(nx=256, ny=128, Vx=0.0, vy_amp=0.0, x0=0.6, y0=0.5)
+    # 512×256: links 3.2 cells thick (at 256×128 the coupling has bursts, docs/coupling.md).
+    p = TableII(nx=512, ny=256, Vx=0.0, vy_amp=0.0, x0=0.6, y0=0.5)
     sim = build_sim(p)
     al, de, w = math.radians(p.alpha_deg), math.radians(p.delta_deg), 2 * math.pi
     i = np.arange(p.n_links - 1)
     xs = []
-    for k in range(250):
+    for k in range(150):
         t = k * p.control_dt
         r = min(t / 0.5, 1.0)
         ph = w * t + i * de
         sim.set_joint_reference(al * r * np.sin(ph), al * r * w * np.cos(ph), -al * r * w * w * np.sin(ph))
         sim.advance_pd((k + 1) * p.control_dt)
-        if k + 1 in (150, 250):
+        if k + 1 in (100, 150):
             xs.append(sim.state()[0][0])
-    u = (xs[1] - xs[0]) / 1.0
-    assert u > 0.005, f"mean speed over t in [1.5, 2.5] s: {u} m/s"
+    u = (xs[1] - xs[0]) / 0.5
+    assert u > 0.05, f"mean speed over t in [1.0, 1.5] s: {u} m/s"

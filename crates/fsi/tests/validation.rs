@@ -276,26 +276,23 @@ fn stream_rows(nx: usize, vx: f64, s: &[(f64, f64, f64)]) {
 }
 
 #[test]
-#[ignore = "FAILS (issue 4 open): the released 2-link body oscillates with growing |v| (v/U from -7 to \
-            +12 within 1 s at 256x128, also with the added-mass correction at 10.7 kg/m); see docs/coupling.md"]
 fn neutrally_buoyant_body_released_in_a_uniform_stream_accelerates_to_the_stream_speed() {
     // The released body (ρs = ρf) first jumps towards U by the added-mass impulse (potential flow:
     // v = U m_a/(m + m_a), m_a ≫ m broadside) and then drag closes the slip ~ 1/(1 + k t).
+    // 512×256 (links 3.2 cells thick); at 256×128 (1.6 cells) this case is unstable (docs/coupling.md).
     let vx = 0.1;
-    let s = stream(256, vx, 1.0);
-    stream_rows(256, vx, &s);
+    let s = stream(512, vx, 0.6);
+    stream_rows(512, vx, &s);
     let at = |t: f64| s.iter().find(|r| r.0 >= t - 1e-9).unwrap().1;
-    assert!(at(0.1) > 0.5 * vx, "v(0.1 s) = {}", at(0.1));
-    for &(t, v, vy) in s.iter().filter(|r| r.0 >= 0.5) {
+    for &(t, v, vy) in s.iter().filter(|r| r.0 >= 0.1 - 1e-9) {
         assert!(
-            (v - vx).abs() < 0.1 * vx,
-            "t = {t}: v = {v} not within 10 % of U = {vx}"
+            v > 0.9 * vx && v < 1.01 * vx,
+            "t = {t}: v = {v} not in [0.9, 1.01] U, U = {vx}"
         );
-        assert!(vy.abs() < 0.05 * vx, "t = {t}: transverse v = {vy}");
+        assert!(vy.abs() < 0.01 * vx, "t = {t}: transverse v = {vy}");
     }
-    // Slip at the end smaller than at 0.5 s (still approaching, not settling at an offset).
-    let slip = |t: f64| (vx - at(t)).abs();
-    assert!(slip(1.0) < 0.05 * vx, "slip at 1 s: {}", slip(1.0));
+    // The slip keeps closing (measured 4.6 % at 0.1 s, 3.6 % at 0.6 s, 2.8 % at 2 s).
+    assert!(vx - at(0.6) < vx - at(0.1), "slip not decreasing");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -453,21 +450,22 @@ fn head_is_the_last_link_at_plus_x_for_heading_zero() {
 #[test]
 fn self_propelled_swimmer_with_a_fixed_gait_swims_towards_its_head() {
     // The gait's wave runs from the head (link N, +x) to the tail, so thrust points to +x.
+    // 512×256 (links 3.2 cells thick). At 256×128 the coupling has bursts (joint errors of 2 rad,
+    // |v| kicks of 0.5 m/s) and the mean speed is not even of a fixed sign (docs/coupling.md).
     let r = swim(
-        256,
+        512,
         GAIT_OMEGA,
-        3.0,
-        (1.0, 3.0),
+        2.0,
+        (1.0, 2.0),
         table_ii_added(),
         1e-3,
         0.1,
     )
     .unwrap();
     swim_row(&r, GAIT_OMEGA);
-    // Only the direction and sign of the mean speed are asserted: at 256×128 (links 1.6 cells thick)
-    // the run has intermittent coupling bursts (joint errors up to 2 rad, |v| kicks of 0.5 m/s, a
-    // sideways drift v ~ 0.08 m/s) that are recorded in docs/coupling.md, not hidden by this test.
-    assert!(r.u > 0.005, "mean forward speed {} m/s: {r:?}", r.u);
+    assert!(r.u > 0.05, "mean forward speed {} m/s: {r:?}", r.u);
+    assert!(r.u > 3.0 * r.v.abs(), "{r:?}");
+    assert!(r.joint_err < 0.2, "gait not tracked: {r:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
