@@ -3,7 +3,6 @@
 import math
 
 import pytest
-
 from usr_rs.params import TableI
 
 
