@@ -317,6 +317,46 @@ mod tests {
     }
 
     #[test]
+    fn sdf_callback_body_equals_builtin_ellipse_when_rotated() {
+        let g = Grid::new(64, 64, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let eps = 2.0 * 2f64.sqrt() * g.h;
+        let pose = Pose {
+            x: 0.45,
+            y: 0.55,
+            angle: 0.7,
+            ..Default::default()
+        };
+        let ell = Shape::Ellipse { a: 0.2, b: 0.05 };
+        let f: SdfFn = Box::new(|x, y| Shape::Ellipse { a: 0.2, b: 0.05 }.sdf(x, y));
+        let mut b1 = Body::new(ell, pose, &g, eps, 0).unwrap();
+        let mut b2 = Body::new(
+            Shape::Sdf {
+                f,
+                radius: Some(0.2),
+            },
+            pose,
+            &g,
+            eps,
+            1,
+        )
+        .unwrap();
+        b1.rasterise(&g, eps, 0).unwrap();
+        b2.rasterise(&g, eps, 1).unwrap();
+        assert_eq!(b1.cells, b2.cells);
+        assert!(b1.chi.iter().zip(&b2.chi).all(|(a, b)| a == b));
+        // The rotation is applied: χ = 1 along the rotated major axis, 0 along the unrotated one.
+        let at = |b: &Body, x: f64, y: f64| {
+            let (i, j) = (((x - g.x0) / g.h) as usize, ((y - g.y0) / g.h) as usize);
+            b.chi[(j - b.cells.j0) * b.cells.width() + (i - b.cells.i0)]
+        };
+        assert_eq!(
+            at(&b1, 0.45 + 0.15 * 0.7f64.cos(), 0.55 + 0.15 * 0.7f64.sin()),
+            1.0
+        );
+        assert_eq!(at(&b1, 0.45 + 0.15, 0.55), 0.0);
+    }
+
+    #[test]
     fn body_outside_domain_is_an_error() {
         let g = Grid::new(32, 32, 1.0, 1.0, (0.0, 0.0)).unwrap();
         let e = Body::new(

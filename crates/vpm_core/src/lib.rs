@@ -1,5 +1,21 @@
 //! 2D vortex particle-mesh (VPM) solver with Brinkman penalization and projection
-//! (Sec. VI, Algorithm 1 of the paper). One concept per module, named after the maths.
+//! (Sec. VI, Algorithm 1 of the paper). One concept per module, named after the maths:
+//!
+//! | module | concept | paper |
+//! |---|---|---|
+//! | [`grid`] | cell-centred uniform grid, fields | |
+//! | [`error`] | errors naming the parameter and its range, or the step and time | |
+//! | [`par`] | the one loop abstraction (rayon behind feature `parallel`) | |
+//! | [`poisson`] | free-space (Hockney–Eastwood) and periodic FFT Poisson solvers | (51) |
+//! | [`velocity`] | u = ∇×ψ + U∞, ‖∇u‖∞ | (51) |
+//! | [`remesh`] | M4′ kernel and stencil | |
+//! | [`advect`] | remeshed particles, RK2 midpoint | (56a) |
+//! | [`diffuse`] | explicit 5-point diffusion | (56a) |
+//! | [`taper`] | vorticity taper at open boundaries | |
+//! | [`body`] | shapes → mollified χ, rigid u_s | (54a) |
+//! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
+//! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
+//! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace | Alg. 1 |
 
 pub mod advect;
 pub mod body;
