@@ -7,7 +7,7 @@
 //!
 //! Each body is rasterised only inside its bounding box (bounding radius + ε + one cell) into a
 //! box-local buffer whose capacity is fixed when the body is added, so pose updates
-//! ([`Body::set_pose`]) and re-rasterisation allocate nothing.
+//! ([`crate::FluidSolver::set_pose`]) and re-rasterisation allocate nothing.
 
 use crate::error::VpmError;
 use crate::grid::Grid;
