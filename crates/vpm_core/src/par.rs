@@ -5,6 +5,21 @@
 #[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
+/// True when the loops should run on rayon's pool: the `parallel` feature is on and the pool has
+/// more than one thread. With one thread the loops run inline on the caller (a one-thread pool
+/// would still hand every loop to its worker and back, ~7 % of a step at 512 × 256).
+#[inline]
+fn parallel() -> bool {
+    #[cfg(feature = "parallel")]
+    {
+        rayon::current_num_threads() > 1
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        false
+    }
+}
+
 /// Number of worker threads the loops will use.
 pub fn threads() -> usize {
     #[cfg(feature = "parallel")]
@@ -44,12 +59,14 @@ pub fn for_chunks_with<T: Send, S: Send>(
     f: impl Fn(usize, &mut [T], &mut S) + Sync + Send,
 ) {
     debug_assert!(data.len().div_ceil(chunk) <= scratch.len());
-    #[cfg(feature = "parallel")]
-    data.par_chunks_mut(chunk)
-        .zip(scratch.par_iter_mut())
-        .enumerate()
-        .for_each(|(k, (c, s))| f(k, c, s));
-    #[cfg(not(feature = "parallel"))]
+    if parallel() {
+        #[cfg(feature = "parallel")]
+        data.par_chunks_mut(chunk)
+            .zip(scratch.par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (c, s))| f(k, c, s));
+        return;
+    }
     data.chunks_mut(chunk)
         .zip(scratch.iter_mut())
         .enumerate()
@@ -71,9 +88,11 @@ pub fn for_each_task<S: Send>(scratch: &mut [S], f: impl Fn(usize, &mut S) + Syn
 /// `f(k)` for `k` in `0..n` (independent tasks).
 #[inline]
 pub fn for_range(n: usize, f: impl Fn(usize) + Sync + Send) {
-    #[cfg(feature = "parallel")]
-    (0..n).into_par_iter().for_each(f);
-    #[cfg(not(feature = "parallel"))]
+    if parallel() {
+        #[cfg(feature = "parallel")]
+        (0..n).into_par_iter().for_each(f);
+        return;
+    }
     (0..n).for_each(f);
 }
 
@@ -87,28 +106,22 @@ pub fn max_over(n: usize, init: f64, f: impl Fn(usize) -> f64 + Sync + Send) -> 
             a.max(b)
         }
     };
-    #[cfg(feature = "parallel")]
-    {
-        (0..n).into_par_iter().map(f).reduce(|| init, nanmax)
+    if parallel() {
+        #[cfg(feature = "parallel")]
+        return (0..n).into_par_iter().map(f).reduce(|| init, nanmax);
     }
-    #[cfg(not(feature = "parallel"))]
-    {
-        (0..n).map(f).fold(init, nanmax)
-    }
+    (0..n).map(f).fold(init, nanmax)
 }
 
 /// Component-wise `max_k f(k)` of pairs over `0..n` (NaN-ignoring `f64::max`).
 #[inline]
 pub fn max_over2(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync + Send) -> (f64, f64) {
     let m = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
-    #[cfg(feature = "parallel")]
-    {
-        (0..n).into_par_iter().map(f).reduce(|| (0.0, 0.0), m)
+    if parallel() {
+        #[cfg(feature = "parallel")]
+        return (0..n).into_par_iter().map(f).reduce(|| (0.0, 0.0), m);
     }
-    #[cfg(not(feature = "parallel"))]
-    {
-        (0..n).map(f).fold((0.0, 0.0), m)
-    }
+    (0..n).map(f).fold((0.0, 0.0), m)
 }
 
 /// A raw pointer that may be shared between threads. Used only where disjointness of the
