@@ -201,3 +201,19 @@ def test_gait_bounds_closed_forms():
     assert gi.x_lambda_sign == -1.0 and gi.x_lambda_min > 0  # Xλ < 0, bounded away from 0 (DESIGN §3)
     gh = gait_bounds_for(TableII())
     assert gh.alpha_bar_max == pytest.approx(math.radians(40.0) / 7, rel=1e-4)
+
+
+def test_position_point_geometry_row():
+    # derived condition ky|ε| < ux − Vx: the ideal case passes, Table II passes with its printed
+    # −0.5 m/s current and fails with a −0.05 m/s current (what the high-fidelity runs showed)
+    guidance_geometry_margin = C.guidance_geometry_margin
+
+    assert check_gains(TableI())["geom"].holds
+    assert check_gains(TableII())["geom"].holds
+    weak = TableII(Vx=-0.05)
+    assert not check_gains(weak)["geom"].holds
+    # the margin changes sign where ky crosses (ux − Vx)/|ε| (ux does not depend on ky)
+    ax = -weak.kx * (weak.x0 + weak.epsilon - weak.xd) - weak.Vx
+    ky_star = ax / abs(weak.epsilon)
+    assert guidance_geometry_margin(weak.replace(ky=0.99 * ky_star))[0] > 0
+    assert guidance_geometry_margin(weak.replace(ky=1.01 * ky_star))[0] < 0

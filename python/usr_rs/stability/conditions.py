@@ -538,8 +538,36 @@ def _rows_hifi(rep, p, vm, tr, gb, much_less) -> None:
     )
 
 
+def guidance_geometry_margin(params) -> tuple[float, str]:
+    """Margin of the position-point geometry: 1 − ky|ε|/(ux − Vx) at t = 0.
+
+    With ηd = atan2(uy, ux − Vx) and uy = −ky(py + ε sin η − yd) (24, 44), turning the robot moves
+    the position point sideways and with it ηd: ∂ηd/∂η = −ky ε cos η (ux − Vx)/((ux − Vx)² + uy²),
+    at most ky|ε|/(ux − Vx). When that exceeds 1, turning toward ηd moves ηd away at least as fast and
+    the heading error cannot decrease (found in the high-fidelity study: Table II's ky = 0.2 with
+    ε = −0.85 m fails for a −0.05 m/s current; the printed −0.5 m/s passes).
+    """
+    _, ky = _gains_xy(params)
+    g = initial_guidance(params)
+    ax = g["ux"] - params.Vx
+    if ax <= 0:
+        return -math.inf, f"ux − Vx = {ax:.4g} m/s ≤ 0"
+    gain = ky * abs(params.epsilon) / ax
+    return 1.0 - gain, f"ky|ε|/(ux − Vx) = {ky:g}·{abs(params.epsilon):.3g}/{ax:.3g} = {gain:.3g} (t = 0)"
+
+
 def _rows_trajectory(rep, p, tr, gb, tail) -> None:
     kx, _ = _gains_xy(p)
+    margin, detail = guidance_geometry_margin(p)
+    rep.rows.append(
+        _row(
+            "geom",
+            "ky|ε| < ux − Vx (position-point geometry)",
+            margin,
+            detail,
+            "turning reduces the heading error instead of moving ηd away (derived, not in the paper)",
+        )
+    )
     if tr is None:
         rep.rows.append(_na("(47)", "practical bound of |v̄n|", "sway velocity is ultimately bounded"))
         rep.rows.append(_na("(48)", "|η̃| < √2 ∀t", "attitude error small enough for V̇5 < 0"))
