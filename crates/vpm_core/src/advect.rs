@@ -178,8 +178,8 @@ pub fn advect_remesh(
         c.iter_mut().for_each(|x| *x = 0.0)
     });
     let s = dt / h;
-    // M4′ weights sum to 1 but may be negative: |u(x*)| ≤ (Σ|W|)² max|u| < 1.3 max|u|.
-    let d = (1.3 * s * umax).ceil() as usize + 1;
+    // M4′ weights sum to 1 but may be negative: |u(x*)| ≤ (Σ|W|)² max|u| < 1.3 max|u| (1.5 kept).
+    let d = (1.5 * s * umax).ceil() as usize + 1;
     let threads = par::threads();
     let h_min = 3 + 2 * d;
     let h_bal = ny.div_ceil(4 * threads);
