@@ -51,7 +51,7 @@ class TableII(Params):
     u_max: float = param(100.0, "N·m/m", "joint torque saturation", gt=0.0)
     k_lambda1: float = param(1000.0, "1/s", "velocity gain Kλ,1", gt=0.0)
     k_lambda2: float = param(2000.0, "1/s", "velocity gain Kλ,2", gt=0.0)
-    k_i: float = param(10.0, "1/s²", "integral gain of the velocity loop (Sec. VI-C (ii))", ge=0.0)
+    k_i: float = param(200.0, "1/s²", "velocity-loop integral gain (VI-C (ii); not printed)", ge=0.0)
     k_R: float = param(200.0, "1/s²", "attitude gain KR", gt=0.0)
     K_theta: float = param(100.0, "1/s", "heading-rate gain Kθ of (109) (Table II's 'K1')", gt=0.0)
     turn_gain: float = param(
@@ -138,3 +138,21 @@ class TableII(Params):
                 "grid cells must be square: "
                 f"lx/nx = {self.lx / self.nx:g} m but ly/ny = {self.ly / self.ny:g} m"
             )
+
+
+@dataclass(frozen=True)
+class TableIIWeakCurrent(TableII):
+    """The documented second case (DESIGN.md §6): a −0.05 m/s current that matches the paper's
+    ±0.16 m/s forward-velocity range, with gains that keep the loops inside their limits.
+
+    - kx = ky = 0.05: the position-point geometry needs ky|ε| < ux − Vx (≈ |Vx| near the target, see
+      ``usr-rs check-gains``); Table II's ky = 0.2 with ε = −0.85 m fails it for this current.
+    - KR = 20, Kθ = 10: Table II's KR = 200, Kθ = 100 saturate the turning offset (φ0,max = 20°) on
+      heading errors of ~2°, a bang-bang turning that stalls the swimmer (measured).
+    """
+
+    Vx: float = param(-0.05, "m/s", "constant current along x")
+    kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.05, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    k_R: float = param(20.0, "1/s²", "attitude gain KR", gt=0.0)
+    K_theta: float = param(10.0, "1/s", "heading-rate gain Kθ of (109)", gt=0.0)

@@ -25,6 +25,8 @@ _MODULES: dict[str, str] = {
     "paper-ideal": "usr_rs.scenarios.paper_ideal",
     "cylinder-re100": "usr_rs.scenarios.cylinder",
     "paper-hifi": "usr_rs.scenarios.paper_hifi",
+    "paper-hifi-weak-current": "usr_rs.scenarios.paper_hifi",
+    "toy-upas": "usr_rs.sweep.toy",
     "wake-station-keeping": "usr_rs.scenarios.wake",
 }
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from usr_rs import energy as en
 from usr_rs.hifi.run import run_hifi
-from usr_rs.params.hifi import TableII
+from usr_rs.params.hifi import TableII, TableIIWeakCurrent
 from usr_rs.plots.hifi import fig8, vorticity_figure
 from usr_rs.results import Result
 from usr_rs.scenarios import register
@@ -123,5 +123,13 @@ def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None 
         figs["power"] = en.power_figure(a["t"], arrays["power"], arrays["power_pos"])
     if run.snapshots:
         figs["fig7"] = vorticity_figure(run.snapshots, params, extent=(x0, x1, 0.0, params.ly))
-    return Result(scenario="paper-hifi", params=params.to_dict(), arrays=arrays, metrics=metrics,
+    name = "paper-hifi-weak-current" if isinstance(params, TableIIWeakCurrent) else "paper-hifi"
+    return Result(scenario=name, params=params.to_dict(), arrays=arrays, metrics=metrics,
                   figures=figs, warnings=warnings)  # fmt: skip
+
+
+register(
+    "paper-hifi-weak-current",
+    TableIIWeakCurrent,
+    "Table II variant: -0.05 m/s current, gains within the loops' limits (DESIGN §6 second case)",
+)(paper_hifi)
