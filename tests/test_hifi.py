@@ -46,10 +46,10 @@ def test_short_run_records_and_resumes(tmp_path):
     # the records before the checkpoint are carried over exactly
     assert np.array_equal(b["px"][:20], half.arrays["px"])
     assert np.array_equal(b["phi"][:20], half.arrays["phi"])
-    # documented: not bit-identical (projection-force history not checkpointed; rayon reductions are
-    # not deterministic), so the trajectories agree to a tolerance
-    assert np.max(np.abs(b["px"] - a["px"])) < 2e-2
-    assert np.max(np.abs(b["py"] - a["py"])) < 2e-2
+    # the checkpoint holds the full solver state (projection history, forces, added-mass
+    # accelerations): the resumed trajectory is the uninterrupted one, bit for bit
+    for key in ("px", "py", "vt", "phi", "u", "loads"):
+        assert np.array_equal(b[key], a[key]), key
 
 
 def test_cli_contract(tmp_path):

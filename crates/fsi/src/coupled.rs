@@ -320,6 +320,48 @@ impl CoupledSim {
         self.external_work_total = external;
     }
 
+    /// The coupled state besides ω and the MBS [`snake_mbs::State`], for exact checkpoints:
+    /// `[fluid state…, MBS aux…, work (2), loads (6 N)]` with the fluid part from
+    /// `FluidSolver::export_state` and the MBS part from `SnakeMbs::export_aux`.
+    pub fn export_state(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        self.fluid.export_state(&mut v);
+        v.extend(self.snake.export_aux());
+        v.push(self.joint_work_total);
+        v.push(self.external_work_total);
+        for l in &self.loads {
+            v.extend_from_slice(&l.projection);
+            v.extend_from_slice(&l.penalization);
+        }
+        v
+    }
+
+    /// Inverse of [`Self::export_state`]; call after restoring ω and the MBS state.
+    pub fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
+        let nf = self.fluid.state_len();
+        let n = self.snake.n_links();
+        let want = nf + (1 + 3 * n) + 2 + 6 * n;
+        if s.len() != want {
+            return Err(FsiError::Invalid {
+                name: "coupled state length",
+                value: s.len() as f64,
+                allowed: "as exported",
+            });
+        }
+        self.fluid.import_state(&s[..nf])?;
+        self.snake.import_aux(&s[nf..nf + 1 + 3 * n])?;
+        let mut k = nf + 1 + 3 * n;
+        self.joint_work_total = s[k];
+        self.external_work_total = s[k + 1];
+        k += 2;
+        for l in self.loads.iter_mut() {
+            l.projection.copy_from_slice(&s[k..k + 3]);
+            l.penalization.copy_from_slice(&s[k + 3..k + 6]);
+            k += 6;
+        }
+        Ok(())
+    }
+
     /// Approximate overlap test of non-adjacent links: centres closer than `a + b`.
     fn overlap(&self) -> Result<(), FsiError> {
         if !self.check_overlap {

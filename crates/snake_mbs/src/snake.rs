@@ -161,6 +161,29 @@ impl SnakeMbs {
         Ok(())
     }
 
+    /// State besides [`State`] that the next step depends on (exact checkpoints): the model time
+    /// and the link accelerations of the last step used by the added-mass correction,
+    /// `[time, acc_x (N), acc_y (N), acc_θ (N)]`.
+    pub fn export_aux(&self) -> Vec<f64> {
+        let mut v = Vec::with_capacity(1 + 3 * self.n_links());
+        v.push(self.time);
+        v.extend_from_slice(&self.acc_x);
+        v.extend_from_slice(&self.acc_y);
+        v.extend_from_slice(&self.acc_th);
+        v
+    }
+
+    /// Inverse of [`Self::export_aux`]; call after [`Self::set_state`].
+    pub fn import_aux(&mut self, aux: &[f64]) -> Result<(), MbsError> {
+        let n = self.n_links();
+        check_slice("mbs_aux_state", aux, 1 + 3 * n)?;
+        self.time = aux[0];
+        self.acc_x.copy_from_slice(&aux[1..1 + n]);
+        self.acc_y.copy_from_slice(&aux[1 + n..1 + 2 * n]);
+        self.acc_th.copy_from_slice(&aux[1 + 2 * n..1 + 3 * n]);
+        Ok(())
+    }
+
     /// Advance by `dt` in `n_sub` equal sub-steps with `loads` and `joint_torques` (N−1) held
     /// constant (zero-order hold over the fluid step). This is the call of Algorithm 1, step 3.
     ///

@@ -314,6 +314,18 @@ impl PyCoupledSim {
         Ok(())
     }
 
+    /// Solver state besides ω and the MBS state (projection history, forces, MBS aux, work):
+    /// save it with the vorticity for an exact resume.
+    fn export_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.inner.export_state()).into_pyarray(py)
+    }
+
+    /// Restore [`export_state`]; call after `set_vorticity` and `set_state`.
+    fn import_state(&mut self, s: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let v: Vec<f64> = s.as_array().iter().copied().collect();
+        self.inner.import_state(&v).map_err(err)
+    }
+
     /// Characteristic function χ `(ny, nx)` of all bodies.
     fn chi<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let g = *self.inner.fluid().grid();

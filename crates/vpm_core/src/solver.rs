@@ -287,6 +287,61 @@ impl FluidSolver {
         self.pending = None;
         Ok(())
     }
+    /// Number of values in [`Self::export_state`]: 4 + 11 per body.
+    pub fn state_len(&self) -> usize {
+        4 + 11 * self.bodies.len()
+    }
+
+    /// Everything besides ω and the body poses that the next step depends on, for exact
+    /// checkpoints: `[t, steps, last_dt, 0]`, then per
+    /// body `[has_prev, t_prev, P_prev(3), F_proj(3), F_pen(3)]` (the projection momentum history of
+    /// (52) and the last forces). Restore with [`Self::import_state`] after [`Self::set_vorticity`].
+    pub fn export_state(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend_from_slice(&[self.t, self.steps as f64, self.last_dt, 0.0]);
+        for b in &self.bodies {
+            match b.p_prev {
+                Some((tp, p)) => out.extend_from_slice(&[1.0, tp, p[0], p[1], p[2]]),
+                None => out.extend_from_slice(&[0.0; 5]),
+            }
+            out.extend_from_slice(&b.f_proj);
+            out.extend_from_slice(&b.f_pen);
+        }
+    }
+
+    /// Inverse of [`Self::export_state`] (same bodies in the same order).
+    pub fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
+        if s.len() != self.state_len() {
+            return Err(VpmError::FieldSize {
+                name: "solver state",
+                expected: self.state_len(),
+                given: s.len(),
+            });
+        }
+        if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+            return Err(VpmError::InvalidParameter {
+                name: "solver state",
+                value: format!("{} at index {k}", s[k]),
+                allowed: "finite values".into(),
+            });
+        }
+        self.t = s[0];
+        self.steps = s[1] as u64;
+        self.last_dt = s[2];
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            let r = &s[4 + 11 * k..4 + 11 * (k + 1)];
+            b.p_prev = if r[0] != 0.0 {
+                Some((r[1], [r[2], r[3], r[4]]))
+            } else {
+                None
+            };
+            b.f_proj = [r[5], r[6], r[7]];
+            b.f_pen = [r[8], r[9], r[10]];
+        }
+        self.pending = None;
+        Ok(())
+    }
+
     /// Velocity `(u, v)` last computed: `u_λ` after a step, `uⁿ` after `begin_step` or
     /// [`Self::update_velocity`].
     pub fn velocity(&self) -> (&[f64], &[f64]) {

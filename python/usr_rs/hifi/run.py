@@ -6,11 +6,10 @@ loops (:class:`~usr_rs.hifi.controller.AdjustedController`) and hands joint refe
 in-loop joint law (13), which Rust evaluates at every MBS sub-step of every fluid step.
 
 Checkpoints (``checkpoint.npz``, written atomically every ``checkpoint_every`` simulated seconds)
-hold the vorticity, the MBS state, the controller states, the work counters and the records so far;
-``resume=True`` continues from the last one. The fluid's per-body force history (the projection
-momentum of the previous step) is not in the checkpoint, so the first step after a resume sees no
-projection force: the resumed trajectory agrees with an uninterrupted one to a tolerance, not bit for
-bit (tested).
+hold the vorticity, the MBS state, the solver state the next step depends on (projection-momentum
+history and forces of every body, the MBS's added-mass accelerations, work counters), the controller
+states and the records so far; ``resume=True`` continues from the last one and reproduces the
+uninterrupted trajectory exactly (tested).
 """
 
 from __future__ import annotations
@@ -111,7 +110,7 @@ def run_hifi(
         with np.load(ckpt) as z:
             sim.set_vorticity(z["omega"], float(z["t"]))
             sim.set_state(z["p_cm"], z["theta"], z["p_cm_dot"], z["theta_dot"])
-            sim.set_total_work(float(z["work"][0]), float(z["work"][1]))
+            sim.import_state(z["solver_state"])
             _set_controller_state(ctl, z["controller"])
             for k in rec:
                 rec[k] = list(z[f"rec_{k}"])
@@ -179,7 +178,7 @@ def _checkpoint(path: Path, sim: CoupledSim, ctl: AdjustedController, rec: dict[
     data = {
         "omega": sim.vorticity(), "t": np.asarray(sim.t), "p_cm": p_cm, "theta": th,
         "p_cm_dot": p_dot, "theta_dot": th_dot, "work": np.asarray(sim.total_work()),
-        "controller": _controller_state(ctl),
+        "controller": _controller_state(ctl), "solver_state": sim.export_state(),
     }  # fmt: skip
     for k, v in rec.items():
         data[f"rec_{k}"] = np.asarray(v)
