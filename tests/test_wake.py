@@ -40,9 +40,9 @@ def test_cli_end_to_end_on_a_tiny_grid(tmp_path):
 
 
 def test_strouhal_of_the_cylinder_alone_at_reduced_cost():
-    # Re_D = 0.1 · 0.125 / 1e-4 = 125, D/h = 16 (the default grid), 80 s: four shedding periods.
+    # Re_D = 0.1 · 0.125 / 1e-4 = 125, D/h = 16 (a 256×128 grid), 80 s: four shedding periods.
     # Measured St = 0.161 vs Williamson 0.177 (-9 %; -23 % at D/h = 8): tolerance 15 %.
-    p = WakeParams(Vx=-0.1, Re=100.0, fluid_duration=80.0, kick=5.0)
+    p = WakeParams(Vx=-0.1, Re=100.0, fluid_duration=80.0, kick=5.0, nx=256, ny=128)
     assert p.Re_D == pytest.approx(125.0) and p.D / p.h == pytest.approx(16.0)
     c = run_cylinder_only(p)
     m = c["metrics"]

@@ -46,8 +46,11 @@ class WakeParams(TableII):
     kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
     ky: float = param(0.05, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     Re: float = param(250.0, "", "Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)", gt=0.0)
-    nx: int = param(256, "", "grid cells along x (production: 512)", ge=16, integer=True)
-    ny: int = param(128, "", "grid cells along y (production: 256)", ge=16, integer=True)
+    # 512×256: the coupling needs ≥ ~3 cells across a link (docs/coupling.md); 256×128 is unstable.
+    nx: int = param(512, "", "grid cells along x", ge=16, integer=True)
+    ny: int = param(256, "", "grid cells along y", ge=16, integer=True)
+    k_R: float = param(20.0, "1/s²", "attitude gain KR (Table II's 200 saturates the turning offset)", gt=0.0)
+    K_theta: float = param(10.0, "1/s", "heading-rate gain Kθ of (109) (Table II: 100)", gt=0.0)
     duration: float = param(60.0, "s", "simulated time of each coupled run", gt=0.0)
     # --- derived from the geometry below: must stay None ---
     xd: float | None = param(None, "m", "derived: x_station + ε (do not set; use distance_D)")
