@@ -542,8 +542,13 @@ impl CoupledSim {
         while self.fluid.t() < t_end - tol {
             let dt_auto = self.fluid_dt_estimate();
             let remaining = t_end - self.fluid.t();
+            // Never leave a sliver: an adaptive step followed by a remainder of ~1e-10 s (rounding
+            // of t accumulates over ~1e5 steps) would divide the projection momentum change (52)
+            // by that sliver and kick the links. Within two steps of t_end, split the rest evenly.
             let dt = if dt_auto >= remaining {
                 Some(remaining)
+            } else if 2.0 * dt_auto > remaining {
+                Some(0.5 * remaining)
             } else {
                 None
             };

@@ -101,3 +101,19 @@ fn in_loop_joint_controller_holds_the_gait_shape_and_rejects_bad_references() {
         .to_string()
         .contains("m must be"));
 }
+
+#[test]
+fn control_periods_never_end_in_a_sliver_step() {
+    // Two adaptive steps of Δt_max = 1 ms would leave 5e-11 s before t_end; a step that short
+    // divides the projection momentum change (52) by 5e-11 s and kicks the links (this is what
+    // stopped the 100 s runs at t ≈ 56 s, where rounding of t reached that size).
+    let mut c = sim(128, AddedMass::default(), 0.0);
+    let t_end = 2e-3 + 5e-11;
+    let n = c.advance(t_end, &[0.0; 7]).unwrap();
+    assert!((c.t() - t_end).abs() < 1e-15, "landed at {}", c.t());
+    assert!(
+        c.fluid().last_dt() > 1e-4,
+        "last step {:e} s after {n} steps",
+        c.fluid().last_dt()
+    );
+}
