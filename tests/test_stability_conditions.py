@@ -213,7 +213,7 @@ def test_position_point_geometry_row():
     weak = TableII(Vx=-0.05)
     assert not check_gains(weak)["geom"].holds
     # the margin changes sign where ky crosses (ux − Vx)/|ε| (ux does not depend on ky)
-    ax = -weak.kx * (weak.x0 + weak.epsilon - weak.xd) - weak.Vx
-    ky_star = ax / abs(weak.epsilon)
+    ax0 = -weak.kx * (weak.x0 + weak.epsilon - weak.xd) - weak.Vx
+    ky_star = min(ax0, -weak.Vx) / abs(weak.epsilon)  # the target (ux = 0) is the binding point
     assert guidance_geometry_margin(weak.replace(ky=0.99 * ky_star))[0] > 0
     assert guidance_geometry_margin(weak.replace(ky=1.01 * ky_star))[0] < 0

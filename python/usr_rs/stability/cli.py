@@ -19,7 +19,9 @@ def _params(scenario: str, sets: list[str]):
     if cls is None:
         from usr_rs import scenarios
 
-        return scenarios.make_params(scenario, sets=sets)
+        p = scenarios.make_params(scenario, sets=sets)
+        # scenarios with derived targets (wake-station-keeping) expose the controller's TableII
+        return p.hifi() if hasattr(p, "hifi") else p
     return cls().with_overrides(sets)
 
 
@@ -71,7 +73,11 @@ def _cmd_roa(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check-gains", help="check the paper's UPAS gain conditions (Sec. V, App. D)")
-    p.add_argument("--scenario", default="paper-ideal", choices=("paper-ideal", "paper-hifi"))
+    p.add_argument(
+        "--scenario",
+        default="paper-ideal",
+        choices=("paper-ideal", "paper-hifi", "paper-hifi-weak-current", "wake-station-keeping"),
+    )
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter")
     p.add_argument("--vm", type=float, default=None, help="bound Vm on Vd [m/s] (default: see docs)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")

@@ -539,21 +539,24 @@ def _rows_hifi(rep, p, vm, tr, gb, much_less) -> None:
 
 
 def guidance_geometry_margin(params) -> tuple[float, str]:
-    """Margin of the position-point geometry: 1 − ky|ε|/(ux − Vx) at t = 0.
+    """Margin of the position-point geometry: 1 − ky|ε|/(ux − Vx), worst of t = 0 and the target.
 
     With ηd = atan2(uy, ux − Vx) and uy = −ky(py + ε sin η − yd) (24, 44), turning the robot moves
     the position point sideways and with it ηd: ∂ηd/∂η = −ky ε cos η (ux − Vx)/((ux − Vx)² + uy²),
-    at most ky|ε|/(ux − Vx). When that exceeds 1, turning toward ηd moves ηd away at least as fast and
-    the heading error cannot decrease (found in the high-fidelity study: Table II's ky = 0.2 with
-    ε = −0.85 m fails for a −0.05 m/s current; the printed −0.5 m/s passes).
+    at most ky|ε|/(ux − Vx). When that reaches 1, turning toward ηd moves ηd away as fast and the
+    heading error cannot decrease. At the target ux = 0, so ux − Vx = |Vx| (found in the
+    high-fidelity study: with ε = −0.85 m and a −0.05 m/s current, ky = 0.2 fails at once and
+    ky = 0.05 (gain 0.85) starts a growing heading oscillation on reaching the target).
     """
     _, ky = _gains_xy(params)
     g = initial_guidance(params)
-    ax = g["ux"] - params.Vx
-    if ax <= 0:
-        return -math.inf, f"ux − Vx = {ax:.4g} m/s ≤ 0"
+    ax0 = g["ux"] - params.Vx
+    if ax0 <= 0:
+        return -math.inf, f"ux − Vx = {ax0:.4g} m/s ≤ 0 at t = 0"
+    ax = min(ax0, -params.Vx) if params.Vx < 0 else ax0
     gain = ky * abs(params.epsilon) / ax
-    return 1.0 - gain, f"ky|ε|/(ux − Vx) = {ky:g}·{abs(params.epsilon):.3g}/{ax:.3g} = {gain:.3g} (t = 0)"
+    where = "at the target (ux = 0)" if ax < ax0 else "at t = 0"
+    return 1.0 - gain, f"ky|ε|/(ux − Vx) = {ky:g}·{abs(params.epsilon):.3g}/{ax:.3g} = {gain:.3g} ({where})"
 
 
 def _rows_trajectory(rep, p, tr, gb, tail) -> None:
