@@ -145,14 +145,15 @@ class TableIIWeakCurrent(TableII):
     """The documented second case (DESIGN.md §6): a −0.05 m/s current that matches the paper's
     ±0.16 m/s forward-velocity range, with gains that keep the loops inside their limits.
 
-    - kx = ky = 0.05: the position-point geometry needs ky|ε| < ux − Vx (≈ |Vx| near the target, see
-      ``usr-rs check-gains``); Table II's ky = 0.2 with ε = −0.85 m fails it for this current.
+    - kx = 0.05, ky = 0.025: the position-point geometry needs ky|ε| < ux − Vx, and ux − Vx = |Vx|
+      at the target (``usr-rs check-gains``, row ``geom``); Table II's ky = 0.2 with ε = −0.85 m fails
+      it for this current and ky = 0.05 (gain 0.85) starts a growing heading oscillation at the target.
     - KR = 20, Kθ = 10: Table II's KR = 200, Kθ = 100 saturate the turning offset (φ0,max = 20°) on
       heading errors of ~2°, a bang-bang turning that stalls the swimmer (measured).
     """
 
     Vx: float = param(-0.05, "m/s", "constant current along x")
     kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
-    ky: float = param(0.05, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    ky: float = param(0.025, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     k_R: float = param(20.0, "1/s²", "attitude gain KR", gt=0.0)
     K_theta: float = param(10.0, "1/s", "heading-rate gain Kθ of (109)", gt=0.0)
