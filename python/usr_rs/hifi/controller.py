@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from usr_rs._core import snake_matrices
+from usr_rs.controllers import gait
 from usr_rs.controllers.filters import state_space
 from usr_rs.params.hifi import TableII
 
@@ -98,6 +99,7 @@ class AdjustedController:
         n = p.n_links
         mats = dict(snake_matrices(n))
         self.B_bar = mats["B_bar"]
+        self.B_bar_e = self.B_bar.sum(axis=1, keepdims=True)  # B̄ē as an (n, 1) column
         self.e = np.ones(n - 1)
         self.alpha = math.radians(p.alpha_deg) * p.gamma1
         self.delta = math.radians(p.delta_deg)
@@ -119,9 +121,11 @@ class AdjustedController:
 
     # ---- references ---------------------------------------------------------------------------
     def _gait(self, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """α sin(λ + (i-1)δ) and its first two λ-derivatives (eq. 12)."""
-        ph = lam + self.idx * self.delta
-        return self.alpha * np.sin(ph), self.alpha * np.cos(ph), -self.alpha * np.sin(ph)
+        """α sin(λ + (i-1)δ) and its first two λ-derivatives (eq. 12), via controllers.gait."""
+        # the turning offset here is ĝ2 from the LPF, not g2(φ0): take only the sinusoid (φ0 = 0)
+        t = gait.gait(np.array([lam]), np.zeros(1), j=self.idx[:, None], alpha_gamma=self.alpha,
+                      delta=self.delta, phi0_max=1.0)  # fmt: skip
+        return t.a1[:, 0], t.phid_l[:, 0], -t.a1[:, 0]
 
     def _vd_sat(self, vd: float) -> tuple[float, float]:
         """Smooth saturation of Vd and its slope."""
@@ -188,8 +192,9 @@ class AdjustedController:
         a_l, da_l, dda_l = self._gait(self.lam)
         phi_d = a_l + g2
         k_p = p.cp / (n * p.m)
-        x_lam = k_p * float(phi_d @ self.B_bar @ da_l)
-        x_phi = k_p * float(phi_d @ self.B_bar @ self.e)
+        x_lam = float(gait.x_lambda(phi_d[:, None], da_l[:, None], self.B_bar, k_p)[0])
+        # X̃φ multiplies ĝ̇2 directly here (g2 is commanded), so g2' = 1
+        x_phi = float(gait.x_phi_tilde(phi_d[:, None], 1.0, self.B_bar_e, k_p)[0])
         if abs(x_lam) < 1e-9:
             raise ControllerError(f"|Xλ| = {abs(x_lam):.3g} -> 0 at t = {m.t:.3f} s")
         z1 = vt - vd
