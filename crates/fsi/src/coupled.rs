@@ -314,12 +314,6 @@ impl CoupledSim {
         (self.joint_work_total, self.external_work_total)
     }
 
-    /// Restore accumulated work counters (checkpoint resume).
-    pub fn set_total_work(&mut self, joint: f64, external: f64) {
-        self.joint_work_total = joint;
-        self.external_work_total = external;
-    }
-
     /// The coupled state besides ω and the MBS [`snake_mbs::State`], for exact checkpoints:
     /// `[fluid state…, MBS aux…, work (2), loads (6 N)]` with the fluid part from
     /// `FluidSolver::export_state` and the MBS part from `SnakeMbs::export_aux`.

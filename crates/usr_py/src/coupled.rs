@@ -290,11 +290,6 @@ impl PyCoupledSim {
         self.inner.total_work()
     }
 
-    /// Restore the accumulated work counters (resume).
-    fn set_total_work(&mut self, joint: f64, external: f64) {
-        self.inner.set_total_work(joint, external)
-    }
-
     /// Vorticity `(ny, nx)`.
     fn vorticity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let g = *self.inner.fluid().grid();
