@@ -72,3 +72,33 @@ def test_cli_contract(tmp_path):
 def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="no checkpoint"):
         run_hifi(TableII(**COARSE, duration=0.1), out_dir=tmp_path, resume=True)
+
+
+def test_animation_frames_survive_resume_and_make_a_gif(tmp_path):
+    from PIL import Image
+    from usr_rs.plots.animation import load_frames, write_animation
+
+    p = TableII(**COARSE, duration=0.2)
+    run_hifi(p.replace(duration=0.1), out_dir=tmp_path, checkpoint_every=0.05, frame_every=0.05)
+    run_hifi(p, out_dir=tmp_path, resume=True, checkpoint_every=0.05, frame_every=0.05)
+    frames = load_frames(tmp_path / "frames")
+    # t = 0.05, 0.10 (first run) and 0.15, 0.20 (resumed), each once
+    assert [round(float(f["t"]), 2) for f in frames] == [0.05, 0.1, 0.15, 0.2]
+    assert frames[0]["omega"].shape == (64, 128) and frames[0]["poses"].shape == (8, 3)
+    gif = write_animation(tmp_path / "frames", tmp_path / "a.gif", a=p.a, b=p.b, target=(p.xd, p.yd))
+    with Image.open(gif) as im:
+        assert im.n_frames == 4
+    with pytest.raises(ValueError, match=".gif or .mp4"):
+        write_animation(tmp_path / "frames", tmp_path / "a.avi", a=p.a, b=p.b)
+    with pytest.raises(ValueError, match="frame_every"):
+        run_hifi(p, frame_every=0.1)
+
+
+def test_obstacle_force_is_recorded_and_matches_the_solver():
+    p = TableII(**COARSE, duration=0.05)
+    run = run_hifi(p, obstacles=((1.6, 0.5, 0.05),))
+    f = run.arrays["obstacle_forces"]
+    assert f.shape == (5, 1, 3) and np.all(np.isfinite(f))
+    # the current flows toward -x: the drag on the fixed cylinder points along -x once the flow is set up
+    assert f[-1, 0, 0] < 0.0
+    assert run_hifi(TableII(**COARSE, duration=0.02)).arrays["obstacle_forces"].shape == (2, 0, 3)

@@ -14,7 +14,8 @@ from usr_rs.params.wake import WakeParams
 from usr_rs.scenarios.wake import run_cylinder_only, strouhal_roshko, strouhal_williamson
 
 KEYS = ("shedding_frequency_Hz", "strouhal_measured", "strouhal_reference", "position_error_wake",
-        "position_error_free", "mean_joint_power_wake", "mean_joint_power_free", "grid")  # fmt: skip
+        "position_error_free", "mean_joint_power_wake", "mean_joint_power_free", "grid",
+        "strouhal_coupled", "shedding_frequency_coupled_Hz")  # fmt: skip
 
 
 def test_cli_end_to_end_on_a_tiny_grid(tmp_path):
@@ -33,8 +34,10 @@ def test_cli_end_to_end_on_a_tiny_grid(tmp_path):
     assert m["strouhal_reference"] == pytest.approx(strouhal_williamson(156.25))
     assert m["station_point"] == pytest.approx([1.75 - 4 * 0.125 - 0.33, 0.5])
     with np.load(out / "result.npz") as z:
-        for k in ("t", "ex", "ey", "px", "power", "free_t", "free_ex", "free_power", "cyl_t", "cyl_cl"):
+        for k in ("t", "ex", "ey", "px", "power", "free_t", "free_ex", "free_power", "cyl_t", "cyl_cl",
+                  "wake_cyl_cl"):  # fmt: skip
             assert k in z.files, k
+        assert z["wake_cyl_cl"].shape == z["t"].shape
         assert z["cyl_t"][-1] == pytest.approx(30.0, abs=0.06)
     assert (out / "comparison.png").exists()
 

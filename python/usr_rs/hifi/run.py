@@ -95,14 +95,28 @@ def run_hifi(
     checkpoint_every: float | None = 5.0,
     dump_every: float | None = None,
     snapshot_times: tuple[float, ...] = (),
+    frame_every: float | None = None,
     desc: str = "hifi",
 ) -> HifiRun:
-    """Run the coupled closed loop for ``p.duration`` seconds (see the module docstring)."""
+    """Run the coupled closed loop for ``p.duration`` seconds (see the module docstring).
+
+    ``obstacles`` are fixed penalized circles ``(x, y, R)``; their force ``[Fx, Fy, M]`` (projection
+    plus penalization, eq. 52 and 55c–d) is recorded each control period as ``obstacle_forces``
+    ``(T, n_obstacles, 3)``. ``frame_every`` (needs ``out_dir``) writes an animation frame (vorticity
+    at half resolution, float32, with the link poses) to ``out_dir/frames/`` at that interval of
+    simulated time; :func:`usr_rs.plots.animation.write_animation` assembles them. Frames sit on
+    disk, so a resumed run keeps the ones written before the interruption.
+    """
     out = Path(out_dir) if out_dir is not None else None
     sim = build_sim(p, obstacles=obstacles)
     ctl = AdjustedController(p)
     warnings = [w for w in [resolution_warning(p)] if w]
-    rec: dict[str, list[Any]] = {k: [] for k in ("t", *SIGNALS, "phi", "u", "power", "loads")}
+    rec: dict[str, list[Any]] = {
+        k: [] for k in ("t", *SIGNALS, "phi", "u", "power", "loads", "obstacle_forces")
+    }
+    n_obst = len(obstacles)
+    if frame_every is not None and (out is None or not frame_every > 0):
+        raise ValueError(f"frame_every must be > 0 s and needs out_dir, got {frame_every!r}")
     ckpt = out / "checkpoint.npz" if out is not None else None
     if resume:
         if ckpt is None or not ckpt.exists():
@@ -113,7 +127,10 @@ def run_hifi(
             sim.import_state(z["solver_state"])
             _set_controller_state(ctl, z["controller"])
             for k in rec:
-                rec[k] = list(z[f"rec_{k}"])
+                if f"rec_{k}" in z:
+                    rec[k] = list(z[f"rec_{k}"])
+                elif k == "obstacle_forces":  # checkpoints written before it was recorded
+                    rec[k] = [np.full((n_obst, 3), np.nan)] * len(z["rec_t"])
     t_end = p.duration
     n_ctrl = int(round(t_end / p.control_dt))
     k0 = int(round(sim.t / p.control_dt))
@@ -121,6 +138,8 @@ def run_hifi(
         (math.floor(sim.t / checkpoint_every) + 1) * checkpoint_every if checkpoint_every else math.inf
     )
     next_dump = (math.floor(sim.t / dump_every) + 1) * dump_every if dump_every else math.inf
+    # frames at the multiples of frame_every after the start (1e-6 s absorbs the rounding of sim.t)
+    next_frame = (math.floor((sim.t + 1e-6) / frame_every) + 1) * frame_every if frame_every else math.inf
     pending_snaps = sorted(ts for ts in snapshot_times if ts > sim.t)
     snapshots: list[dict[str, Any]] = []
     status = "ok"
@@ -149,12 +168,18 @@ def run_hifi(
             rec["u"].append(u)
             rec["power"].append(float(u @ phi_dot))
             rec["loads"].append(sim.loads().sum(axis=1))
+            rec["obstacle_forces"].append(
+                np.array([sim.body_force(j) for j in range(n_obst)]).reshape(n_obst, 3)
+            )
             bar.update(sim.t - bar.n)
             bar.set_postfix(steps_per_s=f"{(sim.steps - steps0) / max(time.perf_counter() - w0, 1e-9):.0f}",
                             x=f"{p_cm[0]:.3f}", y=f"{p_cm[1]:.3f}")  # fmt: skip
             if pending_snaps and sim.t >= pending_snaps[0] - 1e-9:
                 pending_snaps.pop(0)
                 snapshots.append({"t": sim.t, "omega": sim.vorticity(), "poses": sim.link_poses()})
+            if out is not None and sim.t >= next_frame - 1e-6:
+                _write_frame(out / "frames", round(next_frame / frame_every), sim)  # type: ignore[operator]
+                next_frame += frame_every  # type: ignore[operator]
             if out is not None and sim.t >= next_dump - 1e-9:
                 next_dump += dump_every  # type: ignore[operator]
                 nx_, ny_, h, x0, y0 = sim.grid()
@@ -171,6 +196,16 @@ def run_hifi(
         params=p, arrays=arrays, snapshots=snapshots, wall_time_s=time.perf_counter() - w0,
         steps=sim.steps - steps0, status=status, warnings=warnings,
     )  # fmt: skip
+
+
+def _write_frame(folder: Path, index: int, sim: CoupledSim) -> None:
+    """One animation frame: vorticity averaged over 2×2 cells (float32), link poses and time."""
+    w = sim.vorticity()
+    ny, nx = (w.shape[0] // 2) * 2, (w.shape[1] // 2) * 2
+    half = w[:ny, :nx].reshape(ny // 2, 2, nx // 2, 2).mean(axis=(1, 3)).astype(np.float32)
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_savez(folder / f"frame_{index:06d}.npz", {"omega": half, "poses": sim.link_poses(),
+                 "t": np.asarray(sim.t), "grid": np.asarray(sim.grid())})  # fmt: skip
 
 
 def _checkpoint(path: Path, sim: CoupledSim, ctl: AdjustedController, rec: dict[str, list[Any]]) -> None:

@@ -63,6 +63,12 @@ class TableII(Params):
     kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
     ky: float = param(0.2, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     vd_max: float | None = param(0.16, "m/s", "saturation of Vd for far targets (None: off)", gt=0.0)
+    epsilon_pp: float | None = param(
+        None,
+        "m",
+        "position-point offset ε of (44) used by the guidance (None: the model value −2(N−1)cp/(Nmλ2))",
+        lt=0.0,
+    )
     lam_dot_max: float = param(
         4.0 * math.pi, "rad/s", "upper bound of the gait frequency λ̇ (physical actuator limit)", gt=0.0
     )
@@ -105,6 +111,9 @@ class TableII(Params):
     )
     control_dt: float = param(0.01, "s", "control period of the outer (Python) loops", gt=0.0)
     duration: float = param(100.0, "s", "simulated time", gt=0.0)
+    animation_every: float | None = param(
+        None, "s", "interval of animation frames (None: no animation.gif; needs --out)", gt=0.0
+    )
 
     @property
     def b(self) -> float:
@@ -128,7 +137,15 @@ class TableII(Params):
 
     @property
     def epsilon(self) -> float:
-        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
+        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44), unless ``epsilon_pp`` overrides it.
+
+        The model value decouples the sway of the control-oriented model (v̄n = vn + εr). For Table II
+        it is −0.85 m, longer than the robot, and the geometry limit ky|ε| < ux − Vx then caps ky
+        (``usr-rs check-gains``, row ``geom``); a shorter lever arm trades the exact decoupling of
+        the model for a higher admissible ky.
+        """
+        if self.epsilon_pp is not None:
+            return self.epsilon_pp
         n = self.n_links
         return -2.0 * (n - 1) * self.cp / (n * self.m * self.lambda2)
 

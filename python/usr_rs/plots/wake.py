@@ -43,7 +43,10 @@ def comparison_figure(a: dict[str, np.ndarray], m: dict[str, Any], p: Any) -> Fi
     ax["bars"].set_xticks(x, ["RMS ‖e‖ [m]", "RMS CM err [m]", "mean P [W/m]", "mean P exact [W/m]"],
                           fontsize=8)  # fmt: skip
     ax["bars"].set(yscale="symlog", title=f"(d) tail {100 * p.tail_fraction:.0f}% of each run")
-    ax["cl"].plot(a["cyl_t"], a["cyl_cl"], lw=0.8, color="k")
+    ax["cl"].plot(a["cyl_t"], a["cyl_cl"], lw=0.8, color="k", label="cylinder alone")
+    if a.get("wake_cyl_cl") is not None and a["wake_cyl_cl"].size == a["t"].size:
+        ax["cl"].plot(a["t"], a["wake_cyl_cl"], lw=0.8, color="C3", alpha=0.8,
+                      label=f"with the robot in the wake: St = {m.get('strouhal_coupled', np.nan):.4f}")  # fmt: skip
     ax["cl"].axvline(p.fluid_duration * (1 - p.fluid_window), color="0.5", ls="--", lw=0.8)
     ax["cl"].set(xlabel="t [s]", ylabel="Cl", title=(
         f"(e) cylinder alone, Re_D = {m['Re_D']:.0f}: St = {m['strouhal_measured']:.4f} "
@@ -51,7 +54,7 @@ def comparison_figure(a: dict[str, np.ndarray], m: dict[str, Any], p: Any) -> Fi
     ))  # fmt: skip
     for k in ("e", "path", "P", "bars", "cl"):
         ax[k].grid(alpha=0.3)
-        if k != "cl" and ax[k].get_legend_handles_labels()[0]:
+        if ax[k].get_legend_handles_labels()[0]:
             ax[k].legend(fontsize=8)
     fig.suptitle(f"Station keeping in a cylinder wake vs free stream: D = {p.D:g} m, head {p.distance_D:g} D "
                  f"behind, Vx = {p.Vx} m/s, grid {p.nx}×{p.ny} (h = {1e3 * p.h:.2f} mm)")  # fmt: skip

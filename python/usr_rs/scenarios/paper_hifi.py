@@ -98,9 +98,16 @@ def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.
 @register("paper-hifi", TableII, "Table II / Figs. 7-8: swimmer in the VPM Navier-Stokes solver")
 def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None = None, resume: bool = False):
     snaps = tuple(params.duration * f for f in (0.1, 0.5, 1.0))
+    frame_every = params.animation_every if out_dir is not None else None
     run = run_hifi(params, progress=progress, out_dir=out_dir, resume=resume, snapshot_times=snaps,
-                   dump_every=params.duration / 10 if out_dir is not None else None)  # fmt: skip
+                   dump_every=params.duration / 10 if out_dir is not None else None,
+                   frame_every=frame_every)  # fmt: skip
     a = run.arrays
+    if frame_every is not None and out_dir is not None:
+        from usr_rs.plots.animation import write_animation
+
+        write_animation(Path(out_dir) / "frames", Path(out_dir) / "animation.gif", a=params.a, b=params.b,
+                        target=(params.xd, params.yd))  # fmt: skip
     metrics = hifi_metrics(a, params)
     metrics.update({"status": run.status, "fluid_steps": run.steps, "sim_wall_time_s": run.wall_time_s,
                     "cells_across_link": 2 * params.b / params.h})  # fmt: skip
@@ -112,7 +119,7 @@ def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None 
             f"sustained vt = {metrics.get('max_sustained_vt', 0.0):.3f} m/s < |Vx|; "
             "see the documented variant --set Vx=-0.05"
         )
-    arrays = {k: v for k, v in a.items() if k != "loads"}
+    arrays = {k: v for k, v in a.items() if k not in ("loads", "obstacle_forces")}
     arrays["link_forces"] = a["loads"]
     x0, x1 = 0.0, params.lx
     figs = {"fig8": fig8(a, params)} if a["t"].size > 1 else {}

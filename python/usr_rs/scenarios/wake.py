@@ -10,8 +10,12 @@ Three runs (in ``workers`` processes; geometry and defaults: :mod:`usr_rs.params
    shedding frequency from the lift force (zero crossings, :func:`usr_rs.scenarios.cylinder.
    shedding_metrics`; the cylinder is spun for ``kick`` s to start the shedding). St = f D/|Vx| is
    checked against Williamson's fit St = 0.2175 - 5.1064/Re_D (49 < Re_D < 180; Roshko's
-   0.212(1 - 21.2/Re_D) is reported too). The coupled runs do not record the obstacle force
-   (``run_hifi`` has no hook for it), so the wake's frequency is that of the cylinder alone.
+   0.212(1 - 21.2/Re_D) is reported too).
+
+The wake run records the cylinder's force too (``run_hifi``'s ``obstacle_forces``), so the shedding
+frequency is also measured *in the coupled run*, with the robot in the wake (``strouhal_coupled``,
+over the run's tail window; no kick: the robot's undulation and the off-centre start break the
+symmetry), and compared with the same reference.
 
 Metrics (over the last ``tail_fraction`` of each run, whatever its length): ``position_error_*`` the
 RMS of ‖e‖, the error of the controlled position point (44); ``cm_error_*`` the RMS distance of the
@@ -133,6 +137,25 @@ def run_metrics(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, float]:
     }
 
 
+def coupled_shedding(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, Any]:
+    """St, mean Cd and Cl amplitude of the cylinder in the coupled wake run, over its tail window.
+
+    Cd = -Fx/(½ρ|Vx|²D) (the current flows toward -x), Cl = Fy/(½ρ|Vx|²D) from the recorded
+    ``obstacle_forces`` (projection + penalization); the arrays ``cd``, ``cl`` are returned too.
+    """
+    t = a["t"]
+    f = a.get("obstacle_forces")
+    if f is None or f.ndim != 3 or f.shape[1] < 1 or t.size < 3:
+        nan = math.nan
+        return {"strouhal": nan, "cd_mean": nan, "cl_amplitude": nan, "periods": 0,
+                "cd": np.zeros(0), "cl": np.zeros(0)}  # fmt: skip
+    U = abs(p.Vx)
+    q = 0.5 * p.rho_f * U * U * p.D
+    cd, cl = -f[:, 0, 0] / q, f[:, 0, 1] / q
+    m = shedding_metrics(t, cd, cl, float(t[_tail(t, p.tail_fraction)][0]), p.D, U)
+    return {**m, "cd": cd, "cl": cl}
+
+
 def _in_daemon() -> bool:
     return bool(multiprocessing.current_process().daemon)
 
@@ -194,6 +217,15 @@ def wake_station_keeping(
         "sim_wall_time_cylinder_s": cyl["wall_time_s"],
         "wall_time_runs_s": wall,
     }
+    smw = coupled_shedding(wake.arrays, p)
+    metrics.update(
+        strouhal_coupled=smw["strouhal"],
+        strouhal_coupled_relative_error=(smw["strouhal"] - st_ref) / st_ref,
+        shedding_frequency_coupled_Hz=smw["strouhal"] * abs(p.Vx) / p.D,
+        shedding_periods_coupled=smw["periods"],
+        cylinder_cd_mean_coupled=smw["cd_mean"],
+        cylinder_cl_amplitude_coupled=smw["cl_amplitude"],
+    )
     for name, m in (("wake", mw), ("free", mf)):
         for k, v in m.items():
             metrics[f"{k}_{name}"] = v
@@ -237,6 +269,7 @@ def wake_station_keeping(
             arrays[prefix + "power_pos"] = e["power_pos"]
             arrays[prefix + "energy"] = e["energy"]
     arrays.update(cyl_t=cyl["t"], cyl_cd=cyl["cd"], cyl_cl=cyl["cl"], cyl_vorticity=cyl["omega"])
+    arrays.update(wake_cyl_cd=smw["cd"], wake_cyl_cl=smw["cl"])
     figs = {"comparison": comparison_figure(arrays, metrics, p)}
     if wake.snapshots:
         figs["wake_vorticity"] = wake_snapshot_figure(wake.snapshots, p)
