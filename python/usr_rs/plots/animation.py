@@ -64,9 +64,8 @@ def write_animation(
     fig.colorbar(im, ax=ax, label="ω [1/s]", shrink=0.9)
     if target is not None:
         ax.plot(*target, "x", color="lime", ms=8, mew=2, label="target")
-    links = [
-        ax.add_patch(Ellipse((0.0, 0.0), 2 * a, 2 * b, fc="k", ec="k")) for _ in range(len(frames[0]["poses"]))
-    ]
+    n_links = len(frames[0]["poses"])
+    links = [ax.add_patch(Ellipse((0.0, 0.0), 2 * a, 2 * b, fc="k", ec="k")) for _ in range(n_links)]
     title = ax.set_title("")
     ax.set(xlabel="x [m]", ylabel="y [m]")
     writer = PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps)
