@@ -102,3 +102,30 @@ def test_obstacle_force_is_recorded_and_matches_the_solver():
     # the current flows toward -x: the drag on the fixed cylinder points along -x once the flow is set up
     assert f[-1, 0, 0] < 0.0
     assert run_hifi(TableII(**COARSE, duration=0.02)).arrays["obstacle_forces"].shape == (2, 0, 3)
+
+
+@pytest.mark.parametrize(("kw", "body"), [(dict(x0=1.95), "body 4"), (dict(y0=0.02), "body 0")])
+def test_links_outside_the_domain_are_a_value_error(kw, body):
+    from usr_rs.hifi.run import build_sim
+
+    with pytest.raises(ValueError, match=f"{body} .* is not inside the domain"):
+        build_sim(TableII(**COARSE).replace(**kw)).step(np.zeros(7))
+
+
+def test_bad_torques_references_and_folded_chains_are_clear_errors():
+    from usr_rs.hifi.run import build_sim
+
+    sim = build_sim(TableII(**COARSE))
+    with pytest.raises(ValueError, match=r"joint_torques\[0\] must be finite, got NaN"):
+        sim.step(np.full(7, np.nan))
+    with pytest.raises(ValueError, match="joint_torques must have length 7"):
+        sim.step(np.zeros(6))
+    with pytest.raises(ValueError, match=r"phi_d\[0\] must be finite"):
+        sim.set_joint_reference(np.full(7, np.nan), np.zeros(7), np.zeros(7))
+    p_cm, _, p_dot, th_dot = sim.state()
+    folded = np.cumsum(np.r_[0.0, np.full(7, np.radians(100.0))])  # the chain curls onto itself
+    sim.set_state(p_cm, folded, p_dot, th_dot)
+    with pytest.raises(RuntimeError, match="links 0 and 3 overlap"):
+        sim.step(np.zeros(7))
+    # the state is untouched by the refused step: still finite
+    assert all(np.all(np.isfinite(x)) for x in sim.state())

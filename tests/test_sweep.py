@@ -26,6 +26,8 @@ def test_toy_sweep_exact_bound_and_monotone(tmp_path):
         exact = 0.02 / math.hypot(r["k"], 0.2)
         assert r["ub_ey_100s"] == pytest.approx(exact, rel=2e-3)
         assert r["status"] == "ok"
+        # the scenario's own scalar metrics become columns m_<name>
+        assert r["m_exact_bound_ey"] == pytest.approx(exact, rel=1e-12)
     assert monotone(tab.rows, "k", "ub_ey_100s")["monotone_decreasing"]
     assert (tmp_path / "bound_vs_k.png").stat().st_size > 1000
     back = read_csv(tab.csv_path)

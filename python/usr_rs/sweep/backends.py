@@ -20,7 +20,8 @@ BACKENDS = ("serial", "local", "dask")
 
 
 def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
-    """Ultimate bounds lim sup |ex|, |ey| over each tail window, plus the scenario's status."""
+    """Ultimate bounds lim sup |ex|, |ey| over each tail window, the scenario's status, and its scalar
+    metrics (``summary.json``'s, or case 0's of a batched scenario) as columns ``m_<name>``."""
     from usr_rs.stability._traj import arrays_of, select_case, time_axis
     from usr_rs.stability.bounds import ultimate_bound
 
@@ -50,6 +51,12 @@ def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
     elif isinstance(m, dict) and "status" in m:
         status = str(m["status"])
     out["status"] = status
+    # the scenario's own scalar metrics (e.g. wake-station-keeping's position_error_wake), as m_<name>
+    scalars = cases[0] if isinstance(cases, list) and cases and isinstance(cases[0], dict) else m
+    if isinstance(scalars, dict):
+        for k, v in scalars.items():
+            if k != "status" and isinstance(v, (int, float, str)) and not isinstance(v, bool):
+                out[f"m_{k}"] = float(v) if isinstance(v, (int, float)) else v
     return out
 
 
