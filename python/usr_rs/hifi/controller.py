@@ -219,6 +219,7 @@ class AdjustedController:
             "eta_d": eta_d, "rd": rd, "rd_hat": rd_hat, "eR": e_R, "g2": g2, "g2_cmd": g2_cmd,
             "z1": z1, "z2": z2, "lambda_dot": self.lam_dot, "X_lambda": x_lam, "zeta1": zeta1,
             "psi1": psi1, "lam_target": lam_target,
+            "eta_raw": raw[3], "r_raw": raw[2],
         }  # fmt: skip
         self._advance(dt, lam_target, z1, g2_cmd, rd)
         return refs

@@ -30,7 +30,8 @@ from usr_rs.progress import sim_progress
 from usr_rs.results import atomic_savez
 
 #: Signals recorded once per control period (besides t and the arrays below).
-SIGNALS = ("px", "py", "ex", "ey", "eta", "vt", "vn", "Vd", "r", "rd", "rd_hat", "eR", "g2", "lambda_dot")
+SIGNALS = ("px", "py", "ex", "ey", "eta", "vt", "vn", "Vd", "r", "rd", "rd_hat", "eR", "g2", "lambda_dot",
+           "eta_raw", "r_raw")  # fmt: skip
 
 
 @dataclass
@@ -129,8 +130,9 @@ def run_hifi(
             for k in rec:
                 if f"rec_{k}" in z:
                     rec[k] = list(z[f"rec_{k}"])
-                elif k == "obstacle_forces":  # checkpoints written before it was recorded
-                    rec[k] = [np.full((n_obst, 3), np.nan)] * len(z["rec_t"])
+                else:  # checkpoints written before the signal was recorded
+                    shape = (n_obst, 3) if k == "obstacle_forces" else ()
+                    rec[k] = [np.full(shape, np.nan)] * len(z["rec_t"])
     t_end = p.duration
     n_ctrl = int(round(t_end / p.control_dt))
     k0 = int(round(sim.t / p.control_dt))

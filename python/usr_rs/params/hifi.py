@@ -160,17 +160,25 @@ class TableII(Params):
 @dataclass(frozen=True)
 class TableIIWeakCurrent(TableII):
     """The documented second case (DESIGN.md §6): a −0.05 m/s current that matches the paper's
-    ±0.16 m/s forward-velocity range, with gains that keep the loops inside their limits.
+    ±0.16 m/s forward-velocity range, with a controller tuned to the coupled model (docs/hifi.md).
 
-    - kx = 0.05, ky = 0.025: the position-point geometry needs ky|ε| < ux − Vx, and ux − Vx = |Vx|
-      at the target (``usr-rs check-gains``, row ``geom``); Table II's ky = 0.2 with ε = −0.85 m fails
-      it for this current and ky = 0.05 (gain 0.85) starts a growing heading oscillation at the target.
-    - KR = 20, Kθ = 10: Table II's KR = 200, Kθ = 100 saturate the turning offset (φ0,max = 20°) on
-      heading errors of ~2°, a bang-bang turning that stalls the swimmer (measured).
+    - Position point ε = −0.2 m (``epsilon_pp``) instead of the model's −0.85 m: the geometry limit
+      ky|ε| < ux − Vx (``usr-rs check-gains``, row ``geom``) with |ε| = 0.85 m caps ky at ~0.03 for
+      this current (ky = 0.05 went unstable at the target); with 0.2 m, Table II's kx = 0.1 and
+      ky = 0.1 give a geometry gain of 0.4. The target moves with it: xd = 0.95 m puts the CM at
+      ≈ 1.15 m as before.
+    - KR = 5, Kθ = 5: the heading is measured through a third-order LPF at 3 rad/s (about 1 s of
+      delay, needed against the gait's oscillation of the mean link angle); Table II's KR = 200,
+      Kθ = 100 saturate the turning offset on ~2° errors, and KR = 20, Kθ = 10 start a growing
+      heading oscillation at ~2.9 rad/s (measured).
     """
 
     Vx: float = param(-0.05, "m/s", "constant current along x")
-    kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
-    ky: float = param(0.025, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
-    k_R: float = param(20.0, "1/s²", "attitude gain KR", gt=0.0)
-    K_theta: float = param(10.0, "1/s", "heading-rate gain Kθ of (109)", gt=0.0)
+    kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.1, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    k_R: float = param(5.0, "1/s²", "attitude gain KR", gt=0.0)
+    K_theta: float = param(5.0, "1/s", "heading-rate gain Kθ of (109)", gt=0.0)
+    epsilon_pp: float | None = param(
+        -0.2, "m", "position-point offset ε of (44) (None: the model value −2(N−1)cp/(Nmλ2))", lt=0.0
+    )
+    xd: float = param(0.95, "m", "target x of the position point (44): the CM settles near 1.15 m")

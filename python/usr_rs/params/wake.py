@@ -9,8 +9,9 @@ Geometry (the current flows toward -x, so "upstream" is larger x)::
 The robot at station lies on the wake centreline y = y_cyl, heading into the current, its head
 ``distance_D`` diameters behind the cylinder centre; the *station point* is where its centre of
 mass (CM) then sits, x_station = x_cyl - distance_D·D - L/2. The controllers (Sec. VI-C) regulate
-the position point (44) p + ε(cos η, sin η), ε = -0.853 m for Table II (|ε| > L/2: the point lies
-0.52 m behind the tail); its target is therefore (x_station + ε, y_cyl), so that the CM sits on
+the position point (44) p + ε(cos η, sin η), ε = ``epsilon_pp`` = -0.2 m by default (the model's
+-0.853 m lies 0.52 m behind the tail and caps ky, see TableIIWeakCurrent); its target is therefore
+(x_station + ε, y_cyl), so that the CM sits on
 the station point when the robot heads into the current (η = 0). ``xd, yd, x0, y0`` of Table II are
 derived here and must stay ``None``.
 
@@ -20,8 +21,9 @@ where the Kármán street is established); Vx = -0.05 m/s (the variant of DESIGN
 ±0.16 m/s velocity range); ν = 4e-5 m²/s (``Re`` = Vm·2a/ν = 250) so that Re_D = |Vx| D/ν = 156:
 well above the shedding onset (≈ 47), inside Williamson's fit (49–180) and below the 3-D transition
 (≈ 190) where a 2-D simulation stops being physical; no cross current (vy_amp = 0: the wake stays on
-its centreline); kx = ky = 0.05 1/s (Table II's 0.1/0.2 with |ε| = 0.85 m makes the guidance loop
-gain ky|ε|/|Vx| = 3.4 near the target). Grid 256×128 and 60 s keep the default run within minutes.
+its centreline); the controller of ``paper-hifi-weak-current`` (kx = ky = 0.1 1/s, KR = Kθ = 5,
+ε = -0.2 m: geometry gain ky|ε|/|Vx| = 0.4 near the target). Grid 512×256 (the coupling needs ≥ ~3
+cells across a link) and 60 s per coupled run.
 """
 
 from __future__ import annotations
@@ -43,14 +45,17 @@ class WakeParams(TableII):
     # --- Table II fields with other defaults (see the module docstring) ---
     Vx: float = param(-0.05, "m/s", "constant current along x (< 0: flows toward -x)", lt=0.0)
     vy_amp: float = param(0.0, "m/s", "amplitude A of Vy(t) = -A sin(ω t) (0: no cross current)", ge=0.0)
-    kx: float = param(0.05, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
-    ky: float = param(0.05, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.1, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     Re: float = param(250.0, "", "Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)", gt=0.0)
     # 512×256: the coupling needs ≥ ~3 cells across a link (docs/coupling.md); 256×128 is unstable.
     nx: int = param(512, "", "grid cells along x", ge=16, integer=True)
     ny: int = param(256, "", "grid cells along y", ge=16, integer=True)
-    k_R: float = param(20.0, "1/s²", "attitude gain KR (Table II's 200 saturates the turning offset)", gt=0.0)
-    K_theta: float = param(10.0, "1/s", "heading-rate gain Kθ of (109) (Table II: 100)", gt=0.0)
+    k_R: float = param(5.0, "1/s²", "attitude gain KR (Table II's 200 saturates the turning offset)", gt=0.0)
+    K_theta: float = param(5.0, "1/s", "heading-rate gain Kθ of (109) (Table II: 100)", gt=0.0)
+    epsilon_pp: float | None = param(
+        -0.2, "m", "position-point offset ε of (44) (None: the model value −0.853 m)", lt=0.0
+    )
     duration: float = param(60.0, "s", "simulated time of each coupled run", gt=0.0)
     # --- derived from the geometry below: must stay None ---
     xd: float | None = param(None, "m", "derived: x_station + ε (do not set; use distance_D)")
