@@ -172,3 +172,66 @@ def test_bad_actions_and_starts_raise_value_error() -> None:
         env.reset(options={"initial_state": "paper"})
     with pytest.raises(ValueError, match="ux - Vx"):  # 2 m ahead of the target: ex(0) > -Vx/k
         env.reset(options={"initial_state": {"px": 2.5, "py": 0.0}})
+
+
+# ---- usr_rs/PositionHoldHifi-v0 (coarse 256×128 grid: contract and reproduction, not physics) ----
+
+
+def _hifi_env(duration: float = 0.3, **cfg):
+    from usr_rs.envs import HifiEnvConfig
+    from usr_rs.params import TableIIWeakCurrent
+
+    p = TableIIWeakCurrent(nx=256, ny=128)
+    return gym.make("usr_rs/PositionHoldHifi-v0", params=p, config=HifiEnvConfig(duration=duration, **cfg),
+                    render_mode="rgb_array")  # fmt: skip
+
+
+def test_hifi_env_checker_passes_without_warnings_and_renders() -> None:
+    env = _hifi_env()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert not [str(w.message) for w in caught]
+    env.reset(seed=1)
+    img = env.render()
+    assert img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8 and img.std() > 1.0
+
+
+def test_hifi_seeded_episode_is_reproducible_and_seeds_differ() -> None:
+    from usr_rs.envs import PaperHifiPolicy
+
+    env = _hifi_env(duration=0.1)
+    a = run_episode(env, PaperHifiPolicy(env), seed=3)
+    b = run_episode(env, PaperHifiPolicy(env), seed=3)
+    c = run_episode(env, PaperHifiPolicy(env), seed=4)
+    assert np.array_equal(a["obs"], b["obs"]) and np.array_equal(a["reward"], b["reward"])
+    assert not np.array_equal(a["obs"][0], c["obs"][0])
+
+
+def test_hifi_baseline_policy_reproduces_the_scenario_loop() -> None:
+    from usr_rs.envs import PaperHifiPolicy
+    from usr_rs.hifi.run import run_hifi
+
+    env = _hifi_env(duration=0.3, start_dy=(0.0, 0.0), start_eta_deg=(0.0, 0.0))
+    ep = run_episode(env, PaperHifiPolicy(env), seed=0)
+    assert bool(ep["truncated"]) and str(ep["status"]) == "ok" and ep["t"][-1] == pytest.approx(0.3)
+    run = run_hifi(env.unwrapped.params.replace(duration=0.3)).arrays
+    # same times t_k = k·control_dt; only the float32 rounding of the action differs
+    assert np.allclose(ep["t"][:30], run["t"])
+    assert np.max(np.abs(ep["ex"][:30] - run["ex"])) < 1e-3
+    assert np.max(np.abs(ep["ey"][:30] - run["ey"])) < 1e-3
+    # and the reward is the integral cost: −∫‖e‖² dt dominates at w_p = 0.01
+    assert np.all(ep["reward"] < 0.0)
+
+
+def test_hifi_bad_action_and_configuration() -> None:
+    from usr_rs.envs import HifiEnvConfig
+
+    env = _hifi_env()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.step(np.zeros(2, np.float32))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.unwrapped.step(np.array([np.nan, 0.0], np.float32))
+    with pytest.raises(ValueError, match="action_repeat"):
+        HifiEnvConfig(action_repeat=0)

@@ -2,8 +2,10 @@
 
 Registered ids (importing this module registers them)::
 
-    usr_rs/PositionHold-v0   hold position against a current, control-oriented model (10)
-                             (:class:`usr_rs.envs.position_hold.PositionHoldEnv`, docs/envs.md)
+    usr_rs/PositionHold-v0       hold position against a current, control-oriented model (10)
+                                 (:class:`usr_rs.envs.position_hold.PositionHoldEnv`, docs/envs.md)
+    usr_rs/PositionHoldHifi-v0   the same in the 2-D Navier–Stokes flow (VPM + N-link MBS)
+                                 (:class:`usr_rs.envs.position_hold_hifi.PositionHoldHifiEnv`)
 
     import gymnasium as gym
     import usr_rs.envs                                   # registers the ids
@@ -23,16 +25,19 @@ except ImportError as e:  # pragma: no cover - exercised only without the extra
         "or pip install 'gymnasium>=0.29'"
     ) from e
 
-ENV_IDS = ("usr_rs/PositionHold-v0",)
+ENV_IDS = ("usr_rs/PositionHold-v0", "usr_rs/PositionHoldHifi-v0")
+_ENTRY = {
+    "usr_rs/PositionHold-v0": "usr_rs.envs.position_hold:PositionHoldEnv",
+    "usr_rs/PositionHoldHifi-v0": "usr_rs.envs.position_hold_hifi:PositionHoldHifiEnv",
+}
 
-if "usr_rs/PositionHold-v0" not in gymnasium.registry:
-    gymnasium.register(
-        id="usr_rs/PositionHold-v0",
-        entry_point="usr_rs.envs.position_hold:PositionHoldEnv",
+for _id in ENV_IDS:
+    if _id not in gymnasium.registry:
         # episodes are truncated by the env itself after config.duration simulated seconds
-        max_episode_steps=None,
-    )
+        gymnasium.register(id=_id, entry_point=_ENTRY[_id], max_episode_steps=None)
 
 from usr_rs.envs.position_hold import PositionHoldConfig, PositionHoldEnv  # noqa: E402
+from usr_rs.envs.position_hold_hifi import HifiEnvConfig, PaperHifiPolicy, PositionHoldHifiEnv  # noqa: E402
 
-__all__ = ["ENV_IDS", "PositionHoldConfig", "PositionHoldEnv"]
+__all__ = ["ENV_IDS", "HifiEnvConfig", "PaperHifiPolicy", "PositionHoldConfig", "PositionHoldEnv",
+           "PositionHoldHifiEnv"]  # fmt: skip

@@ -18,6 +18,7 @@ stays stable at any control period.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -135,8 +136,16 @@ class AdjustedController:
         th = math.tanh(vd / vmax)
         return vmax * th, 1.0 - th * th
 
-    def references(self, m: Measurement, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint references (12) for the measurement ``m``; advances the controller states by ``dt``."""
+    def references(
+        self, m: Measurement, dt: float, command: tuple[float, float] | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint references (12) for the measurement ``m``; advances the controller states by ``dt``.
+
+        ``command = (λ̇ target [rad/s], turning command g2 [rad])`` replaces the two outputs of the
+        outer loops (velocity loop and attitude law (109)), clipped to [0, λ̇max] and ±φ0,max; the
+        gait generator, the LPF on g2 and the measurement filters run as usual. This is the action
+        of ``usr_rs/PositionHoldHifi-v0``; ``None`` runs the paper's controller.
+        """
         p = self.p
         n = p.n_links
         # (62): heading = mean link angle (unwrapped), filtered like the rates
@@ -185,6 +194,8 @@ class AdjustedController:
             (p.lambda1 * rd_hat - p.K_theta * (r - rd_hat) + rd_hat_dot - p.k_R * e_R) / (p.lambda2 * vd)
         )
         g2_cmd = self.g2_max * math.tanh(u_theta / self.g2_max)
+        if command is not None:
+            g2_cmd = float(np.clip(command[1], -self.g2_max, self.g2_max))
         if first:
             self.g2_filter.reset(g2_cmd)
         g2, g2_dot, g2_ddot = self.g2_filter.x
@@ -205,6 +216,8 @@ class AdjustedController:
         # λ̈ = uλ = -Kλ2 z2 + Xλ z1 (19) without ζ̇1 (unavailable here), written as a first-order
         # lag towards the clamped target so that the feedforward φ̈d matches the λ actually used.
         lam_target = self._lam_target(zeta1, x_lam, z1)
+        if command is not None:
+            lam_target = float(np.clip(command[0], 0.0, p.lam_dot_max))
         # λ̇ reaches the target within 1/Kλ2 = 0.5 ms, far inside the control period: the references
         # handed to the in-loop joint law (extrapolated to second order over the period) use the
         # settled λ̇; extrapolating the initial impulse uλ over 10 ms would drive φd far off the gait.
@@ -223,6 +236,13 @@ class AdjustedController:
         }  # fmt: skip
         self._advance(dt, lam_target, z1, g2_cmd, rd)
         return refs
+
+    def peek(self, m: Measurement) -> dict[str, float]:
+        """The signals :meth:`references` would record at ``m`` (incl. the paper's commands
+        ``lam_target`` and ``g2_cmd``), without advancing this controller's states."""
+        probe = copy.deepcopy(self)
+        probe.references(m, 0.0)
+        return probe.signals
 
     def _lam_target(self, zeta1: float, x_lam: float, z1: float) -> float:
         """Equilibrium of λ̈ = -Kλ2(λ̇ - ζ1) + Xλ z1, clamped to the physical range [0, λ̇max].

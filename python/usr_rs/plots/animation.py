@@ -81,3 +81,32 @@ def write_animation(
             writer.grab_frame()
     tmp.replace(path)
     return path
+
+
+def render_rgb(
+    omega: np.ndarray,
+    poses: np.ndarray,
+    extent: tuple[float, float, float, float],
+    *,
+    a: float,
+    b: float,
+    target: tuple[float, float] | None = None,
+    t: float | None = None,
+    size: tuple[float, float] = (6.0, 3.2),
+    dpi: int = 80,
+) -> np.ndarray:
+    """One frame (vorticity, links as ellipses, target) as an ``(H, W, 3)`` uint8 RGB array."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=size, dpi=dpi, layout="constrained")
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    lim = max(float(np.percentile(np.abs(omega), 99.5)), 1e-9)
+    ax.imshow(omega, origin="lower", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
+    for x, y, ang in poses:
+        ax.add_patch(Ellipse((x, y), 2 * a, 2 * b, angle=float(np.degrees(ang)), fc="k", ec="k"))
+    if target is not None:
+        ax.plot(*target, "x", color="lime", ms=8, mew=2)
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="" if t is None else f"t = {t:.2f} s")
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
