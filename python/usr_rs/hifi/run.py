@@ -168,7 +168,8 @@ def run_hifi(
             u = sim.last_torques()
             rec["phi"].append(phi)
             rec["u"].append(u)
-            rec["power"].append(float(u @ phi_dot))
+            # u is the torque of the period's last sub-step: pair it with φ̇ at the period's end
+            rec["power"].append(float(u @ np.diff(sim.state()[3])))
             rec["loads"].append(sim.loads().sum(axis=1))
             rec["obstacle_forces"].append(
                 np.array([sim.body_force(j) for j in range(n_obst)]).reshape(n_obst, 3)
