@@ -129,3 +129,16 @@ def test_bad_torques_references_and_folded_chains_are_clear_errors():
         sim.step(np.zeros(7))
     # the state is untouched by the refused step: still finite
     assert all(np.all(np.isfinite(x)) for x in sim.state())
+
+
+def test_initial_vorticity_starts_the_run_in_a_given_flow():
+    p = TableII(**COARSE, duration=0.05)
+    y, x = np.mgrid[0 : p.ny, 0 : p.nx]
+    h = p.h
+    r2 = ((x + 0.5) * h - 1.5) ** 2 + ((y + 0.5) * h - 0.5) ** 2
+    omega0 = 50.0 * np.exp(-r2 / 0.05**2)  # a vortex ahead of the robot
+    quiet = run_hifi(p).arrays
+    swirled = run_hifi(p, initial_vorticity=omega0).arrays
+    assert np.all(np.isfinite(swirled["px"])) and not np.array_equal(quiet["py"], swirled["py"])
+    with pytest.raises(ValueError, match=r"initial_vorticity must be a finite \(128, 256\) array"):
+        run_hifi(p, initial_vorticity=np.zeros((10, 10)))

@@ -97,6 +97,7 @@ def run_hifi(
     dump_every: float | None = None,
     snapshot_times: tuple[float, ...] = (),
     frame_every: float | None = None,
+    initial_vorticity: np.ndarray | None = None,
     desc: str = "hifi",
 ) -> HifiRun:
     """Run the coupled closed loop for ``p.duration`` seconds (see the module docstring).
@@ -106,7 +107,9 @@ def run_hifi(
     ``(T, n_obstacles, 3)``. ``frame_every`` (needs ``out_dir``) writes an animation frame (vorticity
     at half resolution, float32, with the link poses) to ``out_dir/frames/`` at that interval of
     simulated time; :func:`usr_rs.plots.animation.write_animation` assembles them. Frames sit on
-    disk, so a resumed run keeps the ones written before the interruption.
+    disk, so a resumed run keeps the ones written before the interruption. ``initial_vorticity``
+    ``(ny, nx)`` replaces the quiescent start (e.g. an established cylinder wake; the robot is then
+    inserted into that flow at t = 0); ignored on resume.
     """
     out = Path(out_dir) if out_dir is not None else None
     sim = build_sim(p, obstacles=obstacles)
@@ -133,6 +136,13 @@ def run_hifi(
                 else:  # checkpoints written before the signal was recorded
                     shape = (n_obst, 3) if k == "obstacle_forces" else ()
                     rec[k] = [np.full(shape, np.nan)] * len(z["rec_t"])
+    elif initial_vorticity is not None:
+        omega0 = np.asarray(initial_vorticity, dtype=float)
+        if omega0.shape != (p.ny, p.nx) or not np.all(np.isfinite(omega0)):
+            raise ValueError(
+                f"initial_vorticity must be a finite ({p.ny}, {p.nx}) array, got shape {omega0.shape}"
+            )
+        sim.set_vorticity(omega0, 0.0)
     t_end = p.duration
     n_ctrl = int(round(t_end / p.control_dt))
     k0 = int(round(sim.t / p.control_dt))

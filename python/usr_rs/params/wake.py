@@ -80,6 +80,9 @@ class WakeParams(TableII):
     )
     fluid_dt_max: float = param(0.02, "s", "largest time step of the fluid-only run", gt=0.0)
     kick: float = param(5.0, "s", "fluid-only run: spin the cylinder (Ω = 0.5|Vx|/D) this long", ge=0.0)
+    spinup: bool = param(
+        True, "", "start the wake run from the cylinder-only run's final field (established shedding)"
+    )
     workers: int = param(2, "", "processes for the three runs (1: one after the other)", ge=1, integer=True)
 
     # ---- derived geometry --------------------------------------------------------------------

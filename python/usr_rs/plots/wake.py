@@ -42,7 +42,11 @@ def comparison_figure(a: dict[str, np.ndarray], m: dict[str, Any], p: Any) -> Fi
         ax["bars"].bar(x + (j - 0.5) * 0.38, vals, 0.38, color=col, label=label)
     ax["bars"].set_xticks(x, ["RMS ‖e‖ [m]", "RMS CM err [m]", "mean P [W/m]", "mean P exact [W/m]"],
                           fontsize=8)  # fmt: skip
-    ax["bars"].set(yscale="symlog", title=f"(d) tail {100 * p.tail_fraction:.0f}% of each run")
+    allv = np.abs([m.get(f"{n}_{sfx}", np.nan) for n in names for sfx in ("wake", "free")])
+    allv = allv[np.isfinite(allv) & (allv > 0)]
+    wide = allv.size > 0 and allv.max() / allv.min() > 100.0  # failing runs reach kW/m
+    title = f"(d) tail {100 * p.tail_fraction:.0f}% of each run"
+    ax["bars"].set(yscale="symlog" if wide else "linear", title=title)
     ax["cl"].plot(a["cyl_t"], a["cyl_cl"], lw=0.8, color="k", label="cylinder alone")
     if a.get("wake_cyl_cl") is not None and a["wake_cyl_cl"].size == a["t"].size:
         st = m.get("strouhal_coupled", np.nan)

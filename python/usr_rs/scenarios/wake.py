@@ -71,14 +71,15 @@ class CoupledOut:
     snapshots: list[dict[str, Any]]
 
 
-def run_coupled(p: WakeParams, with_cylinder: bool) -> CoupledOut:
-    """One coupled run of the pair (top level: runs in a worker process)."""
+def run_coupled(p: WakeParams, with_cylinder: bool, omega0: np.ndarray | None = None) -> CoupledOut:
+    """One coupled run of the pair (top level: runs in a worker process); ``omega0`` is the initial
+    vorticity (the cylinder-only run's final field for the wake run when ``p.spinup``)."""
     from usr_rs.hifi.run import run_hifi
 
     obstacles = ((p.x_cyl, p.y_cyl, p.D / 2),) if with_cylinder else ()
     snaps = (p.duration / 2, p.duration) if with_cylinder else (p.duration,)
     run = run_hifi(p.hifi(), obstacles=obstacles, snapshot_times=snaps, checkpoint_every=None,
-                   desc="wake" if with_cylinder else "free")  # fmt: skip
+                   initial_vorticity=omega0, desc="wake" if with_cylinder else "free")  # fmt: skip
     return CoupledOut(run.arrays, run.status, run.warnings, run.wall_time_s, run.steps, run.snapshots)
 
 
@@ -138,10 +139,13 @@ def run_metrics(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, float]:
 
 
 def coupled_shedding(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, Any]:
-    """St, mean Cd and Cl amplitude of the cylinder in the coupled wake run, over its tail window.
+    """St, mean Cd and Cl amplitude of the cylinder in the coupled wake run (t ≥ ``kick``).
 
     Cd = -Fx/(½ρ|Vx|²D) (the current flows toward -x), Cl = Fy/(½ρ|Vx|²D) from the recorded
-    ``obstacle_forces`` (projection + penalization); the arrays ``cd``, ``cl`` are returned too.
+    ``obstacle_forces`` (projection + penalization); the arrays ``cd``, ``cl`` are returned too. The
+    robot's undulation 4 D downstream adds a gait-frequency (≈ 1 Hz) ripple to the cylinder's force
+    (its induced velocity reaches the cylinder instantly in incompressible flow), so St comes from
+    the zero crossings of Cl smoothed over a quarter of the reference shedding period.
     """
     t = a["t"]
     f = a.get("obstacle_forces")
@@ -152,7 +156,12 @@ def coupled_shedding(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, Any]:
     U = abs(p.Vx)
     q = 0.5 * p.rho_f * U * U * p.D
     cd, cl = -f[:, 0, 0] / q, f[:, 0, 1] / q
-    m = shedding_metrics(t, cd, cl, float(t[_tail(t, p.tail_fraction)][0]), p.D, U)
+    f_ref = strouhal_williamson(p.Re_D) * U / p.D
+    win = max(int(round(0.25 / f_ref / float(np.median(np.diff(t))))), 1)
+    kernel = np.ones(win) / win
+    valid = slice(win // 2, t.size - (win - 1 - win // 2))
+    cl_s = np.convolve(cl, kernel, mode="valid")
+    m = shedding_metrics(t[valid], np.convolve(cd, kernel, mode="valid"), cl_s, p.kick, p.D, U)
     return {**m, "cd": cd, "cl": cl}
 
 
@@ -161,10 +170,21 @@ def _in_daemon() -> bool:
 
 
 def run_all(p: WakeParams) -> tuple[CoupledOut, CoupledOut, dict[str, Any]]:
-    """The three runs, in ``p.workers`` processes (serially inside a daemon worker, e.g. a sweep)."""
-    if p.workers <= 1 or _in_daemon():
-        return run_coupled(p, True), run_coupled(p, False), run_cylinder_only(p)
+    """The three runs; the two coupled ones in ``p.workers`` processes (serially inside a daemon
+    worker, e.g. a sweep). With ``p.spinup`` the cylinder-only run goes first and the wake run starts
+    from its final field, an established Kármán street; otherwise all three run at once."""
     ctx = multiprocessing.get_context("spawn")
+    serial = p.workers <= 1 or _in_daemon()
+    if p.spinup:
+        cyl = run_cylinder_only(p)
+        omega0 = cyl["omega"]
+        if serial:
+            return run_coupled(p, True, omega0), run_coupled(p, False), cyl
+        with ProcessPoolExecutor(max_workers=min(p.workers, 2), mp_context=ctx) as ex:
+            fw, ff = ex.submit(run_coupled, p, True, omega0), ex.submit(run_coupled, p, False)
+            return fw.result(), ff.result(), cyl
+    if serial:
+        return run_coupled(p, True), run_coupled(p, False), run_cylinder_only(p)
     with ProcessPoolExecutor(max_workers=min(p.workers, 3), mp_context=ctx) as ex:
         fw, ff = ex.submit(run_coupled, p, True), ex.submit(run_coupled, p, False)
         fc = ex.submit(run_cylinder_only, p)
