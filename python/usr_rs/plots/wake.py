@@ -50,11 +50,12 @@ def comparison_figure(a: dict[str, np.ndarray], m: dict[str, Any], p: Any) -> Fi
     ax["cl"].plot(a["cyl_t"], a["cyl_cl"], lw=0.8, color="k", label="cylinder alone")
     if a.get("wake_cyl_cl") is not None and a["wake_cyl_cl"].size == a["t"].size:
         st = m.get("strouhal_coupled", np.nan)
+        start = "from the black run's final field, " if getattr(p, "spinup", False) else ""
         ax["cl"].plot(a["t"], a["wake_cyl_cl"], lw=0.8, color="C3", alpha=0.8,
-                      label=f"with the robot in the wake: St = {st:.4f}")  # fmt: skip
+                      label=f"wake run ({start}its own clock): St = {st:.4f}")  # fmt: skip
     ax["cl"].axvline(p.fluid_duration * (1 - p.fluid_window), color="0.5", ls="--", lw=0.8)
     ax["cl"].set(xlabel="t [s]", ylabel="Cl", title=(
-        f"(e) cylinder alone, Re_D = {m['Re_D']:.0f}: St = {m['strouhal_measured']:.4f} "
+        f"(e) lift; cylinder alone from rest, Re_D = {m['Re_D']:.0f}: St = {m['strouhal_measured']:.4f} "
         f"(f = {m['shedding_frequency_Hz']:.4f} Hz), Williamson St = {m['strouhal_reference']:.4f}"
     ))  # fmt: skip
     for k in ("e", "path", "P", "bars", "cl"):
