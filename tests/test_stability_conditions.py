@@ -217,3 +217,19 @@ def test_position_point_geometry_row():
     ky_star = min(ax0, -weak.Vx) / abs(weak.epsilon)  # the target (ux = 0) is the binding point
     assert guidance_geometry_margin(weak.replace(ky=0.99 * ky_star))[0] > 0
     assert guidance_geometry_margin(weak.replace(ky=1.01 * ky_star))[0] < 0
+
+
+def test_documented_hifi_cases_keep_the_geometry_gain_measured_stable():
+    # the 100 s runs held with ky|ε|/|Vx| ≤ 0.4; 0.85 (ε = −0.85 m, ky = 0.05) went unstable
+    from usr_rs.params import TableIIWeakCurrent
+    from usr_rs.params.wake import WakeParams
+
+    for p in (TableIIWeakCurrent(), TableIIWeakCurrent(Vx=-0.1, ky=0.2), WakeParams().hifi()):
+        margin, detail = C.guidance_geometry_margin(p)
+        assert margin == pytest.approx(0.6), detail
+    # the override changes the position point, the model value stays available
+    assert TableIIWeakCurrent().epsilon == -0.2
+    assert TableIIWeakCurrent(epsilon_pp=None).epsilon == pytest.approx(-0.853, abs=1e-3)
+    assert C.guidance_geometry_margin(TableIIWeakCurrent(epsilon_pp=None, ky=0.05))[0] == pytest.approx(
+        0.15, abs=0.01
+    )
