@@ -85,3 +85,23 @@ def test_geometry_and_sweep_points():
     for d in (3.0, 4.0, 5.0):  # the documented sweep grid is valid
         assert WakeParams(distance_D=d).x_station == pytest.approx(1.75 - d * 0.125 - 0.33)
     assert WakeParams(D=0.1, distance_D=3).Re_D == pytest.approx(125.0)
+
+
+def test_coupled_shedding_recovers_a_synthetic_lift_under_a_gait_ripple():
+    from usr_rs.scenarios.wake import coupled_shedding
+
+    p = WakeParams()
+    U, D = abs(p.Vx), p.D
+    f_shed = 0.07
+    t = np.arange(0.0, 80.0, 0.01)
+    q = 0.5 * p.rho_f * U * U * D
+    cl = 0.6 * np.sin(2 * np.pi * f_shed * t) + 0.5 * np.sin(2 * np.pi * 0.9 * t)  # + the gait's ripple
+    f = np.zeros((t.size, 1, 3))
+    f[:, 0, 0], f[:, 0, 1] = -1.4 * q, cl * q
+    m = coupled_shedding({"t": t, "obstacle_forces": f}, p)
+    assert m["periods"] >= 4
+    assert m["strouhal"] == pytest.approx(f_shed * D / U, rel=0.02)
+    assert m["cd_mean"] == pytest.approx(1.4)
+    # too short for the smoothing window, or no obstacle: NaN, not an error
+    assert math.isnan(coupled_shedding({"t": t[:50], "obstacle_forces": f[:50]}, p)["strouhal"])
+    assert math.isnan(coupled_shedding({"t": t, "obstacle_forces": np.zeros((t.size, 0, 3))}, p)["strouhal"])

@@ -149,15 +149,17 @@ def coupled_shedding(a: dict[str, np.ndarray], p: WakeParams) -> dict[str, Any]:
     """
     t = a["t"]
     f = a.get("obstacle_forces")
+    nan = math.nan
+    none = {"strouhal": nan, "cd_mean": nan, "cl_amplitude": nan, "periods": 0}
     if f is None or f.ndim != 3 or f.shape[1] < 1 or t.size < 3:
-        nan = math.nan
-        return {"strouhal": nan, "cd_mean": nan, "cl_amplitude": nan, "periods": 0,
-                "cd": np.zeros(0), "cl": np.zeros(0)}  # fmt: skip
+        return {**none, "cd": np.zeros(0), "cl": np.zeros(0)}
     U = abs(p.Vx)
     q = 0.5 * p.rho_f * U * U * p.D
     cd, cl = -f[:, 0, 0] / q, f[:, 0, 1] / q
     f_ref = strouhal_williamson(p.Re_D) * U / p.D
     win = max(int(round(0.25 / f_ref / float(np.median(np.diff(t))))), 1)
+    if t.size <= win:  # shorter than the smoothing window: no shedding period to measure
+        return {**none, "cd": cd, "cl": cl}
     kernel = np.ones(win) / win
     valid = slice(win // 2, t.size - (win - 1 - win // 2))
     cl_s = np.convolve(cl, kernel, mode="valid")
