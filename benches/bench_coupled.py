@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from usr_rs.machine import describe  # noqa: E402
 
 CHILD = r"""
 import json, math, sys, time
@@ -71,18 +73,6 @@ print(json.dumps({"fluid_ms": fluid_ms, "coupled_ms": coupled_ms, "swim_ms": swi
 """
 
 
-def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        model = next(
-            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")), "?"
-        )
-    except (OSError, subprocess.CalledProcessError):
-        model = platform.processor() or "?"
-    threads = os.environ.get("RAYON_NUM_THREADS", str(os.cpu_count()))
-    return f"{model}, nproc = {os.cpu_count()}, RAYON_NUM_THREADS = {threads}"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="256x128,512x256")
@@ -102,7 +92,7 @@ def main() -> None:
             sys.stderr.write(out.stderr)
             raise SystemExit(f"{size} failed")
         rows.append((nx, ny, json.loads(out.stdout.strip().splitlines()[-1])))
-    print(f"machine: {machine()}\n")
+    print(f"machine: {describe()}\n")
     print(
         "| grid | fluid-only (ms/step) | coupled (ms/step) | ratio | swimming run (ms/step) | "
         "mean Δt (ms) | 100 s run (est., min) |"

@@ -20,10 +20,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from usr_rs.machine import describe  # noqa: E402
 
 REF_MS = 12.0  # reference: 512x256, one core
 REF_DT_FACTOR = 4.0  # the reference grid scheme needs ~4x smaller steps
@@ -61,16 +64,6 @@ print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak})
 """
 
 
-def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        lines = out.splitlines()
-        model = next(ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("Model name"))
-    except Exception:  # noqa: BLE001 - best effort
-        model = platform.processor() or platform.machine()
-    return f"{model}, {os.cpu_count()} CPUs, {platform.platform()}, Python {platform.python_version()}"
-
-
 def run(nx: int, ny: int, threads: int, steps: int) -> dict:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     py = str(Path(__file__).resolve().parents[1] / "python")
@@ -87,7 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="256x128,512x256,1024x512,2048x1024")
     a = ap.parse_args(argv)
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.sizes.split(",")]
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
     print(
         "| case | size | threads | wall ms/step | CPU ms/step | vs ref 12 ms (per step) "

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -28,6 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
 
+from usr_rs.machine import describe  # noqa: E402
 from usr_rs.scenarios.cylinder import CylinderParams, shedding_metrics, simulate_cylinder  # noqa: E402
 
 REF_DIR = Path(os.environ.get("USR_RS_REF", "/work/shared/ref"))
@@ -88,8 +88,7 @@ def main(argv=None):
     else:
         grids100, grids40, grids550 = (16, 32, 64), (16, 32), (32, 64, 128)
     hdr = ("case", "D/h", "grid", "quantity", "value", "reference", "error", "pass", "wall s")
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"{platform.platform()}; eps = {EPS} h")  # fmt: skip
+    print(f"machine: {describe()}; eps = {EPS} h")
     print("| " + " | ".join(hdr) + " |")
     print("|" + "---|" * len(hdr), flush=True)
     rows: list = []

@@ -23,10 +23,13 @@ import argparse
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+
+from usr_rs.machine import describe  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = {
@@ -35,17 +38,6 @@ STUDIES = {
     "swim": "study_swim_grids",
     "dt": "study_stable_dt",
 }
-
-
-def machine() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        model = next(
-            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")), "?"
-        )
-    except (OSError, subprocess.CalledProcessError):
-        model = platform.processor() or "?"
-    return f"{model}, nproc = {os.cpu_count()}, {platform.system()} {platform.release()}"
 
 
 def run_study(name: str, env: dict[str, str]) -> list[dict]:
@@ -185,7 +177,7 @@ def main() -> None:
     rows: dict[str, list[dict]] = {}
     for s in a.studies.split(","):
         rows[s] = run_study(s.strip(), env)
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}")
     printers = {"tow": table_tow, "stream": table_stream, "swim": table_swim, "dt": table_dt}
     for s, r in rows.items():
         printers[s](r)

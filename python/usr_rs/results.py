@@ -12,13 +12,14 @@ import datetime as _dt
 import json
 import math
 import os
-import platform
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from usr_rs import machine
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -98,7 +99,7 @@ class Result:
                 "scenario": self.scenario,
                 "usr_rs_version": __version__,
                 "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                "machine": {"platform": platform.platform(), "cpus": os.cpu_count()},
+                "machine": machine.info(),
                 "params": self.params,
                 "cases": self.cases,
                 "metrics": self.metrics,

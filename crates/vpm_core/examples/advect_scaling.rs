@@ -1,6 +1,7 @@
 //! Parallel scaling of advect+remesh and Poisson: one vs two rayon threads, interleaved.
 use std::time::Instant;
 use vpm_core::advect::advect_remesh;
+use vpm_core::fixtures::vortex_street;
 use vpm_core::{Boundary, Grid, PoissonSolver};
 
 fn main() {
@@ -13,19 +14,7 @@ fn main() {
         a.get(1).copied().unwrap_or(512),
     );
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).unwrap();
-    let w = g.sample(|x, y| {
-        (0..14)
-            .map(|k| {
-                let (xk, yk) = (
-                    0.6 + 0.1 * k as f64,
-                    0.5 + if k % 2 == 0 { 0.05 } else { -0.05 },
-                );
-                (if k % 2 == 0 { -1.0 } else { 1.0 })
-                    * 5.0
-                    * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
-            })
-            .sum()
-    });
+    let w = vortex_street(&g);
     let u = g.sample(|_, y| 0.16 + 0.05 * y);
     let v = g.sample(|x, _| 0.02 * x);
     let mut out = g.zeros();

@@ -2,8 +2,9 @@
 use std::time::Instant;
 use vpm_core::advect::advect_remesh;
 use vpm_core::diffuse::diffuse;
+use vpm_core::fixtures::developed_wake;
 use vpm_core::velocity::{grad_norm_inf, velocity_from_streamfunction};
-use vpm_core::{Boundary, FluidSolver, Grid, Params, PoissonSolver};
+use vpm_core::{Boundary, PoissonSolver};
 
 fn main() {
     let a: Vec<usize> = std::env::args()
@@ -15,27 +16,9 @@ fn main() {
         a.get(1).copied().unwrap_or(256),
         a.get(2).copied().unwrap_or(50),
     );
-    let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).unwrap();
-    let mut s = FluidSolver::new(g, Params::new(1.6e-4)).unwrap();
-    s.set_free_stream(0.16, 0.0).unwrap();
-    s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
-    // Synthetic developed wake (as in benches/fluid.rs).
-    let w0 = g.sample(|x, y| {
-        (0..14)
-            .map(|k| {
-                let (xk, yk) = (
-                    0.6 + 0.1 * k as f64,
-                    0.5 + if k % 2 == 0 { 0.05 } else { -0.05 },
-                );
-                let sgn = if k % 2 == 0 { -1.0 } else { 1.0 };
-                sgn * 5.0 * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
-            })
-            .sum()
-    });
-    s.set_vorticity(&w0).unwrap();
-    for _ in 0..20 {
-        s.step(Some(1e-3)).unwrap();
-    }
+    // The synthetic developed wake of benches/fluid.rs.
+    let mut s = developed_wake(nx, ny);
+    let g = *s.grid();
     let w = s.vorticity().to_vec();
     let active = w.iter().filter(|x| x.abs() > 1e-8 * s.omega_max()).count();
     let mut ps = PoissonSolver::free_space(g);

@@ -16,11 +16,13 @@
 //! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
 //! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace | Alg. 1 |
+//! | [`fixtures`] | the synthetic developed wake of the benchmarks and profiling examples | |
 
 pub mod advect;
 pub mod body;
 pub mod diffuse;
 pub mod error;
+pub mod fixtures;
 pub mod forces;
 pub mod grid;
 pub mod par;

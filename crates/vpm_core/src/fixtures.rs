@@ -1,0 +1,43 @@
+//! Synthetic developed flow shared by the benchmarks (`benches/fluid.rs`) and the profiling
+//! examples, so that every throughput figure is measured on the same field.
+//!
+//! The paper's domain [0, 2] × [0, 1] m (Table II grid spacing at 512 × 256) with a cylinder of
+//! D = 0.1 m at (0.5, 0.5) in a 0.16 m/s stream, ν = 1.6e-4 m²/s (Re = 100), and a street of 14
+//! alternating Gaussian vortices (σ = 4 cm, peak 5 1/s) from x = 0.6 to 1.9 m, so that ~30 % of
+//! the nodes carry particles, as in a developed wake.
+
+use crate::{FluidSolver, Grid, Params};
+
+/// Kinematic viscosity of the fixture [m²/s] (Re = 100 for D = 0.1 m at 0.16 m/s).
+pub const NU: f64 = 1.6e-4;
+/// Free-stream speed of the fixture along +x [m/s].
+pub const U_INF: f64 = 0.16;
+
+/// The street of alternating Gaussian vortices sampled on `g`.
+pub fn vortex_street(g: &Grid) -> Vec<f64> {
+    g.sample(|x, y| {
+        (0..14)
+            .map(|k| {
+                let even = k % 2 == 0;
+                let (xk, yk) = (0.6 + 0.1 * k as f64, 0.5 + if even { 0.05 } else { -0.05 });
+                let sgn = if even { -1.0 } else { 1.0 };
+                sgn * 5.0 * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
+            })
+            .sum()
+    })
+}
+
+/// A solver on [0, 2] × [0, 1] m at `nx × ny` with the cylinder, the stream and the street,
+/// after 20 warm-up steps of 1 ms.
+pub fn developed_wake(nx: usize, ny: usize) -> FluidSolver {
+    let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
+    let mut s = FluidSolver::new(g, Params::new(NU)).expect("fixture parameters");
+    s.set_free_stream(U_INF, 0.0).expect("fixture stream");
+    s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0))
+        .expect("fixture cylinder");
+    s.set_vorticity(&vortex_street(&g)).expect("fixture field");
+    for _ in 0..20 {
+        s.step(Some(1e-3)).expect("fixture warm-up");
+    }
+    s
+}
