@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Ellipse
+
+from usr_rs.plots.hifi import draw_links
 
 
 def load_frames(folder: str | Path) -> list[dict[str, np.ndarray]]:
@@ -64,8 +65,7 @@ def write_animation(
     fig.colorbar(im, ax=ax, label="ω [1/s]", shrink=0.9)
     if target is not None:
         ax.plot(*target, "x", color="lime", ms=8, mew=2, label="target")
-    n_links = len(frames[0]["poses"])
-    links = [ax.add_patch(Ellipse((0.0, 0.0), 2 * a, 2 * b, fc="k", ec="k")) for _ in range(n_links)]
+    links = draw_links(ax, frames[0]["poses"], a, b)
     title = ax.set_title("")
     ax.set(xlabel="x [m]", ylabel="y [m]")
     writer = PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps)
@@ -103,8 +103,7 @@ def render_rgb(
     ax = fig.subplots()
     lim = max(float(np.percentile(np.abs(omega), 99.5)), 1e-9)
     ax.imshow(omega, origin="lower", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
-    for x, y, ang in poses:
-        ax.add_patch(Ellipse((x, y), 2 * a, 2 * b, angle=float(np.degrees(ang)), fc="k", ec="k"))
+    draw_links(ax, poses, a, b)
     if target is not None:
         ax.plot(*target, "x", color="lime", ms=8, mew=2)
     ax.set(xlabel="x [m]", ylabel="y [m]", title="" if t is None else f"t = {t:.2f} s")

@@ -9,6 +9,14 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse
 
 
+def draw_links(ax: Any, poses: np.ndarray, a: float, b: float) -> list[Ellipse]:
+    """The links as black ellipses (semi-axes a, b) at ``poses`` rows (x, y, angle [rad])."""
+    return [
+        ax.add_patch(Ellipse((x, y), 2 * a, 2 * b, angle=float(np.degrees(ang)), fc="k", ec="k"))
+        for x, y, ang in poses
+    ]
+
+
 def fig8(arrays: dict[str, np.ndarray], p: Any, *, zoom: float = 50.0) -> Figure:
     """y, x, vt vs Vd (full + first ``zoom`` s), r vs rd (full + zoom), as in Fig. 8."""
     t = arrays["t"]
@@ -50,8 +58,7 @@ def vorticity_figure(snapshots: list[dict[str, Any]], p: Any, *, extent: tuple[f
         w = s["omega"]
         lim = max(np.percentile(np.abs(w), 99.5), 1e-9)
         im = ax.imshow(w, origin="lower", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
-        for x, y, ang in s["poses"]:
-            ax.add_patch(Ellipse((x, y), 2 * p.a, 2 * p.b, angle=np.degrees(ang), fc="k", ec="k"))
+        draw_links(ax, s["poses"], p.a, p.b)
         ax.plot(p.xd, p.yd, "x", color="lime", ms=8, mew=2, label="target")
         ax.set(xlabel="x [m]", ylabel="y [m]", title=f"vorticity at t = {s['t']:.2f} s")
         fig.colorbar(im, ax=ax, label="ω [1/s]", shrink=0.9)

@@ -175,22 +175,16 @@ def run_all(p: WakeParams) -> tuple[CoupledOut, CoupledOut, dict[str, Any]]:
     """The three runs; the two coupled ones in ``p.workers`` processes (serially inside a daemon
     worker, e.g. a sweep). With ``p.spinup`` the cylinder-only run goes first and the wake run starts
     from its final field, an established Kármán street; otherwise all three run at once."""
+    cyl = run_cylinder_only(p) if p.spinup else None
+    omega0 = cyl["omega"] if cyl is not None else None
+    if p.workers <= 1 or _in_daemon():
+        wake, free = run_coupled(p, True, omega0), run_coupled(p, False)
+        return wake, free, cyl if cyl is not None else run_cylinder_only(p)
     ctx = multiprocessing.get_context("spawn")
-    serial = p.workers <= 1 or _in_daemon()
-    if p.spinup:
-        cyl = run_cylinder_only(p)
-        omega0 = cyl["omega"]
-        if serial:
-            return run_coupled(p, True, omega0), run_coupled(p, False), cyl
-        with ProcessPoolExecutor(max_workers=min(p.workers, 2), mp_context=ctx) as ex:
-            fw, ff = ex.submit(run_coupled, p, True, omega0), ex.submit(run_coupled, p, False)
-            return fw.result(), ff.result(), cyl
-    if serial:
-        return run_coupled(p, True), run_coupled(p, False), run_cylinder_only(p)
-    with ProcessPoolExecutor(max_workers=min(p.workers, 3), mp_context=ctx) as ex:
-        fw, ff = ex.submit(run_coupled, p, True), ex.submit(run_coupled, p, False)
-        fc = ex.submit(run_cylinder_only, p)
-        return fw.result(), ff.result(), fc.result()
+    with ProcessPoolExecutor(max_workers=min(p.workers, 2 if cyl is not None else 3), mp_context=ctx) as ex:
+        fw, ff = ex.submit(run_coupled, p, True, omega0), ex.submit(run_coupled, p, False)
+        fc = ex.submit(run_cylinder_only, p) if cyl is None else None
+        return fw.result(), ff.result(), cyl if fc is None else fc.result()
 
 
 @register("wake-station-keeping", WakeParams, "Station keeping behind a fixed cylinder vs the free stream")
