@@ -13,6 +13,7 @@ and runs it. Scenario modules are imported lazily by name (see ``_MODULES``) so 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
