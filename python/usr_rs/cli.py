@@ -2,11 +2,15 @@
 
     usr-rs list                                   # scenarios and what they do
     usr-rs params paper-ideal                     # parameters, defaults, units, ranges
-    usr-rs run paper-ideal --out out/ [--set k=0.1 ...] [--duration 60]
+    usr-rs run paper-ideal --out out/ [--set k=0.1 ...] [--duration 60] [--overwrite]
+    usr-rs run paper-hifi --resume out/ [--duration 120]   # continue (or extend) a checkpointed run
 
 Further subcommands (``check-gains``, ``sweep``, ``roa``, ...) are contributed by the modules in
-``_PLUGINS``: each exposes ``add_subcommands(subparsers)``. Errors in user input print one line
-naming the parameter and exit with status 2.
+``_PLUGINS``: each exposes ``add_subcommands(subparsers)``.
+
+Exit status: 0 done; 1 the run stopped early (results saved, reason on stderr); 2 bad input or a
+file problem (one line ``usr-rs: error: ...``); 3 an internal error of the Rust core (a panic);
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,19 +18,40 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
+import os
 import sys
 import time
+import zipfile
+import zlib
 from pathlib import Path
+from typing import Any
 
 _PLUGINS = ("usr_rs.stability.cli", "usr_rs.sweep.cli")
+
+#: Errors shown as one line with exit status 2: bad input, unreadable or corrupt files, paths.
+USER_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    TypeError,
+    OSError,
+    zipfile.BadZipFile,
+    zlib.error,
+    EOFError,
+)
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
     from usr_rs import scenarios
 
     for name in scenarios.available():
-        sc = scenarios.get(name)
+        try:
+            sc = scenarios.get(name)
+        except ValueError:  # listed, but its module does not register it (yet)
+            continue
         print(f"{name:24s} {sc.description}")
+    for alias, target in scenarios.ALIASES.items():
+        if target in scenarios.available():
+            print(f"{alias:24s} alias of {target}")
     return 0
 
 
@@ -43,42 +68,111 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def resume_params(sc, out: Path, sets: list[str], duration: float | None):
+    """The parameters to resume the run in ``out`` with: its ``params.json``, checked against the
+    command line. A ``--set`` that changes a stored value is refused (naming the fields); a longer
+    ``--duration`` extends the run; a shorter one is refused."""
+    if not out.is_dir():
+        raise ValueError(f"--resume {out}: no such directory")
+    pj = out / "params.json"
+    if not pj.is_file():
+        raise ValueError(f"--resume {out}: no params.json (not a usr_rs run directory)")
+    summary = out / "summary.json"
+    if summary.is_file():
+        try:
+            stored_name = json.loads(summary.read_text()).get("scenario")
+        except (json.JSONDecodeError, AttributeError):
+            stored_name = None
+        if stored_name not in (None, sc.name):
+            raise ValueError(f"--resume {out}: the run there is scenario {stored_name!r}, not {sc.name!r}")
+    try:
+        stored = sc.params_cls.from_json(pj.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"--resume {out}: params.json is not valid JSON ({e})") from None
+    requested = stored.with_overrides(list(sets)) if sets else stored
+    old, new = stored.to_dict(), requested.to_dict()
+    differ = [k for k in old if k != "duration" and old[k] != new[k]]
+    if differ:
+        listing = "; ".join(f"{k}: {old[k]!r} in params.json, {new[k]!r} requested" for k in differ)
+        raise ValueError(
+            f"--resume {out}: --set changes parameters of the stored run ({listing}); "
+            "a resumed run keeps its parameters: start a new run with --out instead"
+        )
+    want = duration if duration is not None else new["duration"]
+    if want < stored.duration:
+        raise ValueError(
+            f"--resume {out}: duration {want:g} s is shorter than the stored run's {stored.duration:g} s; "
+            "a resumed run can only be extended"
+        )
+    if not (out / "checkpoint.npz").is_file():
+        raise ValueError(
+            f"--resume {out}: no checkpoint.npz (the run stopped before its first checkpoint); "
+            f"start it again with --out {out} --overwrite"
+        )
+    return stored.replace(duration=want) if want != stored.duration else stored
+
+
+def run_status(res) -> str:
+    """``"ok"`` or why the run stopped early: ``metrics["status"]`` and, for multi-case results,
+    every case whose ``status`` is not ok (with its swept value and fail time)."""
+    bad = []
+    st = res.metrics.get("status", "ok")
+    if st != "ok":
+        bad.append(str(st))
+    cases = res.metrics.get("cases")
+    if isinstance(cases, list):
+        keys = list(res.cases)
+        for i, c in enumerate(cases):
+            if not isinstance(c, dict) or c.get("status", "ok") == "ok":
+                continue
+            label = (
+                ", ".join(f"{k} = {res.cases[k][i]:g}" for k in keys if i < len(res.cases[k])) or f"case {i}"
+            )
+            msg = f"{label}: {c['status']}"
+            ft = c.get("fail_time")
+            if isinstance(ft, (int, float)) and math.isfinite(ft):
+                msg += f" at t = {ft:.3f} s"
+            bad.append(msg)
+    return "; ".join(bad) if bad else "ok"
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from usr_rs import scenarios
+    from usr_rs.results import atomic_write_bytes, prepare_out_dir, remove_stale_temporaries
 
     sc = scenarios.get(args.scenario)
-    overrides = {}
-    if args.duration is not None:
-        overrides["duration"] = args.duration
-    resume = getattr(args, "resume", None)
-    if resume is not None:
-        overrides_params = None
-        summary_path = Path(resume) / "params.json"
-        if summary_path.exists():
-            overrides_params = sc.params_cls.from_json(summary_path.read_text())
-        p = overrides_params or scenarios.make_params(args.scenario, overrides, args.set)
-        out = Path(resume)
-        kwargs = {"resume": True}
+    kwargs: dict[str, Any] = {}
+    if args.resume is not None:
+        if not sc.resumable:
+            raise ValueError(
+                f"scenario {args.scenario!r} does not support --resume (it keeps no checkpoint); "
+                "run it again with --out"
+            )
+        if args.overwrite:
+            raise ValueError("--overwrite is for --out; --resume continues the run in place")
+        out = Path(args.resume)
+        p = resume_params(sc, out, args.set, args.duration)
+        kwargs["resume"] = True
     else:
+        overrides = {"duration": args.duration} if args.duration is not None else {}
         p = scenarios.make_params(args.scenario, overrides, args.set)
         out = Path(args.out)
-        kwargs = {}
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "params.json").write_text(p.to_json())
+        prepare_out_dir(out, overwrite=args.overwrite)
+    remove_stale_temporaries(out)
+    atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
+    if sc.writes_out_dir:
+        kwargs["out_dir"] = out
     t0 = time.perf_counter()
-    try:
-        res = sc.fn(p, progress=not args.no_progress, out_dir=out, **kwargs)
-    except TypeError as e:
-        if "out_dir" not in str(e) and "resume" not in str(e):
-            raise
-        if kwargs:
-            raise ValueError(f"scenario {args.scenario!r} does not support --resume") from None
-        res = sc.fn(p, progress=not args.no_progress)
+    res = sc.fn(p, progress=not args.no_progress, **kwargs)
     res.metrics.setdefault("wall_time_s", time.perf_counter() - t0)
     res.save(out)
     for w in res.warnings:
         print(f"warning: {w}", file=sys.stderr)
     print(json.dumps({"out": str(out), "metrics": _short(res.metrics)}, indent=2))
+    status = run_status(res)
+    if status != "ok":
+        print(f"usr-rs: run stopped early: {_one_line(status)} (results saved in {out})", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -108,16 +202,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a scenario and write result.npz, summary.json, figures")
     p.add_argument("scenario")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--out", help="output directory")
+    g.add_argument("--out", help="output directory (new or empty; see --overwrite)")
     g.add_argument("--resume", metavar="DIR", help="continue an interrupted run from its checkpoint")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace the previous run in --out (its run files only)"
+    )
     p.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a parameter (repeatable)",
+        help="override a parameter (repeatable; with --resume only values equal to the stored ones)",
     )
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated time [s] (with --resume: extend the run)"
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=_cmd_run)
 
@@ -132,17 +231,48 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _error_text(e: BaseException) -> str:
+    """One line for the user: OSErrors as 'reason: path', others as their message."""
+    if isinstance(e, OSError) and e.strerror and e.filename is not None:
+        what = f"{e.strerror}: {e.filename}"
+        if e.filename2 is not None:
+            what += f" -> {e.filename2}"
+        return _one_line(what)
+    text = _one_line(str(e))
+    if isinstance(e, KeyError) or not text:
+        return f"{type(e).__name__}: {text}" if text else type(e).__name__
+    if isinstance(e, (zipfile.BadZipFile, zlib.error, EOFError)):
+        return f"corrupt or truncated file ({type(e).__name__}: {text})"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, TypeError) as e:
-        print(f"usr-rs: error: {e}", file=sys.stderr)
+    except BrokenPipeError:  # e.g. `usr-rs check-gains | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except USER_ERRORS as e:
+        print(f"usr-rs: error: {_error_text(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("usr-rs: interrupted", file=sys.stderr)
         return 130
+    except BaseException as e:
+        # a Rust panic surfaces as pyo3_runtime.PanicException (a BaseException): the last guard
+        if type(e).__name__ == "PanicException":
+            print(
+                f"usr-rs: internal error (panic in the Rust core): {_one_line(str(e))}; please report it",
+                file=sys.stderr,
+            )
+            return 3
+        raise
 
 
 if __name__ == "__main__":

@@ -3,7 +3,11 @@
 A run produces ``result.npz`` (named arrays; a leading case axis when a scenario has several cases),
 ``summary.json`` (scenario, full parameters, swept case values, metrics) and figures as PNG.
 All files are written atomically (temporary file + ``os.replace``), so an interrupted run never
-leaves a half-written file behind.
+leaves a half-written file behind; a process killed mid-write (SIGKILL) can leave its hidden
+temporary ``.NAME.XXXXXXXX.tmp``, which :func:`remove_stale_temporaries` deletes at the next start.
+
+An output directory holds one run: :func:`prepare_out_dir` refuses a directory holding anything
+else, and with ``overwrite=True`` clears a previous run's files (only those: :data:`RUN_OUTPUTS`).
 """
 
 from __future__ import annotations
@@ -12,6 +16,8 @@ import datetime as _dt
 import json
 import math
 import os
+import re
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +26,24 @@ from typing import Any
 import numpy as np
 
 from usr_rs import machine
+
+#: Temporary files of :func:`atomic_write_bytes`: ``.<name>.<8 random characters of mkstemp>.tmp``.
+_TEMP_RE = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
+
+#: Files whose presence makes a directory a usr_rs run directory.
+RUN_MARKERS = ("params.json", "summary.json", "checkpoint.npz")
+
+#: What a run writes into its directory (files and sub-directories); ``--overwrite`` deletes only these.
+RUN_OUTPUTS = (
+    "params.json",
+    "summary.json",
+    "result.npz",
+    "checkpoint.npz",
+    "animation.gif",
+    "fields",
+    "frames",
+)
+_RUN_OUTPUT_SUFFIXES = (".png",)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -37,6 +61,77 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def is_stale_temporary(name: str) -> bool:
+    """Whether a file name is one of :func:`atomic_write_bytes`'s temporaries."""
+    return bool(_TEMP_RE.match(name))
+
+
+def remove_stale_temporaries(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporaries (``.NAME.XXXXXXXX.tmp``) that a killed writer left in ``out_dir`` and
+    its sub-directories; returns the deleted paths. Call it when a run starts or resumes in
+    ``out_dir`` (nothing else may be writing there then). A missing ``out_dir`` is fine."""
+    out = Path(out_dir)
+    removed: list[Path] = []
+    if not out.is_dir():
+        return removed
+    for root, _dirs, files in os.walk(out):
+        for f in files:
+            if is_stale_temporary(f):
+                p = Path(root) / f
+                try:
+                    p.unlink()
+                except FileNotFoundError:
+                    continue
+                removed.append(p)
+    return removed
+
+
+def _is_run_output(p: Path) -> bool:
+    return p.name in RUN_OUTPUTS or p.suffix in _RUN_OUTPUT_SUFFIXES or is_stale_temporary(p.name)
+
+
+def prepare_out_dir(out_dir: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Make ``out_dir`` ready for a new run: created if missing, accepted if empty.
+
+    A non-empty directory is refused (``FileExistsError``) unless ``overwrite`` is set and it is a
+    usr_rs run directory (holds one of :data:`RUN_MARKERS`) holding nothing but run outputs
+    (:data:`RUN_OUTPUTS`, ``*.png``, stale temporaries); then those are deleted. Anything else in it is
+    never deleted: the error names the file.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    entries = sorted(out.iterdir())
+    if not entries:
+        return out
+    markers = [m for m in RUN_MARKERS if (out / m).exists()]
+    foreign = [p.name for p in entries if not _is_run_output(p)]
+    if not markers:
+        raise FileExistsError(
+            f"--out {out} is not empty and is not a usr_rs run directory (found {entries[0].name}); "
+            "choose a new or empty directory"
+        )
+    if not overwrite:
+        resume = ", --resume to continue it" if "checkpoint.npz" in markers else ""
+        raise FileExistsError(
+            f"--out {out} already holds a run ({', '.join(markers)}); pass --overwrite to replace it"
+            f"{resume}, or choose another directory"
+        )
+    if foreign:
+        raise FileExistsError(
+            f"--out {out} holds files that are not a usr_rs run's ({', '.join(foreign[:5])}"
+            f"{', ...' if len(foreign) > 5 else ''}): not deleting them even with --overwrite; "
+            "move them or choose another directory"
+        )
+    for p in entries:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+    return out
 
 
 def atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -128,10 +223,23 @@ class Result:
     @classmethod
     def load(cls, out_dir: str | os.PathLike[str]) -> Result:
         """Read back a saved result (arrays and summary; figures are not reloaded)."""
+        import zipfile
+        import zlib
+
         out = Path(out_dir)
-        summary = json.loads((out / "summary.json").read_text())
-        with np.load(out / "result.npz") as z:
-            arrays = {k: z[k] for k in z.files if not k.startswith("case_")}
+        try:
+            summary = json.loads((out / "summary.json").read_text())
+            if not isinstance(summary, dict) or "scenario" not in summary or "params" not in summary:
+                raise ValueError("no 'scenario' / 'params' entries")
+        except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as e:
+            raise ValueError(f"{out / 'summary.json'} is not a usr_rs summary ({e})") from None
+        try:
+            with np.load(out / "result.npz") as z:
+                arrays = {k: z[k] for k in z.files if not k.startswith("case_")}
+        except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, KeyError) as e:
+            raise ValueError(
+                f"{out / 'result.npz'} is corrupt or truncated ({type(e).__name__}: {e})"
+            ) from None
         return cls(
             scenario=summary["scenario"],
             params=summary["params"],

@@ -6,8 +6,20 @@ A scenario is a function ``fn(params, *, progress: bool) -> Result`` registered 
     def paper_ideal(params: TableI, *, progress: bool = False) -> Result: ...
 
 ``run_scenario(name, **overrides)`` validates the overrides against the scenario's parameter class
-and runs it. Scenario modules are imported lazily by name (see ``_MODULES``) so that importing
-``usr_rs`` stays cheap.
+and runs it.
+
+:data:`SCENARIOS` is the one table of scenario names: name → the module that registers it. Modules
+are imported lazily, on the first :func:`get` of one of their names, so that importing ``usr_rs``
+stays cheap; :func:`register` refuses a name that is not in the table. :data:`ALIASES` maps old
+names to current ones.
+
+Capabilities (read by the CLI, never guessed from the function's signature):
+
+- ``writes_out_dir``: the function takes ``out_dir=`` and writes files there itself while running
+  (checkpoints, field dumps, animation frames); otherwise it is called without ``out_dir`` and only
+  the :class:`~usr_rs.results.Result` is saved.
+- ``resumable``: the function takes ``resume=True`` and continues from ``out_dir/checkpoint.npz``
+  (implies ``writes_out_dir``).
 """
 
 from __future__ import annotations
@@ -21,59 +33,107 @@ from typing import Any
 from usr_rs.params.base import Params
 from usr_rs.results import Result
 
-# scenario name -> module that registers it
-_MODULES: dict[str, str] = {
+#: The scenario names, each once: name -> module that registers it.
+SCENARIOS: dict[str, str] = {
     "paper-ideal": "usr_rs.scenarios.paper_ideal",
     "cylinder-re100": "usr_rs.scenarios.cylinder",
     "paper-hifi": "usr_rs.scenarios.paper_hifi",
-    "paper-hifi-weak-current": "usr_rs.scenarios.paper_hifi",
+    "paper-hifi-as-printed": "usr_rs.scenarios.paper_hifi",
     "toy-upas": "usr_rs.sweep.toy",
     "wake-station-keeping": "usr_rs.scenarios.wake",
 }
 
+#: Old names still accepted: alias -> current name. A module may still register an alias name
+#: itself (then that registration wins), e.g. while a rename is under way.
+ALIASES: dict[str, str] = {
+    "paper-hifi-weak-current": "paper-hifi",
+}
+
+
+def module_of(name: str) -> str | None:
+    """The module registering scenario (or alias) ``name``; None for an unknown name."""
+    return SCENARIOS.get(name) or SCENARIOS.get(ALIASES.get(name, ""))
+
 
 @dataclass(frozen=True)
 class Scenario:
-    """A registered scenario: its name, parameter class, description and runner."""
+    """A registered scenario: its name, parameter class, description, runner and capabilities."""
 
     name: str
     params_cls: type[Params]
     description: str
     fn: Callable[..., Result]
+    resumable: bool = False
+    writes_out_dir: bool = False
 
 
 _REGISTRY: dict[str, Scenario] = {}
 
+# Transitional: capabilities of registrations that do not declare them yet (paper_hifi.py registers
+# without the keywords; delete this table once it passes resumable=True, writes_out_dir=True).
+_UNDECLARED: dict[str, dict[str, bool]] = {
+    "paper-hifi": {"resumable": True, "writes_out_dir": True},
+    "paper-hifi-as-printed": {"resumable": True, "writes_out_dir": True},
+    "paper-hifi-weak-current": {"resumable": True, "writes_out_dir": True},
+}
+
 
 def register(
-    name: str, params_cls: type[Params], description: str
+    name: str,
+    params_cls: type[Params],
+    description: str,
+    *,
+    resumable: bool | None = None,
+    writes_out_dir: bool | None = None,
 ) -> Callable[[Callable[..., Result]], Callable[..., Result]]:
-    """Decorator registering a scenario function under ``name``."""
+    """Decorator registering a scenario function under ``name`` (which must be in :data:`SCENARIOS`
+    or :data:`ALIASES`). ``resumable`` / ``writes_out_dir`` (default False): see the module docstring."""
+    if name not in SCENARIOS and name not in ALIASES:
+        raise ValueError(
+            f"scenario {name!r} is not in usr_rs.scenarios.SCENARIOS: add it there (name -> module)"
+        )
+    legacy = _UNDECLARED.get(name, {}) if resumable is None and writes_out_dir is None else {}
+    res = bool(legacy.get("resumable", resumable or False))
+    wod = bool(legacy.get("writes_out_dir", writes_out_dir or False)) or res
 
     def deco(fn: Callable[..., Result]) -> Callable[..., Result]:
-        _REGISTRY[name] = Scenario(name, params_cls, description, fn)
+        _REGISTRY[name] = Scenario(name, params_cls, description, fn, resumable=res, writes_out_dir=wod)
         return fn
 
     return deco
 
 
-def available() -> list[str]:
-    """Names of scenarios whose module is present in this installation."""
-    names = []
-    for name, mod in _MODULES.items():
-        if importlib.util.find_spec(mod) is not None:
-            names.append(name)
+def _present(mod: str) -> bool:
+    try:
+        return importlib.util.find_spec(mod) is not None
+    except ModuleNotFoundError:  # a parent package is missing
+        return False
+
+
+def available(*, aliases: bool = False) -> list[str]:
+    """Names of scenarios whose module is present in this installation (and the aliases, if asked)."""
+    names = [name for name, mod in SCENARIOS.items() if _present(mod)]
+    if aliases:
+        names += [a for a, target in ALIASES.items() if target in names]
     return names
 
 
 def get(name: str) -> Scenario:
-    """The scenario registered as ``name``; ``ValueError`` listing the valid names otherwise."""
+    """The scenario registered as ``name`` (or an alias of it); ``ValueError`` listing the valid names
+    otherwise."""
+    mod = module_of(name)
     if name not in _REGISTRY:
-        mod = _MODULES.get(name)
-        if mod is None or importlib.util.find_spec(mod) is None:
+        if mod is None or not _present(mod):
             raise ValueError(f"unknown scenario {name!r}; available: {', '.join(available())}")
         importlib.import_module(mod)
-    return _REGISTRY[name]
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    target = ALIASES.get(name)
+    if target is not None:
+        return get(target)
+    raise ValueError(
+        f"scenario {name!r} is listed in usr_rs.scenarios.SCENARIOS but {mod} does not register it"
+    )
 
 
 def make_params(name: str, overrides: dict[str, Any] | None = None, sets: list[str] | None = None):

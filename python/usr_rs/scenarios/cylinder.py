@@ -82,6 +82,22 @@ def shedding_metrics(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, t0: float, d
     }
 
 
+def shedding_warnings(m: dict, window_start: float, duration: float) -> list[str]:
+    """Why a shedding metric of :func:`shedding_metrics` is NaN, one warning per cause."""
+    out = []
+    if not math.isfinite(m["strouhal"]):
+        out.append(
+            f"no periodic vortex shedding in the window t >= {window_start:g} s (fewer than 3 upward "
+            "zero crossings of Cl - mean Cl): strouhal and cl_amplitude are undefined (null in "
+            "summary.json); run longer (--duration), start the window later, or keep the kick on"
+        )
+    if not math.isfinite(m["cd_mean"]):
+        out.append(
+            f"no samples in the averaging window [{window_start:g}, {duration:g}] s: cd_mean is undefined"
+        )
+    return out
+
+
 def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     """Run the flow; returns ``(t, cd, cl, solver, wall_seconds)``."""
     h = p.d / p.d_over_h
@@ -169,4 +185,5 @@ def cylinder_re100(params: CylinderParams, *, progress: bool = False, out_dir=No
         arrays={"t": t, "cd": cd, "cl": cl, "vorticity": fs.vorticity},
         metrics=metrics,
         figures=_figures(params, t, cd, cl, fs),
+        warnings=shedding_warnings(m, params.window_start, params.duration),
     )

@@ -12,17 +12,20 @@ import json
 
 
 def _params(scenario: str, sets: list[str]):
-    """Parameters of a paper scenario; does not need the scenario's module to be installed."""
+    """Parameters of a paper scenario (TableI / TableII, or a scenario exposing its controller's
+    TableII via ``hifi()``, e.g. wake-station-keeping); ``ValueError`` for any other scenario."""
+    from usr_rs import scenarios
     from usr_rs.params import TableI, TableII
 
-    cls = {"paper-ideal": TableI, "paper-hifi": TableII}.get(scenario)
-    if cls is None:
-        from usr_rs import scenarios
-
-        p = scenarios.make_params(scenario, sets=sets)
-        # scenarios with derived targets (wake-station-keeping) expose the controller's TableII
-        return p.hifi() if hasattr(p, "hifi") else p
-    return cls().with_overrides(sets)
+    p = scenarios.make_params(scenario, sets=sets)
+    # scenarios with derived targets (wake-station-keeping) expose the controller's TableII
+    q = p.hifi() if hasattr(p, "hifi") else p
+    if not isinstance(q, (TableI, TableII)):
+        raise ValueError(
+            f"check-gains needs a scenario with the paper's controller (TableI or TableII parameters); "
+            f"{scenario!r} has {type(p).__name__}"
+        )
+    return q
 
 
 def _cmd_check_gains(args: argparse.Namespace) -> int:
@@ -76,7 +79,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--scenario",
         default="paper-ideal",
-        choices=("paper-ideal", "paper-hifi", "paper-hifi-weak-current", "wake-station-keeping"),
+        help="a scenario with the paper's controller: paper-ideal, paper-hifi*, wake-station-keeping",
     )
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter")
     p.add_argument("--vm", type=float, default=None, help="bound Vm on Vd [m/s] (default: see docs)")

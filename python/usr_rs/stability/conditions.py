@@ -363,19 +363,30 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
         )
     else:
         rep.rows.append(_na("(33b)", "y1²+y2²+y3² (0) < 2KR(2−Ψ(0))", "V2(0) < 2KR (needs y1..y3 at t = 0)"))
+    # (34) bounds g3,m = sup|g3| along the run: without a trajectory it is not checked (the nominal
+    # g3 = 0 would make it hold trivially)
     g3 = _g3_along(p, tr, gb.alpha_bar_max) if tr is not None else None
-    g3m, g3src = (float(np.nanmax(g3)), "trajectory") if g3 is not None else (0.0, "nominal")
-    rep.rows.append(
-        _row(
-            "(34)",
-            "g3,m/(λ1+K1) ≪ 2KR",
-            much_less * 2 * kR - g3m / a,
-            f"g3,m/a = {g3m / a:.4g} vs {much_less:g}·2KR = {much_less * 2 * kR:.4g}"
-            + ("" if g3src == "trajectory" else " (nominal: φ̃ = z1 = 0 ⇒ g3 = 0)"),
-            "the y1 ultimate bound g3,m/a of (35) stays well inside the ball of radius 2KR",
-            g3src,
+    name34 = "g3,m/(λ1+K1) ≪ 2KR"
+    meaning34 = "the y1 ultimate bound g3,m/a of (35) stays well inside the ball of radius 2KR"
+    if g3 is None:
+        why = (
+            "not checked (needs a trajectory: --result DIR or --simulate)"
+            if tr is None
+            else "not checked (the trajectory records neither g3 nor z1, Vd, phi_tilde_norm)"
         )
-    )
+        rep.rows.append(_na("(34)", name34, meaning34, why=why))
+    else:
+        g3m = float(np.nanmax(g3))
+        rep.rows.append(
+            _row(
+                "(34)",
+                name34,
+                much_less * 2 * kR - g3m / a,
+                f"g3,m/a = {g3m / a:.4g} vs {much_less:g}·2KR = {much_less * 2 * kR:.4g}",
+                meaning34,
+                "trajectory",
+            )
+        )
     rep.rows.append(
         _row(
             "(36a)",
