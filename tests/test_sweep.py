@@ -88,14 +88,92 @@ def test_parse_grid_typed():
         parse_grid(ToyParams, ["k"])
 
 
-def test_cli_sweep(tmp_path, capsys):
-    from usr_rs.cli import main
+def test_cli_sweep_through_the_console_script(tmp_path):
+    import shutil
+    import subprocess
 
-    rc = main(["sweep", "toy-upas", "--grid", "k=0.1,0.2", "--out", str(tmp_path), "--backend", "serial"])
-    assert rc == 0
-    out = capsys.readouterr().out
-    assert '"monotone"' in out and (tmp_path / "sweep.csv").exists()
-    assert main(["sweep", "toy-upas", "--grid", "zz=1", "--out", str(tmp_path)]) == 2
+    exe = shutil.which("usr-rs")
+    if exe is None:
+        pytest.skip("the usr-rs console script is not installed")
+
+    def cli(*args):
+        return subprocess.run([exe, "sweep", "toy-upas", *args], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=300)  # fmt: skip
+
+    proc = cli(
+        "--grid", "k=0.1,0.2", "--out", "sw", "--backend", "serial", "--duration", "50", "--tail", "10"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert '"monotone"' in proc.stdout and (tmp_path / "sw" / "sweep.csv").exists()
+    proc = cli("--grid", "zz=1", "--out", "sw2")
+    assert proc.returncode == 2 and proc.stderr.strip().startswith("usr-rs: error:") and "zz" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_local_pool_survives_a_killed_worker(tmp_path, monkeypatch):
+    """A worker SIGKILLed on one point (the first time only) breaks the pool: it is rebuilt, the
+    points not yet journaled are resubmitted, and the sweep completes with the serial numbers."""
+    grid = {"k": KS}
+    ref = run_sweep("toy-upas", grid, out_dir=tmp_path / "ref", backend="serial", duration=50.0, plot=False)
+    marker = tmp_path / "killed-once"
+    monkeypatch.setenv("USR_RS_TOY_KILL", f"0.1:{marker}")
+    tab = run_sweep("toy-upas", grid, out_dir=tmp_path / "l", backend="local", workers=2, duration=50.0,
+                    sets=["sleep=0.2"], plot=False)  # fmt: skip
+    assert marker.exists()  # the worker did die once
+    assert len(tab) == 5 and all(r["status"] == "ok" for r in tab.rows)
+    assert numbers(tab) == numbers(ref)
+
+
+def test_local_pool_gives_up_a_point_that_always_kills_its_worker(tmp_path, monkeypatch):
+    from usr_rs.sweep.store import WORKER_DIED
+
+    grid = {"k": [0.05, 0.1, 0.2]}
+    monkeypatch.setenv("USR_RS_TOY_KILL", "0.1")
+    tab = run_sweep("toy-upas", grid, out_dir=tmp_path, backend="local", workers=2, duration=50.0, plot=False)
+    by_k = {r["k"]: r for r in tab.rows}
+    assert by_k[0.1]["status"] == "failed" and by_k[0.1]["reason"].startswith(WORKER_DIED)
+    assert "3 attempts" in by_k[0.1]["reason"]
+    assert by_k[0.05]["status"] == by_k[0.2]["status"] == "ok"  # run alone, the innocent ones pass
+    # a resumed sweep computes the given-up point again (a lost worker is not the point's result)
+    monkeypatch.delenv("USR_RS_TOY_KILL")
+    again = run_sweep("toy-upas", grid, out_dir=tmp_path, backend="serial", duration=50.0, plot=False)
+    assert again.computed == 1 and all(r["status"] == "ok" for r in again.rows)
+
+
+def test_map_tasks_on_the_local_pool():
+    from usr_rs.sweep import backends
+
+    got = backends.map_tasks(abs, [-1, -2, -3], backend="local", workers=2)
+    assert got == [1, 2, 3]
+
+
+def test_sweep_imports_no_physics():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, usr_rs.sweep, usr_rs.sweep.backends, usr_rs.sweep.store, usr_rs.sweep.cli; "
+        "print(' '.join(m for m in sys.modules if m.startswith('usr_rs')))"
+    )
+    mods = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    physics = tuple(
+        f"usr_rs.{m}"
+        for m in (
+            "stability",
+            "ideal",
+            "model",
+            "fluid",
+            "mbs",
+            "hifi",
+            "energy",
+            "plots",
+            "controllers",
+            "scenarios.",
+        )
+    )
+    assert not [m for m in mods if m.startswith(physics)], mods
 
 
 def test_dask_localcluster_identical_and_survives_killed_worker(tmp_path):

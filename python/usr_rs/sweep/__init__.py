@@ -28,18 +28,11 @@ from usr_rs.sweep.store import Store, point_id
 
 MetricFn = Callable[[Any, Any], dict[str, Any]]
 
-# scenarios registered by this package (not in usr_rs.scenarios._MODULES)
-_EXTRA_SCENARIOS = {"toy-upas": "usr_rs.sweep.toy"}
-
 
 def get_scenario(name: str):
-    """:func:`usr_rs.scenarios.get`, also knowing the sweep's own toy scenario."""
-    import importlib
-
+    """:func:`usr_rs.scenarios.get` (kept for callers of the sweep API; ``toy-upas`` is in the registry)."""
     from usr_rs import scenarios
 
-    if name in _EXTRA_SCENARIOS:
-        importlib.import_module(_EXTRA_SCENARIOS[name])
     return scenarios.get(name)
 
 

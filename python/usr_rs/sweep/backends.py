@@ -16,7 +16,16 @@ from typing import Any
 
 import numpy as np
 
+from usr_rs.sweep.store import WORKER_DIED
+
 BACKENDS = ("serial", "local", "dask")
+
+#: Attempts per task on the local pool before it is given up as failed (the first run included).
+MAX_ATTEMPTS = 3
+
+
+class WorkerDied(ChildProcessError):
+    """A local-pool task whose worker process died :data:`MAX_ATTEMPTS` times (an ``OSError``)."""
 
 
 def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
@@ -139,20 +148,95 @@ def run_serial(chunks: list[list[dict]], on_done: Callable[[dict], None], **_: A
 
 
 def run_local(
-    chunks: list[list[dict]], on_done: Callable[[dict], None], *, workers: int | None = None, **_
+    chunks: list[list[dict]],
+    on_done: Callable[[dict], None],
+    *,
+    workers: int | None = None,
+    retries: int = MAX_ATTEMPTS,
+    **_,
 ) -> None:
-    """A process pool (spawned workers, one chunk of points per task)."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    """A process pool (spawned workers, one chunk of points per task).
 
+    A worker that dies (killed, out of memory) breaks the pool; it is rebuilt and the chunks not yet
+    handed to ``on_done`` are resubmitted, each at most ``retries`` times in all; then its points are
+    reported with ``status="failed"`` and the reason (see :func:`pool_map`).
+    """
     n = min(workers or _cpus(), max(len(chunks), 1))
     if n <= 1:
         return run_serial(chunks, on_done)
-    with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as ex:
-        futs = [ex.submit(evaluate_chunk, c) for c in chunks]
-        for f in as_completed(futs):
-            for row in f.result():
-                on_done(row)
+
+    def ok(i: int, rows: list[dict]) -> None:
+        for row in rows:
+            on_done(row)
+
+    def failed(i: int, reason: str) -> None:
+        for spec in chunks[i]:
+            on_done({**spec["point"], "status": "failed", "reason": reason, "point_id": spec["point_id"]})
+
+    pool_map(evaluate_chunk, chunks, workers=n, on_result=ok, on_failure=failed, retries=retries)
+
+
+def pool_map(
+    fn: Callable[[Any], Any],
+    items: list[Any],
+    *,
+    workers: int,
+    on_result: Callable[[int, Any], None],
+    on_failure: Callable[[int, str], None],
+    retries: int = MAX_ATTEMPTS,
+) -> None:
+    """``fn(items[i])`` on a spawned process pool, ``on_result(i, value)`` as each finishes (any order).
+
+    When a worker dies the pool breaks (``BrokenProcessPool``) and every unfinished task fails with
+    it, the culprit unknown: all unfinished tasks are charged one attempt, the pool is rebuilt and
+    they are resubmitted. A task charged ``retries - 1`` times runs alone in a one-worker pool, so its
+    next break is its own; at ``retries`` attempts it is given up: ``on_failure(i, reason)``.
+    An exception raised by ``fn`` itself is not retried: it propagates, as from a plain pool.
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = mp.get_context("spawn")
+    attempts = [0] * len(items)
+    pending = set(range(len(items)))
+    reason = WORKER_DIED + " (killed by a signal or out of memory) on each of {n} attempts"
+
+    def charge(idx: list[int]) -> None:
+        for i in idx:
+            attempts[i] += 1
+            if attempts[i] >= retries:
+                pending.discard(i)
+                on_failure(i, reason.format(n=attempts[i]))
+
+    while pending:
+        shared = sorted(i for i in pending if attempts[i] < retries - 1)
+        if shared:
+            with ProcessPoolExecutor(max_workers=min(workers, len(shared)), mp_context=ctx) as ex:
+                futs = {ex.submit(fn, items[i]): i for i in shared}
+                broken = False
+                for f in as_completed(futs):
+                    i = futs[f]
+                    try:
+                        value = f.result()
+                    except BrokenProcessPool:
+                        broken = True  # keep collecting: tasks finished before the break count
+                        continue
+                    pending.discard(i)
+                    on_result(i, value)
+            if broken:
+                charge(sorted(i for i in shared if i in pending))
+            continue
+        # only suspects left: one at a time, so a break is charged to the task that caused it
+        for i in sorted(pending):
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as ex:
+                try:
+                    value = ex.submit(fn, items[i]).result()
+                except BrokenProcessPool:
+                    charge([i])
+                    continue
+            pending.discard(i)
+            on_result(i, value)
 
 
 def _import_distributed():
@@ -247,12 +331,17 @@ def map_tasks(
     if backend == "serial" or len(items) <= 1:
         return [fn(x) for x in items]
     if backend == "local":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        out: list[Any] = [None] * len(items)
 
-        n = min(workers or _cpus(), len(items))
-        with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as ex:
-            return list(ex.map(fn, items))
+        def ok(i: int, value: Any) -> None:
+            out[i] = value
+
+        def failed(i: int, reason: str) -> None:
+            raise WorkerDied(f"task {i} of {len(items)}: {reason}")
+
+        pool_map(fn, items, workers=min(workers or _cpus(), len(items)), on_result=ok, on_failure=failed,
+                 retries=retries)  # fmt: skip
+        return out
     distributed, client, cluster, own = _dask_connect(scheduler, workers)
     try:
         futs = client.map(fn, items, retries=retries, pure=False)

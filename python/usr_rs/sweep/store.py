@@ -5,6 +5,8 @@
     out_dir/sweep.csv      the table (grid columns, metrics, status), rewritten atomically
 
 A crash can at worst leave a partial last journal line, which is ignored (and the point recomputed).
+A point given up because its worker process kept dying (reason starting with :data:`WORKER_DIED`) is
+journaled as failed but computed again when the sweep is resumed.
 """
 
 from __future__ import annotations
@@ -17,7 +19,10 @@ import os
 from pathlib import Path
 from typing import Any
 
-from usr_rs.results import atomic_write_bytes
+from usr_rs.results import atomic_write_bytes, remove_stale_temporaries
+
+#: Start of the ``reason`` of a point whose worker process died on every attempt.
+WORKER_DIED = "the worker process died"
 
 
 def point_id(point: dict[str, Any]) -> str:
@@ -51,6 +56,7 @@ class Store:
     def __init__(self, out_dir: str | os.PathLike[str], manifest: dict[str, Any], *, resume: bool = True):
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(self.dir)
         self.manifest_path = self.dir / "sweep.json"
         self.journal = self.dir / "points.jsonl"
         self.csv_path = self.dir / "sweep.csv"
@@ -89,7 +95,13 @@ class Store:
         return rows
 
     def done(self, pid: str) -> bool:
-        return pid in self.rows
+        row = self.rows.get(pid)
+        if row is None:
+            return False
+        reason = row.get("reason")
+        return not (
+            row.get("status") == "failed" and isinstance(reason, str) and reason.startswith(WORKER_DIED)
+        )
 
     def add(self, row: dict[str, Any]) -> None:
         """Append one finished point durably, then refresh the CSV table."""
