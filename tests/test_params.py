@@ -40,3 +40,191 @@ def test_bad_values_name_the_parameter(bad, name):
 def test_unknown_override_lists_valid_keys():
     with pytest.raises(ValueError, match="unknown parameter 'kk'.*valid:.*k_R"):
         TableI().with_overrides(["kk=1"])
+
+
+# ---- types are checked whatever the caller passes (probe findings) ------------------------------
+
+
+def test_probe_findings_are_refused_naming_the_parameter():
+    import numpy as np
+    from usr_rs.ideal import simulate
+    from usr_rs.params import TableII
+
+    with pytest.raises(ValueError, match=r"^K1 must be a finite number > 0, got np.int32\(-3\)"):
+        simulate(TableI(K1=np.int32(-3), duration=20))
+    with pytest.raises(TypeError, match=r"^m must be a finite number > 0, got 'abc'"):
+        TableII(m="abc")
+    with pytest.raises(TypeError, match=r"^Vx must be a finite number, got None"):
+        TableI(Vx=None)
+    with pytest.raises(TypeError, match=r"^duration must be a finite number > 0, got '1.0'"):
+        TableI.from_json('{"duration": "1.0"}')
+    with pytest.raises(TypeError, match=r"^n_links must be an integer"):
+        TableI(n_links=True)
+    with pytest.raises(ValueError, match=r"^n_links must be an integer in \[2, 1000\], got an int with 401"):
+        TableI(n_links=10**400)
+    with pytest.raises(ValueError, match=r"^k must be a finite number > 0, got np.float64\(nan\)"):
+        TableI(k=np.float64("nan"))
+    with pytest.raises(TypeError, match=r"^k must be .* got a numpy array of shape \(2,\)"):
+        TableI(k=np.array([0.1, 0.2]))
+    with pytest.raises(TypeError, match=r"^k must be .* got list \[0.1\]"):
+        TableI(k=[0.1])
+
+
+def test_values_are_stored_as_plain_python_types():
+    import numpy as np
+
+    p = TableI(
+        k=np.float64(0.1), m=np.int64(2), n_links=np.int32(8), vd_max=np.float32(0.25),
+        derivatives=np.str_("lpf"), k_cases=np.array([0.05, 0.1]), x0=np.array(-2.0),
+    )  # fmt: skip
+    assert type(p.k) is float and type(p.m) is float and p.m == 2.0
+    assert type(p.n_links) is int and p.n_links == 8
+    assert type(p.vd_max) is float and p.vd_max == 0.25
+    assert type(p.derivatives) is str and p.k_cases == (0.05, 0.1) and type(p.k_cases[0]) is float
+    assert type(p.x0) is float
+    assert TableI.from_json(p.to_json()) == p
+    # integral floats are integers (JSON written by other tools), other floats are not
+    assert TableI(n_links=8.0).n_links == 8 and type(TableI(n_links=8.0).n_links) is int
+    with pytest.raises(ValueError, match=r"^n_links must be an integer"):
+        TableI(n_links=8.5)
+    assert TableI().with_overrides(["n_links=8.0"]).n_links == 8
+
+
+def test_every_bad_field_gets_its_own_line():
+    with pytest.raises(TypeError) as e:
+        TableI(m="x", cp=None, n_links=0.5)
+    lines = str(e.value).splitlines()
+    assert [ln.split()[0] for ln in lines] == ["n_links", "m", "cp"]
+
+
+def test_allowed_range_says_what_the_type_is():
+    from usr_rs.params import TableII
+    from usr_rs.params.wake import WakeParams
+    from usr_rs.scenarios.cylinder import CylinderParams
+
+    def rng(cls, name):
+        return {r["name"]: r["range"] for r in cls.describe()}[name]
+
+    assert rng(CylinderParams, "impulsive") == "true or false"
+    assert rng(CylinderParams, "snapshot") == "true or false"
+    assert rng(WakeParams, "spinup") == "true or false"
+    assert rng(TableI, "derivatives") == "a string, one of 'exact', 'lpf'"
+    assert rng(TableI, "vd_max") == "None or a finite number > 0"
+    assert rng(TableII, "epsilon_pp") == "None or a finite number < 0"
+    assert rng(TableI, "k_cases") == "a tuple of 1 to 100 finite numbers > 0"
+    assert rng(TableI, "n_links") == "an integer in [2, 1000]"
+    assert rng(TableII, "nx") == "an integer in [16, 16384]"
+    assert rng(TableI, "m") == "a finite number > 0"
+
+
+def test_sizes_are_bounded_before_any_computation():
+    from usr_rs.params import TableII
+
+    with pytest.raises(ValueError, match=r"^n_links must be an integer in \[2, 1000\]"):
+        TableI(n_links=1001)
+    with pytest.raises(ValueError, match=r"^n_links must be"):
+        TableII(n_links=10**6)
+    with pytest.raises(ValueError, match=r"^nx must be an integer in \[16, 16384\]"):
+        TableII(nx=32768, ny=16384)
+    with pytest.raises(ValueError, match=r"^n_sub must be"):
+        TableII(n_sub=10**5)
+    with pytest.raises(ValueError, match=r"nx·ny must be <="):
+        TableII(nx=16384, ny=16384, ly=2.0)
+    with pytest.raises(ValueError, match=r"^k_cases must be a tuple of 1 to 100"):
+        TableI(k_cases=())
+    with pytest.raises(ValueError, match=r"^k_cases must be a tuple of 1 to 100"):
+        TableI(k_cases=(0.1,) * 101)
+
+
+# ---- run plans ---------------------------------------------------------------------------------
+
+
+def test_table_i_plans_without_tail_samples_are_refused():
+    with pytest.raises(ValueError, match=r"^record_dt must be <= duration = 300 s"):
+        TableI(record_dt=400.0)  # the probe: 63 s of computing, then no metrics
+    with pytest.raises(ValueError, match=r"^record_dt must be <= the tail window.*tail_window.*duration"):
+        TableI(record_dt=150.0)  # one sample in the last 100 s
+    with pytest.raises(ValueError, match=r"^record_dt must be <= the tail window"):
+        TableI(duration=2.0, record_dt=1.5)  # the window is at most half the run
+    with pytest.raises(ValueError, match=r"^duration must be <= 50000 s .*step cap"):
+        TableI(duration=1e9)
+    assert TableI(record_dt=100.0).record_dt == 100.0
+    assert TableI(duration=2.0, dt=0.02, record_dt=0.2).tail_window == 100.0  # clipped to 1 s
+
+
+def test_simulate_refuses_plans_before_computing():
+    import time
+
+    from usr_rs.ideal import simulate
+
+    p = TableI(duration=20.0)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"^record_dt must be <= t_end = 20 s"):
+        simulate(p, record_dt=1e9)  # used to plan 2e11 RK4 steps
+    with pytest.raises(ValueError, match=r"^t_end must be <= 50000 s"):
+        simulate(p, t_end=1e7)
+    with pytest.raises(TypeError, match=r"^t_end must be a finite number > 0"):
+        simulate(p, t_end="20")
+    with pytest.raises(ValueError, match=r"^record_dt must be a finite number > 0"):
+        simulate(p, record_dt=float("nan"))
+    with pytest.raises(ValueError, match=r"^duration must be the same"):
+        simulate([p, p.replace(duration=10.0)])
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_table_ii_plans_that_produce_nothing_are_refused():
+    from usr_rs.params import TableII
+
+    with pytest.raises(ValueError, match=r"^control_dt must be <= duration/2"):
+        TableII(duration=0.015)
+    with pytest.raises(ValueError, match=r"^dt_max must be <= control_dt"):
+        TableII(dt_max=0.02)
+    with pytest.raises(ValueError, match=r"^duration must be <= 10000 s .*step cap"):
+        TableII(duration=1e5)
+    with pytest.raises(ValueError, match=r"^animation_every must be in \[control_dt, duration\]"):
+        TableII(animation_every=0.001)
+    with pytest.raises(ValueError, match=r"^animation_every must be in \[control_dt, duration\]"):
+        TableII(animation_every=200.0)
+    with pytest.raises(ValueError, match=r"^Vm, a, Re must give a finite viscosity"):
+        TableII(Vm=1e-300, a=1e-30)
+    assert TableII(duration=0.02).duration == 0.02  # two control periods: the shortest useful run
+
+
+def test_wake_plans_that_produce_nothing_are_refused():
+    from usr_rs.params.wake import WakeParams
+
+    with pytest.raises(ValueError, match=r"^duration must be >= 3 control periods"):
+        WakeParams(duration=0.02)
+    with pytest.raises(ValueError, match=r"^fluid_duration must be <= .*step cap"):
+        WakeParams(fluid_dt_max=1e-6)
+    with pytest.raises(ValueError, match=r"^workers must be"):
+        WakeParams(workers=1000)
+
+
+def test_checkpoint_every_defaults_and_old_json_still_loads():
+    from usr_rs.params import TableII, TableIIWeakCurrent
+    from usr_rs.params.wake import WakeParams
+
+    assert TableII().checkpoint_every == 5.0
+    assert TableII(checkpoint_every=None).checkpoint_every is None
+    with pytest.raises(ValueError, match=r"^checkpoint_every must be"):
+        TableII(checkpoint_every=0.0)
+    for cls in (TableII, TableIIWeakCurrent, WakeParams):
+        d = cls().to_dict()
+        del d["checkpoint_every"]  # written before the field existed
+        assert cls.from_dict(d) == cls()
+        assert cls.from_json(cls().to_json()) == cls()
+    assert (
+        "checkpoint_every" not in WakeParams().hifi().to_dict() or WakeParams().hifi().checkpoint_every == 5.0
+    )
+
+
+def test_overrides_name_the_parameter_on_garbage():
+    with pytest.raises(ValueError, match=r"^vd_max must be None or a finite number > 0, got 'abc'"):
+        TableI().with_overrides(["vd_max=abc"])
+    with pytest.raises(ValueError, match=r"^n_links must be an integer in \[2, 1000\], got '8.5'"):
+        TableI().with_overrides(["n_links=8.5"])
+    with pytest.raises(ValueError, match=r"^k must be a finite number > 0, got inf"):
+        TableI().with_overrides(["k=1e999"])
+    with pytest.raises(TypeError, match="list of 'key=value' strings"):
+        TableI().with_overrides("k=0.2")

@@ -21,6 +21,7 @@ every step: the case is stopped at its last good state (frozen) and reported in 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -33,7 +34,8 @@ from usr_rs.controllers import joint as _joint
 from usr_rs.controllers import velocity as _vel
 from usr_rs.current import SinusoidalCurrent, check_current
 from usr_rs.model import Coefficients, matrices, model_rhs
-from usr_rs.params.ideal import TableI
+from usr_rs.params.base import _show
+from usr_rs.params.ideal import TableI, check_plan
 from usr_rs.progress import sim_progress
 
 #: Names of the user-settable initial states (``phi``/``vphi`` are length-n vectors).
@@ -385,6 +387,9 @@ def simulate(
             :meth:`ClosedLoop.initial_state`; values are scalars or (B,) arrays ((B, n) for φ, v_φ).
         t_end: simulated time [s] (default ``params.duration``).
         record_dt: recording interval [s] (default ``params.record_dt``; rounded to a multiple of dt).
+            Plans that cannot finish or record (record_dt > t_end, more than
+            :data:`usr_rs.params.ideal.MAX_STEPS` steps or :data:`~usr_rs.params.ideal.MAX_RECORDS`
+            samples) raise ``ValueError`` naming the argument before anything is computed.
         current: a current model (:mod:`usr_rs.current`); default from the params (sinusoidal Vy).
         on_singularity: ``"mark"`` (stop that case, report it in ``status``) or ``"raise"``
             (:class:`SingularityError`).
@@ -405,12 +410,18 @@ def simulate(
             raise ValueError(f"initial_states have inconsistent batch sizes {sorted(sizes)}")
         if sizes:
             plist = plist * sizes.pop()
+    # the run plan, checked before anything is built (check_plan: no hang, something recorded)
+    p0 = plist[0]
+    if t_end is None and len({p.duration for p in plist}) > 1:
+        raise ValueError(
+            f"duration must be the same for every case of a batch (or pass t_end), "
+            f"got {sorted({p.duration for p in plist})}"
+        )
+    t_end = p0.duration if t_end is None else _positive("t_end", t_end)
+    record_dt = p0.record_dt if record_dt is None else _positive("record_dt", record_dt)
+    check_plan(t_end, p0.dt, record_dt, "t_end")
     f = ClosedLoop(plist, current)
     bp, B = f.bp, f.B
-    t_end = float(bp.duration if t_end is None else t_end)
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end must be a finite number > 0, got {t_end!r}")
-    record_dt = float(bp.record_dt if record_dt is None else record_dt)
     every = max(1, round(record_dt / bp.dt))
     n_steps = max(every, math.ceil(t_end / bp.dt - 1e-9))
     n_steps = math.ceil(n_steps / every) * every
@@ -495,6 +506,20 @@ def simulate(
     for i in np.flatnonzero(status):
         run.warnings.append(f"case {i} stopped at t = {fail_time[i]:.2f} s: {STATUS[int(status[i])]}")
     return run
+
+
+def _positive(name: str, value: Any) -> float:
+    """``value`` as a finite float > 0, else ``TypeError``/``ValueError`` naming ``name``."""
+    v = value[()] if isinstance(value, np.ndarray) and value.ndim == 0 else value
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+        raise TypeError(f"{name} must be a finite number > 0, got {type(value).__name__} {_show(value)}")
+    try:
+        x = float(v)
+    except OverflowError:
+        x = math.inf
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {_show(value)}")
+    return x
 
 
 def _mark(code, status, fail_time, t, on_singularity):

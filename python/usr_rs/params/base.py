@@ -5,23 +5,48 @@ one-line description::
 
     m: float = param(1.56, "kg", "link mass", gt=0.0)
 
-Validation happens in ``__post_init__``: a bad value raises ``ValueError`` naming the parameter and
-the allowed range, so nothing non-finite or out of range ever reaches the solvers.
+Validation happens in ``__post_init__``, by the field's annotated type and its range, whatever the
+caller passes (Python, NumPy or JSON values):
+
+- ``float``: ``int``, ``float`` and NumPy real scalars (or 0-d arrays) that are finite and in range;
+  stored as a Python ``float``. Not ``bool``, ``str``, ``None``, sequences or arrays with elements.
+- ``int``: integral values (``int``, NumPy integers, and integral floats such as ``8.0`` from JSON
+  written by other tools); stored as a Python ``int``. Not ``bool``, not ``8.5``.
+- ``bool``: ``bool`` or ``numpy.bool_`` only (not 0/1, not ``"true"``).
+- ``str`` with ``choices``: a string, one of the choices.
+- ``X | None``: ``None`` or a valid ``X``.
+- ``tuple[X, ...]`` / ``tuple[X, X]``: a tuple, list or 1-d array whose items are valid ``X`` (the
+  field's bounds apply to every item; ``min_len``/``max_len`` bound the length of ``tuple[X, ...]``);
+  stored as a tuple of Python scalars.
+
+A value of the wrong type raises ``TypeError``, one out of range ``ValueError``; the message starts
+``"<name> must be <allowed range>, got ..."``, one line per bad field (``TypeError`` if any of them
+has a wrong type). Stored values are plain
+Python objects, so ``from_json(p.to_json()) == p``. Cross-field checks (``validate``) run after.
 """
 
 from __future__ import annotations
 
+import builtins
 import dataclasses
+import functools
 import json
 import math
+import numbers
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, TypeVar, get_type_hints
+
+import numpy as np
 
 P = TypeVar("P", bound="Params")
 
 _MISSING = object()
+
+#: Integers without an explicit upper bound must still fit a 64-bit signed integer (Rust side).
+INT_MAX = 2**63 - 1
 
 
 def param(
@@ -35,11 +60,15 @@ def param(
     le: float | None = None,
     choices: tuple[Any, ...] | None = None,
     integer: bool = False,
+    min_len: int | None = None,
+    max_len: int | None = None,
 ) -> Any:
     """A dataclass field with unit, description and an allowed range.
 
-    ``gt``/``ge``/``lt``/``le`` are strict/non-strict bounds; ``choices`` restricts to a set;
-    ``integer`` demands an integral value. ``None`` is always allowed when the default is ``None``.
+    ``gt``/``ge``/``lt``/``le`` are strict/non-strict bounds (of every item for tuple fields);
+    ``choices`` restricts to a set; ``integer`` demands an integral value (implied by an ``int``
+    annotation); ``min_len``/``max_len`` bound the length of a variable-length tuple. ``None`` is
+    allowed when the annotation includes ``None`` (or the default is ``None``).
     """
     meta = {
         "unit": unit,
@@ -50,6 +79,8 @@ def param(
         "le": le,
         "choices": choices,
         "integer": integer,
+        "min_len": min_len,
+        "max_len": max_len,
     }
     if isinstance(default, (list, dict, tuple)):
         return field(default_factory=lambda d=default: _copy(d), metadata=meta)
@@ -60,11 +91,58 @@ def _copy(x: Any) -> Any:
     return json.loads(json.dumps(x)) if isinstance(x, (list, dict)) else x
 
 
-def allowed_range(f: dataclasses.Field) -> str:
-    """Human-readable allowed range of a field, e.g. ``'> 0'`` or ``'in [0, 1)'``."""
-    m = f.metadata
-    if m.get("choices"):
-        return "one of " + ", ".join(repr(c) for c in m["choices"])
+# ---- the annotated type of a field ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """What a field accepts: ``kind`` is float, int, bool, str, tuple or None (anything)."""
+
+    kind: Any
+    optional: bool = False
+    item: _Spec | None = None  # tuples: the item spec
+    length: int | None = None  # fixed-length tuples
+
+
+def _spec(tp: Any, default: Any = dataclasses.MISSING) -> _Spec:
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        rest = [a for a in args if a is not type(None)]
+        inner = _spec(rest[0]) if len(rest) == 1 else _Spec(None)
+        return dataclasses.replace(inner, optional=type(None) in args or default is None)
+    optional = default is None
+    if origin is tuple or tp is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return _Spec(tuple, optional, _spec(args[0]))
+        if args and Ellipsis not in args and len(set(args)) == 1:
+            return _Spec(tuple, optional, _spec(args[0]), len(args))
+        return _Spec(tuple, optional, _Spec(None), len(args) or None)
+    if tp in (float, int, bool, str):
+        return _Spec(tp, optional)
+    return _Spec(None, optional)
+
+
+def _field_type(f: dataclasses.Field) -> Any:
+    """The annotation of a field outside its class (string annotations of builtin types)."""
+    tp = f.type
+    if isinstance(tp, str):
+        try:
+            tp = eval(tp, {"__builtins__": builtins})  # noqa: S307 - annotations of our own classes
+        except Exception:
+            return Any
+    return tp
+
+
+@functools.cache
+def _class_specs(cls: type) -> tuple[tuple[dataclasses.Field, _Spec], ...]:
+    hints = get_type_hints(cls)
+    return tuple((f, _spec(hints.get(f.name, Any), f.default)) for f in fields(cls))
+
+
+# ---- allowed ranges ------------------------------------------------------------------------------
+
+
+def _bounds(m: Mapping[str, Any]) -> str:
     lo = hi = None
     if m.get("gt") is not None:
         lo = f"({m['gt']:g}"
@@ -74,32 +152,170 @@ def allowed_range(f: dataclasses.Field) -> str:
         hi = f"{m['lt']:g})"
     elif m.get("le") is not None:
         hi = f"{m['le']:g}]"
-    kind = "an integer" if m.get("integer") else "a finite number"
     if lo and hi:
-        return f"{kind} in {lo}, {hi}"
+        return f" in {lo}, {hi}"
     if lo:
-        return f"{kind} {'>' if lo[0] == '(' else '>='} {lo[1:]}"
+        return f" {'>' if lo[0] == '(' else '>='} {lo[1:]}"
     if hi:
-        return f"{kind} {'<' if hi[-1] == ')' else '<='} {hi[:-1]}"
-    return kind
+        return f" {'<' if hi[-1] == ')' else '<='} {hi[:-1]}"
+    return ""
 
 
-def _check_number(name: str, value: Any, f: dataclasses.Field) -> None:
-    m = f.metadata
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TypeError(f"{name} must be a number ({allowed_range(f)}), got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be {allowed_range(f)}, got {value!r}")
-    if m.get("integer") and int(value) != value:
-        raise ValueError(f"{name} must be {allowed_range(f)}, got {value!r}")
-    bad = (
-        (m.get("gt") is not None and not value > m["gt"])
-        or (m.get("ge") is not None and not value >= m["ge"])
-        or (m.get("lt") is not None and not value < m["lt"])
-        or (m.get("le") is not None and not value <= m["le"])
+def _describe(spec: _Spec, m: Mapping[str, Any], plural: bool = False) -> str:
+    kind = spec.kind
+    if m.get("choices"):
+        opts = ", ".join(repr(c) for c in m["choices"])
+        text = f"strings, each one of {opts}" if plural else f"a string, one of {opts}"
+    elif kind is bool:
+        text = "true or false"
+    elif kind is str:
+        text = "strings" if plural else "a string"
+    elif kind is int or (kind is float and m.get("integer")):
+        text = ("integers" if plural else "an integer") + _bounds(m)
+    elif kind is float:
+        text = ("finite numbers" if plural else "a finite number") + _bounds(m)
+    elif kind is tuple:
+        item = spec.item or _Spec(None)
+        if spec.length is not None:
+            count = f"{spec.length} "
+        else:
+            lo, hi = m.get("min_len"), m.get("max_len")
+            count = f"{lo} to {hi} " if lo is not None and hi is not None else (
+                f"at least {lo} " if lo is not None else (f"at most {hi} " if hi is not None else "")
+            )  # fmt: skip
+        inner = _describe(item, m, plural=True) if item.kind is not None else "items"
+        text = f"a tuple of {count}{inner}"
+    else:
+        text = "values" if plural else "a value"
+    if spec.optional and not plural:
+        text = "None or " + text
+    return text
+
+
+def allowed_range(f: dataclasses.Field, tp: Any = None) -> str:
+    """Human-readable allowed values of a field, e.g. ``'a finite number > 0'``, ``'true or false'``,
+    ``"a string, one of 'exact', 'lpf'"``, ``'None or a finite number > 0'``, ``'a tuple of ...'``.
+
+    ``tp`` is the field's resolved annotation (default: evaluated from ``f.type``)."""
+    return _describe(_spec(_field_type(f) if tp is None else tp, f.default), f.metadata)
+
+
+# ---- checking and normalising one value ----------------------------------------------------------
+
+
+def _show(value: Any) -> str:
+    """A short description of a rejected value (type and bounded repr)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an int with {len(str(abs(value))) if value.bit_length() < 14000 else 'over 4000'} digits"
+    if isinstance(value, np.ndarray):
+        return f"a numpy array of shape {value.shape} and dtype {value.dtype}"
+    try:
+        r = repr(value)
+    except Exception:
+        r = object.__repr__(value)
+    if len(r) > 80:
+        r = r[:77] + "..."
+    return r
+
+
+def _typed(value: Any) -> str:
+    """``_show`` with the type's name when the repr does not give it."""
+    r = _show(value)
+    plain = (float, int, str, bool, type(None), np.ndarray)
+    if type(value) in plain or type(value).__name__ in r:
+        return r
+    return f"{type(value).__name__} {r}"
+
+
+class _Bad(Exception):
+    def __init__(self, exc: type[Exception], msg: str):
+        super().__init__(msg)
+        self.exc, self.msg = exc, msg
+
+
+def _scalar(value: Any) -> Any:
+    """0-d NumPy arrays as their scalar; everything else unchanged."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return value[()]
+    return value
+
+
+def _in_bounds(v: float, m: Mapping[str, Any]) -> bool:
+    return not (
+        (m.get("gt") is not None and not v > m["gt"])
+        or (m.get("ge") is not None and not v >= m["ge"])
+        or (m.get("lt") is not None and not v < m["lt"])
+        or (m.get("le") is not None and not v <= m["le"])
     )
-    if bad:
-        raise ValueError(f"{name} must be {allowed_range(f)}, got {value!r}")
+
+
+def _coerce(name: str, value: Any, spec: _Spec, m: Mapping[str, Any], top: _Spec) -> Any:
+    """The normalised value, or :class:`_Bad` naming ``name`` and the allowed range of ``top``."""
+
+    def bad(exc: type[Exception]) -> _Bad:
+        return _Bad(exc, f"{name} must be {_describe(top, m)}, got {_typed(value)}")
+
+    if value is None:
+        if spec.optional:
+            return None
+        raise bad(TypeError)
+    if spec.kind is tuple:
+        if isinstance(value, np.ndarray) and value.ndim == 1:
+            items = list(value)
+        elif isinstance(value, (tuple, list)):
+            items = list(value)
+        else:
+            raise bad(TypeError)
+        n = len(items)
+        if spec.length is not None and n != spec.length:
+            raise bad(ValueError)
+        if (m.get("min_len") is not None and n < m["min_len"]) or (
+            m.get("max_len") is not None and n > m["max_len"]
+        ):
+            raise bad(ValueError)
+        item = spec.item or _Spec(None)
+        return tuple(_coerce(f"{name}[{i}]", v, item, m, top=item) for i, v in enumerate(items))
+    value = _scalar(value)
+    kind = spec.kind
+    if kind is bool:
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        raise bad(TypeError)
+    if kind is str:
+        if not isinstance(value, str):
+            raise bad(TypeError)
+        value = str(value)
+        if m.get("choices") and value not in m["choices"]:
+            raise bad(ValueError)
+        return value
+    if kind in (float, int):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise bad(TypeError)
+        if kind is int or m.get("integer"):
+            if isinstance(value, numbers.Integral):
+                v: Any = int(value)
+            else:
+                try:
+                    fv = float(value)
+                except (OverflowError, ValueError):
+                    raise bad(ValueError) from None
+                if not fv.is_integer():
+                    raise bad(ValueError)
+                v = int(fv)
+            if abs(v) > INT_MAX or not _in_bounds(v, m):
+                raise bad(ValueError)
+            return v if kind is int else float(v)
+        try:
+            v = float(value)
+        except (OverflowError, ValueError):
+            raise bad(ValueError) from None
+        if not math.isfinite(v) or not _in_bounds(v, m):
+            raise bad(ValueError)
+        return v
+    # unconstrained annotation: the old numeric check for plain numbers, anything else as given
+    if m.get("choices") and value not in m["choices"]:
+        raise bad(ValueError)
+    return value
 
 
 @dataclass(frozen=True)
@@ -107,20 +323,17 @@ class Params:
     """Base class of all parameter sets. Subclasses are frozen dataclasses built with :func:`param`."""
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if value is None and f.default is None:
+        problems: list[_Bad] = []
+        for f, spec in _class_specs(type(self)):
+            try:
+                v = _coerce(f.name, getattr(self, f.name), spec, f.metadata, spec)
+            except _Bad as e:
+                problems.append(e)
                 continue
-            if f.metadata.get("choices"):
-                if value not in f.metadata["choices"]:
-                    raise ValueError(f"{f.name} must be {allowed_range(f)}, got {value!r}")
-                continue
-            if isinstance(value, (int, float)) and not isinstance(value, bool):
-                _check_number(f.name, value, f)
-            elif isinstance(value, (list, tuple)):
-                for i, v in enumerate(value):
-                    if isinstance(v, (int, float)) and not isinstance(v, bool):
-                        _check_number(f"{f.name}[{i}]", v, f)
+            object.__setattr__(self, f.name, v)
+        if problems:  # TypeError if any field has a wrong type, else ValueError
+            exc = TypeError if any(p.exc is TypeError for p in problems) else ValueError
+            raise exc("\n".join(p.msg for p in problems))
         self.validate()
 
     def validate(self) -> None:
@@ -132,28 +345,29 @@ class Params:
         return {f.name: _copy(getattr(self, f.name)) for f in fields(self)}
 
     def to_json(self, indent: int = 2) -> str:
-        return json.dumps(self.to_dict(), indent=indent)
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     @classmethod
-    def from_dict(cls: type[P], data: dict[str, Any]) -> P:
-        """Build from a dictionary; unknown keys raise ``ValueError`` listing the valid ones."""
+    def from_dict(cls: type[P], data: Mapping[str, Any]) -> P:
+        """Build from a dictionary; unknown keys raise ``ValueError`` listing the valid ones.
+
+        Values are taken as they are (a JSON string ``"1.0"`` for a number is a ``TypeError``);
+        lists are accepted for tuple fields."""
+        if not isinstance(data, Mapping):
+            raise TypeError(
+                f"{cls.__name__} parameters must be a mapping of names to values, got {type(data).__name__}"
+            )
         names = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - names)
+        unknown = sorted(repr(k) if not isinstance(k, str) else k for k in set(data) - names)
         if unknown:
             raise ValueError(
                 f"unknown parameter(s) {', '.join(unknown)} for {cls.__name__}; "
                 f"valid: {', '.join(sorted(names))}"
             )
-        hints = get_type_hints(cls)
-        kw = {}
-        for k, v in data.items():
-            if isinstance(v, list) and _is_tuple_type(hints.get(k)):
-                v = tuple(v)
-            kw[k] = v
-        return cls(**kw)
+        return cls(**dict(data))
 
     @classmethod
-    def from_json(cls: type[P], text: str) -> P:
+    def from_json(cls: type[P], text: str | bytes) -> P:
         return cls.from_dict(json.loads(text))
 
     def replace(self: P, **changes: Any) -> P:
@@ -169,10 +383,14 @@ class Params:
 
     def with_overrides(self: P, assignments: list[str] | tuple[str, ...]) -> P:
         """Apply CLI-style ``key=value`` strings, parsed by the field's type."""
+        if isinstance(assignments, (str, bytes)) or not isinstance(assignments, (list, tuple)):
+            raise TypeError(f"--set expects a list of 'key=value' strings, got {type(assignments).__name__}")
         hints = get_type_hints(type(self))
         byname = {f.name: f for f in fields(self)}
         changes: dict[str, Any] = {}
         for a in assignments:
+            if not isinstance(a, str):
+                raise TypeError(f"--set expects key=value strings, got {_typed(a)}")
             if "=" not in a:
                 raise ValueError(f"--set expects key=value, got {a!r}")
             key, text = (s.strip() for s in a.split("=", 1))
@@ -180,12 +398,17 @@ class Params:
                 raise ValueError(
                     f"unknown parameter {key!r} for {type(self).__name__}; valid: {', '.join(sorted(byname))}"
                 )
-            changes[key] = parse_value(text, hints[key], key)
+            try:
+                changes[key] = parse_value(text, hints[key], key)
+            except ValueError:
+                f = byname[key]
+                raise ValueError(f"{key} must be {allowed_range(f, hints[key])}, got {_show(text)}") from None
         return self.replace(**changes)
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
         """One row per parameter: name, default, unit, allowed range, description."""
+        hints = get_type_hints(cls)
         rows = []
         for f in fields(cls):
             default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
@@ -194,7 +417,7 @@ class Params:
                     "name": f.name,
                     "default": default,
                     "unit": f.metadata.get("unit", ""),
-                    "range": allowed_range(f),
+                    "range": allowed_range(f, hints.get(f.name)),
                     "doc": f.metadata.get("doc", ""),
                 }
             )
@@ -211,7 +434,8 @@ def _is_tuple_type(tp: Any) -> bool:
 
 
 def parse_value(text: str, tp: Any, name: str) -> Any:
-    """Parse a CLI string into the annotated type of parameter ``name``."""
+    """Parse a CLI string into the annotated type of parameter ``name`` (``ValueError`` if it
+    cannot be parsed; the range is checked when the parameters are built)."""
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if origin in (typing.Union, types.UnionType):
@@ -240,12 +464,19 @@ def parse_value(text: str, tp: Any, name: str) -> Any:
         try:
             return int(text)
         except ValueError:
-            raise ValueError(f"{name} must be an integer, got {text!r}") from None
+            pass
+        try:  # "1e3", "8.0": integral floats are integers
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        if math.isfinite(v) and v.is_integer():
+            return int(v)
+        raise ValueError(f"{name} must be an integer, got {_show(text)}")
     if tp is float:
         try:
             return float(text)
         except ValueError:
-            raise ValueError(f"{name} must be a number, got {text!r}") from None
+            raise ValueError(f"{name} must be a number, got {_show(text)}") from None
     if tp is str:
         return text
     try:

@@ -14,13 +14,25 @@ from dataclasses import dataclass
 
 from usr_rs.params.base import Params, param
 
+#: Largest number of links (the MBS builds dense N×N matrices).
+MAX_LINKS = 1000
+#: Largest number of grid cells along one axis, and in the grid (~1 GB per float64 field).
+MAX_CELLS_AXIS = 16384
+MAX_CELLS = 2**27
+#: Largest number of fluid steps of one run (``duration / dt_max``; ~10⁶ steps are ~1.5 h at 512×256).
+MAX_FLUID_STEPS = 10**7
+#: Largest number of animation frames of one run.
+MAX_FRAMES = 100_000
+
 
 @dataclass(frozen=True)
 class TableII(Params):
     """High-fidelity parameters, defaults from Table II and Sec. VIII-A of the paper."""
 
     # --- swimmer geometry and densities ---
-    n_links: int = param(8, "", "number of links N", ge=2, integer=True)
+    n_links: int = param(
+        8, "", "number of links N (at most 1000: the MBS builds dense N×N matrices)", ge=2, le=MAX_LINKS
+    )
     a: float = param(0.03125, "m", "ellipse semi-major axis a", gt=0.0)
     b_ratio: float = param(0.2, "", "semi-minor axis as a fraction of a (b = b_ratio·a)", gt=0.0, le=1.0)
     c: float = param(0.01, "m", "distance from the ellipse tip to the joint", ge=0.0)
@@ -94,8 +106,8 @@ class TableII(Params):
     y0: float = param(0.525, "m", "initial y of the CM")
     eta0_deg: float = param(0.0, "deg", "initial heading", gt=-180.0, lt=180.0)
     # --- fluid solver ---
-    nx: int = param(512, "", "grid cells along x", ge=16, integer=True)
-    ny: int = param(256, "", "grid cells along y", ge=16, integer=True)
+    nx: int = param(512, "", f"grid cells along x (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
+    ny: int = param(256, "", f"grid cells along y (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
     lx: float = param(2.0, "m", "domain length along x", gt=0.0)
     ly: float = param(1.0, "m", "domain length along y", gt=0.0)
     Re: float = param(100.0, "", "Reynolds number Vm·2a/ν as the paper defines it", gt=0.0)
@@ -107,12 +119,22 @@ class TableII(Params):
         2.0, "kg/m", "added-mass estimate per link for the partitioned-coupling correction", ge=0.0
     )
     n_sub: int = param(
-        10, "", "MBS sub-steps per fluid step (joint loop closed per sub-step)", ge=1, integer=True
+        10, "", "MBS sub-steps per fluid step (joint loop closed per sub-step; at most 1000)", ge=1, le=1000
     )
-    control_dt: float = param(0.01, "s", "control period of the outer (Python) loops", gt=0.0)
-    duration: float = param(100.0, "s", "simulated time", gt=0.0)
+    control_dt: float = param(
+        0.01, "s", "control period of the outer (Python) loops (at most duration/2, at least dt_max)", gt=0.0
+    )
+    duration: float = param(
+        100.0, "s", f"simulated time (at most {MAX_FLUID_STEPS:.0e} fluid steps of dt_max)", gt=0.0
+    )
     animation_every: float | None = param(
-        None, "s", "interval of animation frames (None: no animation.gif; needs --out)", gt=0.0
+        None,
+        "s",
+        "interval of animation frames (None: no animation.gif; needs --out; control_dt to duration)",
+        gt=0.0,
+    )
+    checkpoint_every: float | None = param(
+        5.0, "s", "interval of checkpoints in simulated seconds (None: only at the end)", gt=0.0
     )
 
     @property
@@ -147,13 +169,73 @@ class TableII(Params):
         if self.epsilon_pp is not None:
             return self.epsilon_pp
         n = self.n_links
-        return -2.0 * (n - 1) * self.cp / (n * self.m * self.lambda2)
+        den = n * self.m * self.lambda2
+        return -2.0 * (n - 1) * self.cp / den if den > 0.0 else -math.inf
 
     def validate(self) -> None:
         if not math.isclose(self.lx / self.nx, self.ly / self.ny, rel_tol=1e-9):
             raise ValueError(
                 "grid cells must be square: "
                 f"lx/nx = {self.lx / self.nx:g} m but ly/ny = {self.ly / self.ny:g} m"
+            )
+        nu = self.Vm * 2.0 * self.a / self.Re
+        if not (math.isfinite(nu) and nu > 0.0):
+            raise ValueError(
+                f"Vm, a, Re must give a finite viscosity ν = Vm·2a/Re > 0, got Vm = {self.Vm!r}, "
+                f"a = {self.a!r}, Re = {self.Re!r} (ν = {nu!r})"
+            )
+        if not math.isfinite(self.epsilon):
+            raise ValueError(
+                f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {self.cp!r}, "
+                f"m = {self.m!r}, lambda2 = {self.lambda2!r}"
+            )
+        if self.nx * self.ny > MAX_CELLS:
+            raise ValueError(
+                f"nx·ny must be <= {MAX_CELLS} cells (~1 GB per field), got nx = {self.nx}, ny = {self.ny}"
+            )
+        self.check_run_plan()
+
+    def check_run_plan(self) -> None:
+        """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
+        fewer than two control periods in ``duration`` (no metrics, no figures), a control period
+        shorter than one fluid step (``dt_max``: the requested fluid step would never be used),
+        more than :data:`MAX_FLUID_STEPS` fluid steps, animation frames outside [control_dt, duration]
+        (frames are written at most once per control period) and more than :data:`MAX_FRAMES` of them.
+        """
+        tol = 1.0 + 1e-9
+        if 2.0 * self.control_dt > self.duration * tol:
+            raise ValueError(
+                f"control_dt must be <= duration/2 = {self.duration / 2:g} s (the metrics need at least two "
+                f"control periods; duration = {self.duration:g} s), got {self.control_dt!r}"
+            )
+        if self.dt_max > self.control_dt * tol:
+            raise ValueError(
+                f"dt_max must be <= control_dt = {self.control_dt:g} s (each control period is at least one "
+                f"fluid step), got {self.dt_max!r}"
+            )
+        steps = self.duration / self.dt_max
+        if steps > MAX_FLUID_STEPS * tol:
+            raise ValueError(
+                f"duration must be <= {MAX_FLUID_STEPS * self.dt_max:g} s ({MAX_FLUID_STEPS:.0e} fluid "
+                f"steps of dt_max = {self.dt_max:g} s, the step cap), got {self.duration!r} "
+                f"({steps:.3g} steps)"
+            )
+        if self.animation_every is not None:
+            if not self.control_dt / tol <= self.animation_every <= self.duration * tol:
+                raise ValueError(
+                    f"animation_every must be in [control_dt, duration] = [{self.control_dt:g}, "
+                    f"{self.duration:g}] s (frames are written once per control period; none after the "
+                    f"end), got {self.animation_every!r}"
+                )
+            if self.duration / self.animation_every > MAX_FRAMES * tol:
+                raise ValueError(
+                    f"animation_every must be >= {self.duration / MAX_FRAMES:g} s (at most {MAX_FRAMES} "
+                    f"frames over duration = {self.duration:g} s), got {self.animation_every!r}"
+                )
+        if self.checkpoint_every is not None and self.checkpoint_every < self.control_dt / tol:
+            raise ValueError(
+                f"checkpoint_every must be >= control_dt = {self.control_dt:g} s (checkpoints are written at "
+                f"the end of a control period) or None, got {self.checkpoint_every!r}"
             )
 
 

@@ -11,13 +11,47 @@ from dataclasses import dataclass
 
 from usr_rs.params.base import Params, param
 
+#: Largest number of links (the model and its controllers build dense N×N matrices).
+MAX_LINKS = 1000
+#: Largest batch of guidance gains ``k_cases`` run together.
+MAX_CASES = 100
+#: Largest number of RK4 steps of one run (``duration / dt``): 10⁷ steps are ~10 h of wall time.
+MAX_STEPS = 10**7
+#: Largest number of recorded samples of one run (``duration / record_dt``): ~0.5 GB per case.
+MAX_RECORDS = 10**6
+
+
+def check_plan(t_end: float, dt: float, record_dt: float, t_name: str = "t_end") -> None:
+    """Refuse a fixed-step run plan that cannot finish or cannot be recorded (``ValueError`` naming
+    ``record_dt`` or ``t_name``): ``record_dt > t_end`` (no recorded interval; the step count would be
+    rounded up to one interval), more than :data:`MAX_STEPS` RK4 steps of ``dt`` or more than
+    :data:`MAX_RECORDS` recorded samples."""
+    if record_dt > t_end * (1.0 + 1e-9):
+        raise ValueError(
+            f"record_dt must be <= {t_name} = {t_end:g} s (at least one recorded interval), got {record_dt!r}"
+        )
+    steps = t_end / dt
+    if steps > MAX_STEPS * (1.0 + 1e-9):
+        raise ValueError(
+            f"{t_name} must be <= {MAX_STEPS * dt:g} s ({MAX_STEPS:.0e} RK4 steps of dt = {dt:g} s, the "
+            f"step cap), got {t_end!r} ({steps:.3g} steps): shorten {t_name} or increase dt"
+        )
+    records = t_end / max(record_dt, dt)
+    if records > MAX_RECORDS * (1.0 + 1e-9):
+        raise ValueError(
+            f"record_dt must be >= {t_end / MAX_RECORDS:g} s (at most {MAX_RECORDS:.0e} recorded samples "
+            f"over {t_name} = {t_end:g} s), got {record_dt!r}"
+        )
+
 
 @dataclass(frozen=True)
 class TableI(Params):
     """Ideal-case parameters, defaults from Table I of the paper and DESIGN.md §3."""
 
     # --- robot model (eq. 10) ---
-    n_links: int = param(10, "", "number of links N", ge=2, integer=True)
+    n_links: int = param(
+        10, "", "number of links N (at most 1000: the model builds dense N×N matrices)", ge=2, le=MAX_LINKS
+    )
     m: float = param(1.56, "kg", "link mass", gt=0.0)
     ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
     cn: float = param(17.3, "kg/s", "normal drag coefficient", gt=0.0)
@@ -49,8 +83,10 @@ class TableI(Params):
     k_cases: tuple[float, ...] = param(
         (0.025, 0.05, 0.1),
         "1/s",
-        "guidance gains run as one batch by the paper-ideal scenario (Fig. 5)",
+        f"guidance gains run as one batch by the paper-ideal scenario (Fig. 5; 1 to {MAX_CASES} cases)",
         gt=0.0,
+        min_len=1,
+        max_len=MAX_CASES,
     )
     vd_max: float | None = param(
         0.3,
@@ -90,19 +126,42 @@ class TableI(Params):
     x_lambda_min: float = param(1e-4, "m²/s", "smallest admissible |Xλ| (ζ1 divides by it)", gt=0.0)
     psi_margin: float = param(1e-3, "", "stop when Ψ = 1 - cos(η - ηd) > 2 - psi_margin", gt=0.0, lt=1.0)
     dt: float = param(0.005, "s", "integration step (fixed-step RK4)", gt=0.0, le=0.1)
-    duration: float = param(300.0, "s", "simulated time", gt=0.0)
-    record_dt: float = param(0.1, "s", "recording interval (a multiple of dt)", gt=0.0)
+    duration: float = param(300.0, "s", f"simulated time (at most {MAX_STEPS:.0e} steps of dt)", gt=0.0)
+    record_dt: float = param(
+        0.1,
+        "s",
+        "recording interval (a multiple of dt; at most the tail window: metrics need 2 samples there)",
+        gt=0.0,
+    )
     tail_window: float = param(
-        100.0, "s", "window at the end of the run over which tail metrics are taken", gt=0
+        100.0,
+        "s",
+        "window at the end of the run over which tail metrics are taken (at most half the run)",
+        gt=0,
     )
 
     def validate(self) -> None:
         if self.vd_max is not None and self.vd_max <= self.vd_min:
             raise ValueError(f"vd_max must be > vd_min = {self.vd_min:g}, got {self.vd_max!r}")
+        if not math.isfinite(self.epsilon):
+            raise ValueError(
+                f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {self.cp!r}, "
+                f"m = {self.m!r}, lambda2 = {self.lambda2!r}"
+            )
+        check_plan(self.duration, self.dt, self.record_dt, "duration")
         ratio = self.record_dt / self.dt
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(
                 f"record_dt must be a positive multiple of dt = {self.dt:g}, got {self.record_dt!r}"
+            )
+        # the tail metrics (scenarios/paper_ideal.py) use the last min(tail_window, duration/2)
+        # seconds and need at least two recorded samples there
+        window = min(self.tail_window, 0.5 * self.duration)
+        if self.record_dt > window * (1.0 + 1e-9):
+            raise ValueError(
+                f"record_dt must be <= the tail window min(tail_window, duration/2) = {window:g} s "
+                f"(tail_window = {self.tail_window:g} s, duration = {self.duration:g} s) so that the tail "
+                f"metrics have at least two samples, got {self.record_dt!r}"
             )
 
     @property
@@ -119,4 +178,5 @@ class TableI(Params):
     def epsilon(self) -> float:
         """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
         n = self.n_links
-        return -2.0 * (n - 1) * self.cp / (n * self.m * self.lambda2)
+        den = n * self.m * self.lambda2
+        return -2.0 * (n - 1) * self.cp / den if den > 0.0 else -math.inf

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from usr_rs.params.base import param
-from usr_rs.params.hifi import TableII
+from usr_rs.params.hifi import MAX_CELLS_AXIS, MAX_FLUID_STEPS, TableII
 
 #: Shedding onset of a circular cylinder (Re_D ≈ 47, Provansal et al. 1987).
 RE_SHEDDING_ONSET = 47.0
@@ -49,14 +49,16 @@ class WakeParams(TableII):
     ky: float = param(0.1, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
     Re: float = param(250.0, "", "Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)", gt=0.0)
     # 512×256: the coupling needs ≥ ~3 cells across a link (docs/coupling.md); 256×128 is unstable.
-    nx: int = param(512, "", "grid cells along x", ge=16, integer=True)
-    ny: int = param(256, "", "grid cells along y", ge=16, integer=True)
+    nx: int = param(512, "", f"grid cells along x (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
+    ny: int = param(256, "", f"grid cells along y (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
     k_R: float = param(5.0, "1/s²", "attitude gain KR (Table II's 200 saturates the turning offset)", gt=0.0)
     K_theta: float = param(5.0, "1/s", "heading-rate gain Kθ of (109) (Table II: 100)", gt=0.0)
     epsilon_pp: float | None = param(
         -0.2, "m", "position-point offset ε of (44) (None: the model value −0.853 m)", lt=0.0
     )
-    duration: float = param(60.0, "s", "simulated time of each coupled run", gt=0.0)
+    duration: float = param(
+        60.0, "s", "simulated time of each coupled run (at least 3 control periods: metrics)", gt=0.0
+    )
     # --- derived from the geometry below: must stay None ---
     xd: float | None = param(None, "m", "derived: x_station + ε (do not set; use distance_D)")
     yd: float | None = param(None, "m", "derived: y_cyl (do not set; use y_cyl)")
@@ -74,7 +76,12 @@ class WakeParams(TableII):
     tail_fraction: float = param(
         0.5, "", "fraction of each run (its end) used for the metrics", gt=0.0, le=1.0
     )
-    fluid_duration: float = param(150.0, "s", "duration of the fluid-only run measuring the shedding", gt=0.0)
+    fluid_duration: float = param(
+        150.0,
+        "s",
+        f"duration of the fluid-only run measuring the shedding (at most {MAX_FLUID_STEPS:.0e} steps)",
+        gt=0.0,
+    )
     fluid_window: float = param(
         0.5, "", "fraction of the fluid-only run (its end) used for St", gt=0.0, lt=1.0
     )
@@ -83,7 +90,9 @@ class WakeParams(TableII):
     spinup: bool = param(
         True, "", "start the wake run from the cylinder-only run's final field (established shedding)"
     )
-    workers: int = param(2, "", "processes for the three runs (1: one after the other)", ge=1, integer=True)
+    workers: int = param(
+        2, "", "processes for the three runs (1: one after the other; at most 64)", ge=1, le=64
+    )
 
     # ---- derived geometry --------------------------------------------------------------------
     @property
@@ -158,3 +167,28 @@ class WakeParams(TableII):
             )
         if not math.isfinite(self.Re_D):
             raise ValueError(f"Re_D = |Vx| D / ν is not finite (Vx = {self.Vx}, D = {self.D}, ν = {self.nu})")
+        self.check_wake_plan()
+
+    def check_wake_plan(self) -> None:
+        """Refuse run plans of the three runs that produce no metrics or cannot finish: the coupled runs'
+        metrics need at least 3 control periods; the fluid-only run takes at most
+        :data:`MAX_FLUID_STEPS` steps of ``fluid_dt_max``. (``kick >= fluid_duration`` is allowed: the
+        fluid-only St is then NaN with a warning, the coupled metrics are still computed; the docs'
+        smoke runs use ``fluid_duration=2`` with the default kick.)"""
+        tol = 1.0 + 1e-9
+        if 3.0 * self.control_dt > self.duration * tol:
+            raise ValueError(
+                f"duration must be >= 3 control periods = {3 * self.control_dt:g} s (control_dt = "
+                f"{self.control_dt:g} s; the run metrics need 3 samples), got {self.duration!r}"
+            )
+        if self.fluid_dt_max > self.fluid_duration * tol:
+            raise ValueError(
+                f"fluid_dt_max must be <= fluid_duration = {self.fluid_duration:g} s, "
+                f"got {self.fluid_dt_max!r}"
+            )
+        steps = self.fluid_duration / self.fluid_dt_max
+        if steps > MAX_FLUID_STEPS * tol:
+            raise ValueError(
+                f"fluid_duration must be <= {MAX_FLUID_STEPS * self.fluid_dt_max:g} s ({MAX_FLUID_STEPS:.0e} "
+                f"steps of fluid_dt_max = {self.fluid_dt_max:g} s, the step cap), got {self.fluid_duration!r}"
+            )
