@@ -3,13 +3,21 @@
 Registered as scenario ``toy-upas``. Its ultimate bound is known exactly, lim sup |ey| = A/√(k² + ω²),
 so it checks the sweep machinery (and shows the UPAS signature: the bound shrinks as k grows) in
 milliseconds. ``sleep`` adds wall time per run, for the fault-tolerance tests.
+
+Fault injection for the local-pool tests: with ``USR_RS_TOY_KILL="K"`` a run with gain k == K
+SIGKILLs its own (worker) process; with ``USR_RS_TOY_KILL="K:MARKER"`` only while the file MARKER
+does not exist (it is created first, so the retry succeeds). Never in the main process.
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+import signal
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -44,8 +52,24 @@ class ToyParams(Params):
             )
 
 
+def _maybe_kill_self(k: float) -> None:
+    spec = os.environ.get("USR_RS_TOY_KILL")
+    if not spec or multiprocessing.parent_process() is None:
+        return
+    value, _, marker = spec.partition(":")
+    if float(value) != k:
+        return
+    if marker:
+        try:
+            Path(marker).touch(exist_ok=False)
+        except FileExistsError:
+            return
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 @register("toy-upas", ToyParams, "toy UPAS system ė = −k e + A sin ωt (sweep tests, exact bound A/√(k²+ω²))")
 def toy_upas(params: ToyParams, *, progress: bool = False) -> Result:
+    _maybe_kill_self(params.k)
     if params.sleep:
         time.sleep(params.sleep)
     k, A, w = params.k, params.amp, params.omega
