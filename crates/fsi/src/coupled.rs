@@ -12,7 +12,7 @@
 //! Links are ellipses with semi-axes `a, b` centred at the link CMs (61) and aligned with θᵢ.
 
 use snake_mbs::{LinkLoads, SnakeMbs, StepWork};
-use vpm_core::FluidSolver;
+use vpm_core::{reached, FluidSolver};
 
 use crate::error::FsiError;
 
@@ -90,11 +90,7 @@ impl JointPd {
                 });
             }
         }
-        let mats = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| FsiError::Invalid {
-            name: "n_links",
-            value: e.given as f64,
-            allowed: "an integer >= 2",
-        })?;
+        let mats = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| FsiError::Mbs(e.into()))?;
         let n = n_links - 1;
         let scale = (0..n * n)
             .map(|k| m * mats.ddt_inv[(k / n, k % n)])
@@ -171,6 +167,15 @@ impl JointPd {
             *ui = v.clamp(-self.u_max, self.u_max);
         }
     }
+}
+
+/// How a coupled step chooses its `Δt` (see `FluidSolver::begin_step`).
+#[derive(Debug, Clone, Copy)]
+enum Dt {
+    /// `None`: adaptive; `Some(dt)`: the caller's step (checked against the fluid's limits).
+    Given(Option<f64>),
+    /// Adaptive, cut by `vpm_core::next_dt_to` to land on this time without a sliver.
+    To(f64),
 }
 
 /// The coupled fluid + multibody simulation. Owns both solvers; allocation-free per step.
@@ -342,6 +347,33 @@ impl CoupledSim {
                 allowed: "as exported",
             });
         }
+        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+            return Err(FsiError::Invalid {
+                name: "coupled state value",
+                value: s[i],
+                allowed: "finite (every entry)",
+            });
+        }
+        // Consistency: the state's time is the time set with the vorticity (`set_vorticity(ω,
+        // t)` comes first), and the MBS clock (reset by `set_state`) cannot run ahead of it.
+        let t = s[0];
+        let tol = 1e-9 * t.abs().max(1.0);
+        if (t - self.fluid.t()).abs() > tol {
+            return Err(FsiError::Invalid {
+                name: "coupled state time",
+                value: t,
+                allowed: "equal to the fluid time set with the vorticity of the same checkpoint \
+                          (call set_vorticity(omega, t) first)",
+            });
+        }
+        let t_mbs = s[nf];
+        if !(0.0..=t + tol).contains(&t_mbs) {
+            return Err(FsiError::Invalid {
+                name: "coupled state MBS time",
+                value: t_mbs,
+                allowed: "in [0, t] (the MBS clock starts at set_state and runs with the fluid)",
+            });
+        }
         self.fluid.import_state(&s[..nf])?;
         self.snake.import_aux(&s[nf..nf + 1 + 3 * n])?;
         let mut k = nf + 1 + 3 * n;
@@ -382,7 +414,9 @@ impl CoupledSim {
     /// One coupled step with joint torques `u` (N−1) held over it; `dt = None` uses the fluid's
     /// adaptive step (LCFL, diffusion bound, Δt_max). Returns the Δt taken.
     pub fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
-        self.with_held(u, |sim, held| sim.step_with(dt, &mut |_, _, _| {}, held))
+        self.with_held(u, |sim, held| {
+            sim.step_with(Dt::Given(dt), &mut |_, _, _| {}, held)
+        })
     }
 
     /// Run `f` with the torque buffer holding `u` (checked to be N−1 long).
@@ -411,13 +445,16 @@ impl CoupledSim {
     /// give joint-space rates of order 10⁴ 1/s against link inertias of 10⁻⁴ kg·m²/m.
     fn step_with(
         &mut self,
-        dt: Option<f64>,
+        dt: Dt,
         torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
         u: &mut [f64],
     ) -> Result<f64, FsiError> {
         let (ux, uy) = self.current.at(self.fluid.t());
         self.fluid.set_free_stream(ux, uy)?;
-        let dt = self.fluid.begin_step(dt)?;
+        let dt = match dt {
+            Dt::Given(dt) => self.fluid.begin_step(dt)?,
+            Dt::To(t_end) => self.fluid.begin_step_to(t_end)?,
+        };
         for (k, &b) in self.links.iter().enumerate() {
             let f = self.fluid.body_forces(b)?;
             let load = LinkLoad {
@@ -510,55 +547,93 @@ impl CoupledSim {
         res
     }
 
-    /// Step until `t_end` with the joint torques `u` held (one control period). The last step is
-    /// shortened to land on `t_end`. Returns the number of steps.
+    /// Step until `t_end` with the joint torques `u` held (one control period). The last steps
+    /// are cut by `vpm_core::next_dt_to` to land on `t_end` without a sliver step. Returns the
+    /// number of steps.
     pub fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
         self.with_held(u, |sim, held| {
             sim.advance_with(t_end, &mut |_, _, _| {}, held)
         })
     }
 
+    /// `t_end` must be finite and within `vpm_core::solver::MAX_STEPS` adaptive steps
+    /// (`FluidSolver::check_target`). The step rule is the fluid's own (`begin_step_to`): the
+    /// adaptive step of the current velocity, cut within two steps of `t_end` so that the
+    /// projection force `ΔP/Δt` (52) never divides by a sliver and kicks the links.
     fn advance_with(
         &mut self,
         t_end: f64,
         torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
         u: &mut [f64],
     ) -> Result<u64, FsiError> {
-        if !t_end.is_finite() {
-            return Err(FsiError::Invalid {
-                name: "t_end",
-                value: t_end,
-                allowed: "finite",
-            });
-        }
+        self.fluid.check_target(t_end)?;
         let mut steps = 0;
-        let tol = 1e-12 * t_end.abs().max(1.0);
-        while self.fluid.t() < t_end - tol {
-            let dt_auto = self.fluid_dt_estimate();
-            let remaining = t_end - self.fluid.t();
-            // Never leave a sliver: an adaptive step followed by a remainder of ~1e-10 s (rounding
-            // of t accumulates over ~1e5 steps) would divide the projection momentum change (52)
-            // by that sliver and kick the links. Within two steps of t_end, split the rest evenly.
-            let dt = if dt_auto >= remaining {
-                Some(remaining)
-            } else if 2.0 * dt_auto > remaining {
-                Some(0.5 * remaining)
-            } else {
-                None
-            };
-            self.step_with(dt, torques, u)?;
+        while !reached(self.fluid.t(), t_end) {
+            self.step_with(Dt::To(t_end), torques, u)?;
             steps += 1;
         }
         Ok(steps)
     }
+}
 
-    /// Upper bound of the next adaptive step (Δt_max); used to land exactly on control times.
-    fn fluid_dt_estimate(&self) -> f64 {
-        let dt = self.fluid.last_dt();
-        if dt > 0.0 {
-            dt
-        } else {
-            self.fluid.params().dt_max
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use snake_mbs::{AddedMass, LinkGeometry};
+    use vpm_core::{Grid, Params};
+
+    fn sim() -> CoupledSim {
+        let g = Grid::new(64, 32, 1.0, 0.5, (0.0, 0.0)).unwrap();
+        let mut p = Params::new(1e-4);
+        p.dt_max = 1e-3;
+        let fluid = FluidSolver::new(g, p).unwrap();
+        let geom = LinkGeometry::new(0.03125, 0.00625, 0.01, 1000.0).unwrap();
+        let mut snake = SnakeMbs::new(3, geom, AddedMass::default()).unwrap();
+        let mut st = snake.state().clone();
+        st.p_cm = nalgebra::Vector2::new(0.5, 0.25);
+        snake.set_state(st).unwrap();
+        let cur = Current {
+            vx: 0.05,
+            ..Default::default()
+        };
+        CoupledSim::new(fluid, snake, cur).unwrap()
+    }
+
+    #[test]
+    fn advance_lands_on_a_non_multiple_target_without_a_sliver_and_rejects_bad_targets() {
+        let mut c = sim();
+        let t_end = 10.0005e-3; // not a multiple of any step
+        let n = c.advance(t_end, &[0.0; 2]).unwrap();
+        assert!((c.t() - t_end).abs() < 1e-15, "{} {n}", c.t());
+        for bad in [f64::NAN, f64::INFINITY, 1e300] {
+            assert!(c.advance(bad, &[0.0; 2]).is_err(), "{bad}");
         }
+        assert_eq!(c.t(), t_end);
+        // The last step is at least half the adaptive step the flow allows now (no sliver).
+        let last = c.fluid().last_dt();
+        let dt_auto = c.fluid_mut().begin_step(None).unwrap();
+        assert!(last > 0.5 * dt_auto, "{last} vs {dt_auto} ({n} steps)");
+    }
+
+    #[test]
+    fn import_state_checks_values_and_time_consistency() {
+        let mut c = sim();
+        c.advance(3e-3, &[0.0; 2]).unwrap();
+        let s = c.export_state();
+        c.import_state(&s).unwrap();
+        let mut b = s.clone();
+        b[0] = 1e300;
+        assert!(c.import_state(&b).is_err());
+        b[0] = s[0] + 1.0;
+        let e = c.import_state(&b).unwrap_err().to_string();
+        assert!(e.contains("time"), "{e}");
+        let mut b = s.clone();
+        let nf = c.fluid().state_len();
+        b[nf] = s[0] + 1.0; // MBS clock ahead of the fluid
+        assert!(c.import_state(&b).is_err());
+        let mut b = s.clone();
+        *b.last_mut().unwrap() = f64::NAN;
+        assert!(c.import_state(&b).is_err());
+        assert_eq!(c.export_state(), s, "refused imports change nothing");
     }
 }

@@ -6,7 +6,8 @@ use crate::matrices::LinkCountError;
 /// Everything that can go wrong when building or stepping the MBS.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MbsError {
-    /// Fewer than two links (D and A need at least one joint).
+    /// Fewer than two links (D and A need at least one joint) or more than
+    /// [`crate::matrices::MAX_LINKS`] (the model is dense in N).
     LinkCount { given: usize },
     /// A parameter that must be finite and strictly positive.
     NotPositive { name: &'static str, value: f64 },
@@ -35,10 +36,7 @@ pub enum MbsError {
 impl std::fmt::Display for MbsError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::LinkCount { given } => write!(
-                f,
-                "n_links must be an integer >= 2 (a snake needs at least one joint), got {given}"
-            ),
+            Self::LinkCount { given } => crate::matrices::link_count_message(f, *given),
             Self::NotPositive { name, value } => {
                 write!(f, "{name} must be a finite number > 0, got {value}")
             }

@@ -30,7 +30,7 @@ pub mod state;
 pub use error::MbsError;
 pub use integrator::Integrator;
 pub use link::{AddedMass, LinkGeometry};
-pub use matrices::{LinkCountError, SnakeMatrices};
+pub use matrices::{check_link_count, LinkCountError, SnakeMatrices, MAX_LINKS};
 pub use snake::{LinkLoads, SnakeMbs, StepWork};
 pub use state::State;
 

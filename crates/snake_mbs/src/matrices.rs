@@ -5,20 +5,54 @@
 
 use nalgebra::DMatrix;
 
-/// Error for invalid structural parameters.
+/// Largest accepted number of links.
+///
+/// The model is dense in N: [`SnakeMatrices`] holds seven (N−1)×N to N×N matrices, the
+/// dynamics keeps V, K and the mass matrix M_θ (eq. 58a) N×N, and every θ̈ evaluation
+/// assembles M_θ in O(N²) and factors it (LLᵀ) in O(N³), four times per RK4 step. At N = 1000
+/// that is ≈ 100 MB and ≈ 1.3 GFLOP per step, already seconds per control period; the paper's
+/// snakes have 10 links. Beyond the cap the allocations alone would exhaust memory (10⁶
+/// links: 8 TB per matrix), so the constructors refuse it with an error instead of aborting.
+pub const MAX_LINKS: usize = 1000;
+
+/// Error for invalid structural parameters: `given` is outside `[2, MAX_LINKS]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinkCountError {
     /// The link count that was given.
     pub given: usize,
 }
 
-impl std::fmt::Display for LinkCountError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+/// `Ok(())` if `2 <= n_links <= MAX_LINKS`.
+pub fn check_link_count(n_links: usize) -> Result<(), LinkCountError> {
+    if (2..=MAX_LINKS).contains(&n_links) {
+        Ok(())
+    } else {
+        Err(LinkCountError { given: n_links })
+    }
+}
+
+/// The message of a link count outside `[2, MAX_LINKS]` (shared with `MbsError::LinkCount`).
+pub(crate) fn link_count_message(
+    f: &mut std::fmt::Formatter<'_>,
+    given: usize,
+) -> std::fmt::Result {
+    if given < 2 {
         write!(
             f,
-            "n_links must be an integer >= 2 (a snake needs at least one joint), got {}",
-            self.given
+            "n_links must be an integer >= 2 (a snake needs at least one joint), got {given}"
         )
+    } else {
+        write!(
+            f,
+            "n_links must be an integer in [2, {MAX_LINKS}] (the multibody model is dense: N×N \
+             matrices and an O(N³) factorisation per evaluation), got {given}"
+        )
+    }
+}
+
+impl std::fmt::Display for LinkCountError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        link_count_message(f, self.given)
     }
 }
 
@@ -46,11 +80,9 @@ pub struct SnakeMatrices {
 }
 
 impl SnakeMatrices {
-    /// Build the matrices; `n_links` must be at least 2.
+    /// Build the matrices; `n_links` must be in `[2, MAX_LINKS]`.
     pub fn new(n_links: usize) -> Result<Self, LinkCountError> {
-        if n_links < 2 {
-            return Err(LinkCountError { given: n_links });
-        }
+        check_link_count(n_links)?;
         let n = n_links - 1;
         let mut d = DMatrix::zeros(n, n_links);
         let mut a = DMatrix::zeros(n, n_links);
@@ -91,6 +123,13 @@ mod tests {
     fn rejects_fewer_than_two_links() {
         assert_eq!(SnakeMatrices::new(1).unwrap_err().given, 1);
         assert!(SnakeMatrices::new(0).is_err());
+        assert!(SnakeMatrices::new(MAX_LINKS).is_ok());
+        let e = SnakeMatrices::new(MAX_LINKS + 1).unwrap_err();
+        assert!(e.to_string().contains("[2, 1000]"), "{e}");
+        assert!(SnakeMatrices::new(1 << 40).is_err());
+        let g = crate::LinkGeometry::new(0.03, 0.006, 0.01, 1000.0).unwrap();
+        let e = crate::SnakeMbs::new(1 << 40, g, crate::AddedMass::default()).unwrap_err();
+        assert!(e.to_string().contains("[2, 1000]"), "{e}");
     }
 
     #[test]

@@ -72,11 +72,10 @@ pub struct SnakeMbs {
 }
 
 impl SnakeMbs {
-    /// A straight snake at rest, CM at the origin. Fails for `n_links < 2` or bad parameters.
+    /// A straight snake at rest, CM at the origin. Fails for `n_links` outside
+    /// `[2, MAX_LINKS]` (checked before anything is allocated) or bad parameters.
     pub fn new(n_links: usize, geom: LinkGeometry, added: AddedMass) -> Result<Self, MbsError> {
-        if n_links < 2 {
-            return Err(MbsError::LinkCount { given: n_links });
-        }
+        crate::matrices::check_link_count(n_links)?;
         let geom = LinkGeometry::new(geom.a, geom.b, geom.c, geom.rho_s)?;
         let added = AddedMass::new(added.mass, added.inertia, added.correction)?;
         let dynamics = Dynamics::new(

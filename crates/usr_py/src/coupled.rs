@@ -305,7 +305,8 @@ impl PyCoupledSim {
         let f = self.inner.fluid_mut();
         f.set_vorticity(&w)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        f.set_t(t);
+        f.set_t(t)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(())
     }
 

@@ -49,6 +49,17 @@ pub enum VpmError {
         /// Which quantity became non-finite.
         what: &'static str,
     },
+    /// The solver would need more memory than is available (checked before allocating).
+    OutOfMemory {
+        /// Cells along x.
+        nx: usize,
+        /// Cells along y.
+        ny: usize,
+        /// Estimated peak bytes (see [`crate::memory::solver_bytes`]).
+        needed: u64,
+        /// Bytes available (see [`crate::memory::available_bytes`]).
+        available: u64,
+    },
 }
 
 impl fmt::Display for VpmError {
@@ -72,6 +83,18 @@ impl fmt::Display for VpmError {
             VpmError::NonFinite { step, t, what } => {
                 write!(f, "non-finite {what} detected at step {step}, t = {t:.6e} s")
             }
+            VpmError::OutOfMemory {
+                nx,
+                ny,
+                needed,
+                available,
+            } => write!(
+                f,
+                "nx×ny = {nx}×{ny} needs ≈ {:.1} GB of memory, {:.1} GB available: use a coarser \
+                 grid or a smaller domain",
+                *needed as f64 / 1e9,
+                *available as f64 / 1e9
+            ),
         }
     }
 }

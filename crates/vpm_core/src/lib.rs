@@ -15,6 +15,7 @@
 //! | [`body`] | shapes → mollified χ, rigid u_s | (54a) |
 //! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
+//! | [`memory`] | memory a solver needs vs memory available (checked before allocating) | |
 //! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace | Alg. 1 |
 //! | [`fixtures`] | the synthetic developed wake of the benchmarks and profiling examples | |
 
@@ -25,6 +26,7 @@ pub mod error;
 pub mod fixtures;
 pub mod forces;
 pub mod grid;
+pub mod memory;
 pub mod par;
 pub mod penalize;
 pub mod poisson;
@@ -38,7 +40,7 @@ pub use error::VpmError;
 pub use forces::drag_lift;
 pub use grid::{Field, Grid};
 pub use poisson::{Boundary, PoissonSolver};
-pub use solver::{BodyForces, FluidSolver, Params};
+pub use solver::{next_dt_to, reached, BodyForces, FluidSolver, Params};
 
 /// Crate version, exposed to Python as `usr_rs._core.__version__`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -5,7 +5,10 @@
 //!
 //! [`FluidSolver::begin_step`]
 //! 1. Poisson `−∇²ψ = ω` and `u = ∇×ψ + U∞(t)` (eq. 51).
-//!    Time step `Δt = min(LCFL/‖∇u‖∞, 0.9 h²/(4ν), Δt_max)` or the caller's fixed `Δt`.
+//!    Time step `Δt = min(LCFL/‖∇u‖∞, 0.9 h²/(4ν), Δt_max)`, or the caller's fixed `Δt`
+//!    (accepted up to the diffusion limit `h²/(4ν)` and the Lagrangian CFL limit `1/‖∇u‖∞`),
+//!    or, towards a target time, the adaptive step cut by [`next_dt_to`] so that no sliver
+//!    step is left before the target.
 //! 2. Projection momenta and forces per body from `χⁿ` and `uⁿ` (eqs. 52a–b).
 //!
 //! (3. the caller integrates its multibody model with the forces and calls
@@ -31,11 +34,62 @@ use crate::diffuse::{diffuse, stable_dt};
 use crate::error::{check, VpmError};
 use crate::forces::{penalization_force, projection_momentum};
 use crate::grid::{max_abs, Field, Grid};
+use crate::memory;
 use crate::par;
 use crate::penalize::{compose, penalize};
 use crate::poisson::{Boundary, PoissonSolver};
 use crate::taper;
 use crate::velocity::{grad_norm_inf, velocity_from_streamfunction};
+
+/// Most steps a single time-target call ([`FluidSolver::advance`]) may need, and the largest
+/// simulation time in units of the largest adaptive step (`t ≤ 1e9 Δt`: there the rounding
+/// of `t`, ≈ 2.2e-16 t, is still 2e-7 of a step, so `t + Δt` keeps advancing the clock).
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Whether the time `t` has reached `t_end` (to 1e-12 relative: the rounding of `t` that
+/// accumulates over ~1e5 steps).
+pub fn reached(t: f64, t_end: f64) -> bool {
+    t >= t_end - 1e-12 * t_end.abs().max(1.0)
+}
+
+/// Window (in adaptive steps) before a target time in which [`next_dt_to`] evens out the steps.
+pub const LANDING_STEPS: f64 = 10.0;
+
+/// The step that lands on a target time without leaving a sliver: `Some(Δt)` to use instead of
+/// the adaptive `dt_auto`, `None` to take `dt_auto`, given `remaining = t_end − t > 0`.
+///
+/// * `dt_auto ≥ remaining`: take the remainder;
+/// * `remaining < LANDING_STEPS · dt_auto`: `n = ⌈remaining/dt_auto⌉` equal steps
+///   `remaining/n` (within two steps: the remainder split in two halves);
+/// * otherwise the adaptive step.
+///
+/// Why: a plain "shorten the last step" leaves a remainder that can be arbitrarily small (a
+/// non-multiple `t_end`, or rounding of `t` over many steps). The projection force `ΔP/Δt`
+/// (eq. 52) divides by that sliver, and the penalization force (eqs. 55c–d) of a step is
+/// about the momentum that leaked into the body during the previous step divided by this
+/// step: with a Brinkman factor `λfΔt ≫ 1` the force scales with `Δt_prev/Δt`. A sliver of
+/// 1e-3 Δt ended every force history with Cd ≈ 20× its value; halving the last two steps
+/// still gives a +60 % bump (ratio 2). Spreading the cut over up to ten steps bounds the
+/// ratio by 10/9 (drag within ≈ 8 %, see the cylinder test below) at the cost of at most one
+/// extra step per target. Every returned step is at most `dt_auto`, so it keeps every
+/// stability limit of the adaptive step.
+pub fn next_dt_to(dt_auto: f64, remaining: f64) -> Option<f64> {
+    if dt_auto >= remaining {
+        Some(remaining)
+    } else if remaining < LANDING_STEPS * dt_auto {
+        Some(remaining / (remaining / dt_auto).ceil())
+    } else {
+        None
+    }
+}
+
+/// How [`FluidSolver::begin_step`] chooses `Δt`.
+#[derive(Debug, Clone, Copy)]
+enum DtRule {
+    Auto,
+    Fixed(f64),
+    To(f64),
+}
 
 /// Solver parameters (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,8 +258,12 @@ pub struct FluidSolver {
 
 impl FluidSolver {
     /// Solver on `grid` with `params`; all buffers and FFT plans are created here.
+    ///
+    /// Refused with [`VpmError::OutOfMemory`] before any large allocation when the estimate of
+    /// [`memory::solver_bytes`] exceeds [`memory::available_bytes`].
     pub fn new(grid: Grid, params: Params) -> Result<Self, VpmError> {
         params.validate(&grid)?;
+        memory::check_fits(&grid, params.boundary, memory::available_bytes())?;
         let poisson = match params.boundary {
             Boundary::FreeSpace => PoissonSolver::free_space(grid),
             Boundary::Periodic => PoissonSolver::periodic(grid),
@@ -245,9 +303,57 @@ impl FluidSolver {
     pub fn t(&self) -> f64 {
         self.t
     }
-    /// Set the simulation time (s) (e.g. when restarting).
-    pub fn set_t(&mut self, t: f64) {
+    /// Set the simulation time (s) (e.g. when restarting): finite, ≥ 0 and at most
+    /// [`Self::max_time`].
+    pub fn set_t(&mut self, t: f64) -> Result<(), VpmError> {
+        self.check_time("t", t)?;
         self.t = t;
+        Ok(())
+    }
+
+    /// Largest adaptive step `min(Δt_max, 0.9 h²/(4ν))` (s).
+    pub fn max_auto_dt(&self) -> f64 {
+        self.params
+            .dt_max
+            .min(0.9 * stable_dt(self.grid.h, self.params.nu))
+    }
+
+    /// Largest accepted simulation time, [`MAX_STEPS`] largest adaptive steps (s).
+    pub fn max_time(&self) -> f64 {
+        MAX_STEPS * self.max_auto_dt()
+    }
+
+    fn check_time(&self, name: &'static str, t: f64) -> Result<(), VpmError> {
+        let tmax = self.max_time();
+        check(
+            t.is_finite() && (0.0..=tmax).contains(&t),
+            name,
+            t,
+            format!(
+                "finite, >= 0 and <= {tmax:.4e} s (1e9 steps of the largest adaptive step \
+                 {:.4e} s)",
+                self.max_auto_dt()
+            ),
+        )
+    }
+
+    /// Check a target time of [`Self::advance`] (and of the coupled loops): finite, and reachable
+    /// in at most [`MAX_STEPS`] adaptive steps from the current time.
+    pub fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
+        check(t_end.is_finite(), "t_end", t_end, "finite")?;
+        let dt = self.max_auto_dt();
+        let n = (t_end - self.t) / dt;
+        check(
+            n <= MAX_STEPS,
+            "t_end",
+            t_end,
+            format!(
+                "<= t + 1e9·Δt = {:.4e} s: from t = {:.6e} s it needs at least {n:.3e} steps of \
+                 at most Δt = min(dt_max, 0.9h²/(4ν)) = {dt:.4e} s",
+                self.t + MAX_STEPS * dt,
+                self.t
+            ),
+        )
     }
     /// Steps taken.
     pub fn steps(&self) -> u64 {
@@ -325,7 +431,42 @@ impl FluidSolver {
                 allowed: "finite values".into(),
             });
         }
-        self.t = s[0];
+        let bad = |what: &'static str, v: f64, allowed: String| VpmError::InvalidParameter {
+            name: what,
+            value: format!("{v}"),
+            allowed,
+        };
+        let t = s[0];
+        self.check_time("solver state t", t)?;
+        if !(s[1] >= 0.0 && s[1] <= 2f64.powi(53) && s[1].fract() == 0.0) {
+            return Err(bad("solver state steps", s[1], "an integer >= 0".into()));
+        }
+        let dt_lim = stable_dt(self.grid.h, self.params.nu);
+        if !(s[2] >= 0.0 && s[2] <= dt_lim) {
+            return Err(bad(
+                "solver state last_dt",
+                s[2],
+                format!("in [0, h²/(4ν) = {dt_lim:.4e}] s"),
+            ));
+        }
+        if s[3] != 0.0 {
+            return Err(bad("solver state [3]", s[3], "0 (reserved)".into()));
+        }
+        let tol = 1e-9 * t.max(1.0);
+        for k in 0..self.bodies.len() {
+            let r = &s[4 + 11 * k..4 + 11 * (k + 1)];
+            if r[0] != 0.0 && r[0] != 1.0 {
+                return Err(bad("solver state has_prev", r[0], "0 or 1".into()));
+            }
+            if r[0] == 1.0 && !(r[1] >= 0.0 && r[1] <= t + tol) {
+                return Err(bad(
+                    "solver state t_prev",
+                    r[1],
+                    format!("in [0, t = {t}] s (the time of the last momentum evaluation)"),
+                ));
+            }
+        }
+        self.t = t;
         self.steps = s[1] as u64;
         self.last_dt = s[2];
         for (k, b) in self.bodies.iter_mut().enumerate() {
@@ -532,7 +673,31 @@ impl FluidSolver {
 
     /// Steps 1–2 of Algorithm 1: Poisson, velocity, time step, projection momenta/forces.
     /// Returns the time step that [`Self::finish_step`] will use.
+    ///
+    /// `dt = None`: the adaptive step `min(lcfl/‖∇u‖∞, 0.9 h²/(4ν), Δt_max)`. A caller's `dt`
+    /// must lie in `(0, min(h²/(4ν), 1/‖∇u‖∞)]`: the explicit diffusion limit and the Lagrangian
+    /// CFL limit `Δt ‖∇u‖∞ ≤ 1` (CFL number 1, beyond which remeshed particle paths cross;
+    /// `‖∇u‖∞` of the velocity `uⁿ` just computed, the same estimate the adaptive step uses
+    /// with `lcfl ≤ 1`). Outside it the step is refused with the limits in the message and the
+    /// solver is unchanged apart from the recomputed velocity.
     pub fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        self.begin(dt.map_or(DtRule::Auto, DtRule::Fixed))
+    }
+
+    /// [`Self::begin_step`] with the adaptive step cut by [`next_dt_to`] to land on `t_end`
+    /// (`t_end` must be after the current time and pass [`Self::check_target`]).
+    pub fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
+        self.check_target(t_end)?;
+        check(
+            t_end > self.t,
+            "t_end",
+            t_end,
+            format!("> t = {:.9e} s", self.t),
+        )?;
+        self.begin(DtRule::To(t_end))
+    }
+
+    fn begin(&mut self, rule: DtRule) -> Result<f64, VpmError> {
         if !self.omega_max.is_finite() {
             return Err(VpmError::NonFinite {
                 step: self.steps,
@@ -552,15 +717,33 @@ impl FluidSolver {
                 what: "velocity",
             });
         }
-        let dt = match dt {
-            None => self.auto_dt(grad),
-            Some(dt) => {
-                let lim = stable_dt(self.grid.h, self.params.nu);
+        let dt = match rule {
+            DtRule::Auto => self.auto_dt(grad),
+            DtRule::To(t_end) => {
+                let dt_auto = self.auto_dt(grad);
+                next_dt_to(dt_auto, t_end - self.t).unwrap_or(dt_auto)
+            }
+            DtRule::Fixed(dt) => {
+                let diff = stable_dt(self.grid.h, self.params.nu);
+                let cfl = if grad > 0.0 {
+                    1.0 / grad
+                } else {
+                    f64::INFINITY
+                };
                 check(
-                    dt.is_finite() && dt > 0.0 && dt <= lim,
+                    dt.is_finite() && dt > 0.0 && dt <= diff && dt <= cfl * (1.0 + 1e-12),
                     "dt",
                     dt,
-                    format!("in (0, h²/(4ν) = {lim:.4e}] s"),
+                    format!(
+                        "in (0, {:.4e}] s = (0, min(h²/(4ν), 1/‖∇u‖∞)]: diffusion limit \
+                         h²/(4ν) = {diff:.4e} s, Lagrangian CFL limit 1/‖∇u‖∞ = {cfl:.4e} s \
+                         (‖∇u‖∞ = {grad:.4e} 1/s of the current velocity, CFL number \
+                         dt·‖∇u‖∞ = {:.3e} must be <= 1; the adaptive step takes \
+                         lcfl/‖∇u‖∞ = {:.4e} s)",
+                        diff.min(cfl),
+                        dt * grad,
+                        self.params.lcfl / grad
+                    ),
                 )?;
                 dt
             }
@@ -673,18 +856,24 @@ impl FluidSolver {
         Ok(dt)
     }
 
-    /// Step with adaptive `Δt` until `t_end` (the last step is shortened to land on it).
+    /// One adaptive step towards `t_end`, cut by [`next_dt_to`] so that the last steps before
+    /// `t_end` are never slivers. `Ok(None)` (and no step) once `t_end` is [`reached`];
+    /// otherwise the `Δt` taken.
+    pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
+        self.check_target(t_end)?;
+        if reached(self.t, t_end) {
+            return Ok(None);
+        }
+        let dt = self.begin_step_to(t_end)?;
+        self.finish_step()?;
+        Ok(Some(dt))
+    }
+
+    /// Step with adaptive `Δt` until `t_end` ([`Self::step_to`] until it is reached).
     /// Returns the number of steps.
     pub fn advance(&mut self, t_end: f64) -> Result<u64, VpmError> {
-        check(t_end.is_finite(), "t_end", t_end, "finite")?;
         let n0 = self.steps;
-        while self.t < t_end - 1e-12 * t_end.abs().max(1.0) {
-            let dt = self.begin_step(None)?;
-            if self.t + dt > t_end {
-                self.begin_step(Some(t_end - self.t))?;
-            }
-            self.finish_step()?;
-        }
+        while self.step_to(t_end)?.is_some() {}
         Ok(self.steps - n0)
     }
 
@@ -850,7 +1039,7 @@ mod tests {
         p.threshold = threshold;
         let mut s = FluidSolver::new(g, p).unwrap();
         s.set_vorticity(&g.sample(lo(2.0))).unwrap();
-        s.set_t(2.0);
+        s.set_t(2.0).unwrap();
         s.advance(4.0).unwrap();
         let ex = g.sample(lo(4.0));
         let peak = ex.iter().cloned().fold(0.0, f64::max);
@@ -885,5 +1074,150 @@ mod tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod target_tests {
+    use super::*;
+
+    #[test]
+    fn next_dt_to_takes_the_rest_evens_out_the_last_steps_and_otherwise_is_adaptive() {
+        assert_eq!(next_dt_to(1.0, 0.7), Some(0.7));
+        assert_eq!(next_dt_to(1.0, 1.0), Some(1.0));
+        assert_eq!(next_dt_to(1.0, 1.5), Some(0.75));
+        assert_eq!(next_dt_to(1.0, 9.5), Some(0.95));
+        assert_eq!(next_dt_to(1.0, 10.0), None);
+        assert_eq!(next_dt_to(1.0, 1e3), None);
+        // Landing on t_end from anywhere: each step ≤ dt_auto and ≥ half of it (or of t_end),
+        // never below 9/10 of the step before (no sliver), at most one step more than needed.
+        for k in 1..3000 {
+            let (mut t, t_end, mut prev, mut n) = (0.0, k as f64 * 7.3e-3, f64::NAN, 0);
+            while !reached(t, t_end) {
+                let dt = next_dt_to(1.0, t_end - t).unwrap_or(1.0);
+                assert!(dt <= 1.0 && dt >= 0.5 * t_end.min(1.0), "{t_end}: {dt}");
+                assert!(
+                    n == 0 || dt >= 0.9 * prev * (1.0 - 1e-12),
+                    "{t_end}: {prev} -> {dt}"
+                );
+                prev = dt;
+                t += dt;
+                n += 1;
+            }
+            assert!(n as f64 <= t_end.ceil() + 1.0, "{t_end}: {n} steps");
+        }
+    }
+
+    /// Cylinder (D = 1, U = 1, Re = 100, D/h = 8) at Δt = Δt_max = 5e-3, run to `t_end`;
+    /// returns the drag coefficients (penalization force, eqs. 55c–d) and projection x force
+    /// (eq. 52) of every step.
+    fn cylinder(t_end: f64, old_rule: bool) -> (Vec<f64>, Vec<f64>) {
+        let g = Grid::new(64, 32, 8.0, 4.0, (0.0, 0.0)).unwrap();
+        let mut p = Params::new(0.01);
+        p.dt_max = 5e-3;
+        p.rho_f = 1.0;
+        let mut s = FluidSolver::new(g, p).unwrap();
+        s.set_free_stream(1.0, 0.0).unwrap();
+        s.add_circle(2.0, 2.0, 0.5, (0.0, 0.0, 0.0)).unwrap();
+        let (mut cd, mut fp) = (Vec::new(), Vec::new());
+        loop {
+            if old_rule {
+                // The former advance(): adaptive steps, the last one shortened to the rest.
+                if s.t() >= t_end - 1e-12 {
+                    break;
+                }
+                let dt = s.begin_step(None).unwrap();
+                if s.t() + dt > t_end {
+                    s.begin_step(Some(t_end - s.t())).unwrap();
+                }
+                s.finish_step().unwrap();
+            } else if s.step_to(t_end).unwrap().is_none() {
+                break;
+            }
+            let f = s.body_forces(0).unwrap();
+            cd.push(crate::drag_lift(f.penalization, 1.0, 1.0, 1.0).0);
+            fp.push(f.projection[0]);
+        }
+        assert!((s.t() - t_end).abs() < 1e-12, "{}", s.t());
+        (cd, fp)
+    }
+
+    #[test]
+    fn cylinder_force_history_ending_between_steps_has_no_final_spike() {
+        // t_end is 300.001 steps of 5e-3 s: the former rule ended with a 5e-6 s sliver.
+        let t_end = 300.001 * 5e-3;
+        let (cd_old, _) = cylinder(t_end, true);
+        let (cd, fp) = cylinder(t_end, false);
+        let n = cd.len();
+        assert_eq!(n, 301);
+        let cd_ref = cd[n - 13]; // last regular step before the landing window
+        let bump = cd[n - 12..]
+            .iter()
+            .map(|c| (c - cd_ref).abs())
+            .fold(0.0, f64::max);
+        let spike = (cd_old[cd_old.len() - 1] - cd_old[cd_old.len() - 2]).abs();
+        let last = (cd[n - 1] - cd[n - 2]).abs();
+        let fp_max = fp[n - 12..].iter().map(|f| f.abs()).fold(0.0, f64::max);
+        println!("Cd {cd_ref:.4}: old final jump {spike:.3e}, landing bump {bump:.3e}, last jump {last:.3e}, max |F_proj| {fp_max:.3e}");
+        assert!(spike > 10.0 * cd_ref, "the former rule spiked: {spike}");
+        assert!(last < 1e-3 * spike && last < 0.01 * cd_ref, "{last}");
+        assert!(bump < 0.1 * cd_ref, "landing bump {bump} vs Cd {cd_ref}");
+        // Projection force (eq. 52, F = ΔP/Δt): stays two orders below the drag (q = 0.5 N/m).
+        assert!(fp_max < 0.05 * 0.5 * cd_ref, "{fp_max}");
+    }
+
+    #[test]
+    fn caller_dt_is_checked_against_the_lagrangian_cfl_limit() {
+        let g = Grid::new(64, 32, 8.0, 4.0, (0.0, 0.0)).unwrap();
+        let mut p = Params::new(1e-4); // diffusion limit h²/(4ν) = 39 s: only the CFL binds
+        p.rho_f = 1.0;
+        let mut s = FluidSolver::new(g, p).unwrap();
+        s.set_free_stream(1.0, 0.0).unwrap();
+        s.add_circle(2.0, 2.0, 0.5, (0.0, 0.0, 0.0)).unwrap();
+        for _ in 0..20 {
+            s.step(None).unwrap();
+        }
+        s.update_velocity();
+        let (grad, _) = grad_norm_inf(&g, &s.ws.u, &s.ws.v);
+        let (t, n) = (s.t(), s.steps());
+        let e = s.step(Some(1.5 / grad)).unwrap_err().to_string();
+        assert!(
+            e.contains("dt") && e.contains("CFL") && e.contains("‖∇u‖∞"),
+            "{e}"
+        );
+        assert_eq!((s.t(), s.steps()), (t, n), "a refused step changes nothing");
+        s.step(Some(1.0 / grad)).unwrap();
+    }
+
+    #[test]
+    fn times_and_imported_state_are_validated() {
+        let g = Grid::new(32, 32, 1.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut s = FluidSolver::new(g, Params::new(1e-3)).unwrap();
+        s.add_circle(0.5, 0.5, 0.1, (0.0, 0.0, 0.0)).unwrap();
+        for bad in [f64::NAN, f64::INFINITY, -1.0, 1e300] {
+            assert!(s.set_t(bad).is_err(), "set_t({bad})");
+            assert!(bad.is_finite() || s.advance(bad).is_err(), "advance({bad})");
+        }
+        let e = s.advance(1e300).unwrap_err().to_string();
+        assert!(e.contains("t_end") && e.contains("steps"), "{e}");
+        assert_eq!(s.step_to(0.0).unwrap(), None);
+        s.advance(2e-3).unwrap();
+        let mut st = Vec::new();
+        s.export_state(&mut st);
+        s.import_state(&st).unwrap();
+        for (k, v) in [
+            (0, 1e300),
+            (0, -1.0),
+            (1, 0.5),
+            (2, -1.0),
+            (4, 0.5),
+            (5, 1.0),
+        ] {
+            let mut b = st.clone();
+            b[k] = v;
+            assert!(s.import_state(&b).is_err(), "state[{k}] = {v}");
+        }
+        assert!(s.import_state(&st[1..]).is_err());
+        assert_eq!(s.t(), 2e-3);
     }
 }
