@@ -228,3 +228,13 @@ def test_overrides_name_the_parameter_on_garbage():
         TableI().with_overrides(["k=1e999"])
     with pytest.raises(TypeError, match="list of 'key=value' strings"):
         TableI().with_overrides("k=0.2")
+
+
+def test_cylinder_grid_and_step_plans_are_refused_before_allocation():
+    from usr_rs.scenarios.cylinder import CylinderParams
+
+    with pytest.raises(ValueError, match="length·d_over_h"):
+        CylinderParams(length=1e6)
+    with pytest.raises(ValueError, match="1e7 steps"):
+        CylinderParams(duration=1e9, window_start=1.0)
+    assert CylinderParams().grid == (640, 160)

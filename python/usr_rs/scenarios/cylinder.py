@@ -44,7 +44,9 @@ class CylinderParams(Params):
     dt_max: float = param(0.02, "s", "largest time step", gt=0.0)
     lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
     lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
-    eps_factor: float = param(1.0, "", "mollification width ε/h (DESIGN default 2√2)", ge=0.5, le=8.0)
+    eps_factor: float = param(
+        1.0, "", "mollification width ε/h (ε = h is validated, docs/fluid.md)", ge=0.5, le=8.0
+    )
     rho_f: float = param(1000.0, "kg/m³", "fluid density", gt=0.0)
     impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
     snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
@@ -54,6 +56,23 @@ class CylinderParams(Params):
             raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
         if self.window_start >= self.duration and not self.impulsive:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
+        nx, ny = self.grid
+        if nx > 16384 or ny > 16384 or nx * ny > 2**27:
+            raise ValueError(
+                f"length·d_over_h × width·d_over_h = {nx}×{ny} cells exceeds the solver's limit "
+                "(16384 per axis, 2^27 cells): reduce length, width or d_over_h"
+            )
+        if self.duration / min(self.dt_max, self.lcfl * self.d / self.u) > 1e7:
+            raise ValueError(
+                f"duration = {self.duration:g} s needs more than 1e7 steps of at most "
+                f"min(dt_max, lcfl·d/u) = {min(self.dt_max, self.lcfl * self.d / self.u):g} s: "
+                "shorten duration or raise dt_max"
+            )
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        """Grid cells (nx, ny) = (length, width)·d_over_h."""
+        return round(self.length * self.d_over_h), round(self.width * self.d_over_h)
 
     @property
     def nu(self) -> float:
@@ -101,7 +120,7 @@ def shedding_warnings(m: dict, window_start: float, duration: float) -> list[str
 def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     """Run the flow; returns ``(t, cd, cl, solver, wall_seconds)``."""
     h = p.d / p.d_over_h
-    nx, ny = round(p.length * p.d_over_h), round(p.width * p.d_over_h)
+    nx, ny = p.grid
     ny += ny % 2
     fs = FluidSolver(
         nx, ny, nx * h, ny * h, p.nu, free_stream=(p.u, 0.0), dt_max=p.dt_max, lcfl=p.lcfl,
