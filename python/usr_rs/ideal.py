@@ -178,23 +178,16 @@ class ClosedLoop:
         gt = _gait.gait(
             lam, phi0, j=self.jdelta, alpha_gamma=self.alpha_gamma, delta=1.0, phi0_max=bp.phi0_max
         )
-        Bl = mats.B_bar @ gt.phid_l
-        Ba1 = mats.B_bar @ gt.a1
-        dphid = gt.phid_l * dlam + gt.g2p * dphi0
+        dphid = _gait.phid_rate(gt, dlam, dphi0)
         cpNm = self.cpNm
-        X_l = cpNm * (gt.phid * Bl).sum(axis=0)
-        dX_l = cpNm * ((dphid * Bl).sum(axis=0) - (gt.phid * Ba1).sum(axis=0) * dlam)
-        pBe = (gt.phid * mats.Bbar_e).sum(axis=0)
-        dpBe = (dphid * mats.Bbar_e).sum(axis=0)
-        X_t = cpNm * pBe * gt.g2p
-        dX_t = cpNm * (dpBe * gt.g2p + pBe * gt.g2pp * dphi0)
+        X_l, dX_l, X_t, dX_t = _gait.velocity_gains(gt, dphid, dlam, dphi0, mats.B_bar, mats.Bbar_e, cpNm)
         v = _vel.velocity_control(
             vt=vt, dvt=dvt, vn=vn, dvn=dvn, r=r, dr=dr, ce=ce, se=se, sum_phi=sum_phi, sum_vphi=sum_vphi,
             dlam=dlam, dphi0=dphi0, Vd=g.Vd, dVd=g.dVd, ddVd=g.ddVd, Vx=Vx, Vy=Vy, dVy=dVy, ddVy=ddVy,
             X_l=X_l, dX_l=dX_l, X_t=X_t, dX_t=dX_t, ct_m=bp.ct / bp.m, cpNm=cpNm,
             k_lambda1=bp.k_lambda1, k_lambda2=bp.k_lambda2,
         )  # fmt: skip
-        abar = gt.a1.sum(axis=0) / Nm1
+        abar, dabar_dl = _gait.alpha_bar(gt, Nm1)
         gains = dict(lambda1=bp.lambda1, lambda2=bp.lambda2, k_R=bp.k_R, K1=bp.K1, K2=bp.K2, K3=bp.K3)
         fl = dict(omega=bp.filter_omega, zeta=bp.filter_zeta)
         if self.mode == "exact":
@@ -202,7 +195,7 @@ class ClosedLoop:
             ddeR = -eR * rt * rt + cR * (dr - g.drd)
             a = _att.attitude_exact(
                 r=r, dr=dr, ddr=ddr, eR=eR, deR=deR, ddeR=ddeR, rd=g.rd, filt=filt, abar=abar,
-                dabar_dl=gt.phid_l.sum(axis=0) / Nm1, dlam=dlam, ulam=v.ulam, Vd=g.Vd, dVd=g.dVd,
+                dabar_dl=dabar_dl, dlam=dlam, ulam=v.ulam, Vd=g.Vd, dVd=g.dVd,
                 ddVd=g.ddVd, g2=gt.g2, g2p=gt.g2p, g2pp=gt.g2pp, dphi0=dphi0, **gains, **fl,
             )  # fmt: skip
         else:

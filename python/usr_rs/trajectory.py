@@ -1,7 +1,14 @@
-"""Uniform access to trajectories: a :class:`~usr_rs.results.Result`, an ``IdealRun`` or a dict of arrays."""
+"""Uniform access to trajectories (a :class:`~usr_rs.results.Result`, an ``IdealRun`` or a dict of
+arrays) and the lim sup estimate over a tail window.
+
+Generic signal handling without any physics: it sits below both :mod:`usr_rs.stability` (the proofs'
+conditions and bounds) and :mod:`usr_rs.sweep` (the grid runner, whose default metrics use it), and
+imports neither.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -76,3 +83,33 @@ def time_axis(arrs: Mapping[str, Any]) -> np.ndarray:
         raise ValueError("trajectory has no time array 't'")
     t = np.asarray(arrs["t"], dtype=float)
     return t if t.ndim == 1 else t.reshape(-1, t.shape[-1])[0]
+
+
+def check_time_signal(t: Any, signal: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(t, signal) as float arrays; ``ValueError`` unless t is 1-D, strictly increasing and as long as
+    signal's last axis."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(signal, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t must be a 1-D array of at least 2 samples, got shape {t.shape}")
+    if x.shape[-1] != t.size:
+        raise ValueError(f"signal's last axis must match t ({t.size} samples), got shape {x.shape}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("t must be strictly increasing")
+    return t, x
+
+
+def ultimate_bound(t: np.ndarray, signal: np.ndarray, tail: float = 100.0) -> np.ndarray | float:
+    """lim sup |signal| estimated as max |signal| over the last ``tail`` seconds.
+
+    ``signal`` may carry leading case axes (time last): the result then has those axes. Non-finite
+    samples in the window (a diverged case) give ``inf``.
+    """
+    t, x = check_time_signal(t, signal)
+    span = t[-1] - t[0]
+    if not (isinstance(tail, (int, float)) and math.isfinite(tail) and 0 < tail <= span + 1e-9):
+        raise ValueError(f"tail must be in (0, {span:g}] s (the trajectory's span), got {tail!r}")
+    mask = t >= t[-1] - tail - 1e-9
+    w = np.abs(x[..., mask])
+    out = np.where(np.all(np.isfinite(w), axis=-1), np.max(np.nan_to_num(w, nan=np.inf), axis=-1), np.inf)
+    return float(out) if out.ndim == 0 else out

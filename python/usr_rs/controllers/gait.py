@@ -14,7 +14,7 @@ import numpy as np
 
 
 def g2(phi0, phi0_max):
-    """g2, g2', g2'' of the turning saturation g2(φ0) = φ0,max tanh(φ0/φ0,max) (DESIGN.md §3).
+    """g2, g2', g2'' of the turning saturation g2(φ0) = φ0,max tanh(φ0/φ0,max) (docs/ideal.md).
 
     C², strictly increasing (g2' = sech²(φ0/φ0,max) > 0) and bounded by φ0,max. χ2 divides by g2',
     which decays like 4 exp(-2|φ0|/φ0,max): the simulator stops a case when g2' < ``g2_prime_min``.
@@ -53,11 +53,42 @@ def alpha_bar(terms: GaitTerms, n: int):
     return terms.a1.sum(axis=0) / n, terms.phid_l.sum(axis=0) / n
 
 
+def phid_rate(terms: GaitTerms, dlam, dphi0):
+    """φ̇d = ∂φd/∂λ λ̇ + g2'(φ0) φ̇0 (φ̈d: :func:`usr_rs.controllers.joint.reference_derivatives`)."""
+    return terms.phid_l * dlam + terms.g2p * dphi0
+
+
+def _cdot(x, y):
+    """Column-wise dot products xᵀy of (n, B) arrays: (B,)."""
+    return (x * y).sum(axis=0)
+
+
 def x_lambda(phid, phid_l, Bbar, cpNm):
-    """Xλ = cp/(Nm) φdᵀ B̄ ∂φd/∂λ (velocity controller, DESIGN.md §3)."""
-    return cpNm * np.einsum("ib,ib->b", phid, Bbar @ phid_l)
+    """Xλ = cp/(Nm) φdᵀ B̄ ∂φd/∂λ (16), the gain of λ̇ in v̇t."""
+    return cpNm * _cdot(phid, Bbar @ phid_l)
 
 
 def x_phi_tilde(phid, g2p, Bbar_e, cpNm):
-    """X̃φ = cp/(Nm) φdᵀ B̄ ē g2'(φ0); ``Bbar_e`` = B̄ē as an (n, 1) column."""
-    return cpNm * (phid * Bbar_e).sum(axis=0) * g2p
+    """X̃φ = cp/(Nm) φdᵀ B̄ ē g2'(φ0) (16); ``Bbar_e`` = B̄ē as an (n, 1) column."""
+    return cpNm * _cdot(phid, Bbar_e) * g2p
+
+
+class VelocityGains(NamedTuple):
+    """Xλ, X̃φ of (16) and their time derivatives along the closed loop (at φ̈0 = 0 for Ẋλ, X̃̇φ)."""
+
+    X_l: np.ndarray
+    dX_l: np.ndarray
+    X_t: np.ndarray
+    dX_t: np.ndarray
+
+
+def velocity_gains(terms: GaitTerms, dphid, dlam, dphi0, Bbar, Bbar_e, cpNm) -> VelocityGains:
+    """Xλ, Ẋλ, X̃φ, X̃̇φ; ``dphid`` = :func:`phid_rate`. With ∂²φd/∂λ² = -α1:
+
+    Ẋλ = cp/(Nm)(φ̇dᵀB̄ ∂φd/∂λ - φdᵀB̄α1 λ̇),   X̃̇φ = cp/(Nm)(φ̇dᵀB̄ē g2' + φdᵀB̄ē g2'' φ̇0)
+    """
+    X_l = x_lambda(terms.phid, terms.phid_l, Bbar, cpNm)
+    dX_l = cpNm * (_cdot(dphid, Bbar @ terms.phid_l) - _cdot(terms.phid, Bbar @ terms.a1) * dlam)
+    X_t = x_phi_tilde(terms.phid, terms.g2p, Bbar_e, cpNm)
+    dX_t = cpNm * (_cdot(dphid, Bbar_e) * terms.g2p + _cdot(terms.phid, Bbar_e) * terms.g2pp * dphi0)
+    return VelocityGains(X_l, dX_l, X_t, dX_t)

@@ -4,9 +4,12 @@ Position point: a point ε ahead of the CM along the heading, ε = -2(N-1)cp/(N 
 
     ex = px + ε cos η - xd,  ey = py + ε sin η - yd,  v̄n = vn + ε r           (44)
 
-Guidance: ux = -k ex, uy = -k ey,  Vd = √((ux - Vx)² + uy²),  ηd = atan2(uy, ux - Vx),  rd = η̇d.
+Guidance: ux = -kx ex, uy = -ky ey,  Vd = √((ux - Vx)² + uy²),  ηd = atan2(uy, ux - Vx),  rd = η̇d,
+i.e. with a = ux - Vx:  rd = (a u̇y - uy u̇x)/(a² + uy²). The paper's ideal case uses one gain,
+kx = ky = k; the high-fidelity study (Table II) separates them.
 Everything is returned with its first two time derivatives along the closed loop, from the state
-derivatives (ṗx, ṗy, ṙ and p̈x, p̈y, which need v̇t, v̇n: all state-only in model (10)).
+derivatives (ṗx, ṗy, ṙ and p̈x, p̈y, which need v̇t, v̇n: all state-only in model (10)); a caller
+that needs fewer derivatives passes zeros for the others (the lower ones do not depend on them).
 
 Saturation (for far targets): Vd = σ(ρ) with ρ the raw √(...) and
 
@@ -24,10 +27,18 @@ from typing import NamedTuple
 import numpy as np
 
 
-def position_point(px, py, ce, se, r, dr, dpx, dpy, ddpx, ddpy, *, eps, xd, yd):
-    """(ex, ėx, ëx, ey, ėy, ëy) of the position point (44); ce, se = cos η, sin η."""
-    ex = px + eps * ce - xd
-    ey = py + eps * se - yd
+def point(px, py, ce, se, eps):
+    """The position point (44) itself, (px + ε cos η, py + ε sin η); ce, se = cos η, sin η."""
+    return px + eps * ce, py + eps * se
+
+
+def position_point(px, py, ce, se, r=0.0, dr=0.0, dpx=0.0, dpy=0.0, ddpx=0.0, ddpy=0.0, *, eps, xd, yd):
+    """(ex, ėx, ëx, ey, ėy, ëy) of the position point (44); ce, se = cos η, sin η.
+
+    The derivatives need r, ṙ and ṗx, ṗy, p̈x, p̈y; left at 0 they are not wanted (ex, ey are exact)."""
+    x, y = point(px, py, ce, se, eps)
+    ex = x - xd
+    ey = y - yd
     dex = dpx - eps * se * r
     dey = dpy + eps * ce * r
     r2 = r * r
@@ -49,6 +60,23 @@ def saturate(rho, drho, ddrho, vd_max, knee):
     return v, s1 * drho, s1 * ddrho + s2 * drho * drho
 
 
+def gains(k=None, kx=None, ky=None):
+    """(kx, ky) from either one gain ``k`` or both ``kx`` and ``ky``."""
+    if k is not None:
+        if kx is not None or ky is not None:
+            raise TypeError("give the guidance gain as k or as kx and ky, not both")
+        return k, k
+    if kx is None or ky is None:
+        raise TypeError("guidance needs a gain: k, or kx and ky")
+    return kx, ky
+
+
+def approach(ex, ey, *, kx, ky, Vx):
+    """(ux - Vx, uy) of (24), ux = -kx ex, uy = -ky ey: the direction of Rd (ux - Vx > 0 is the
+    approach against the current that ηd = atan2(uy, ux - Vx) assumes)."""
+    return -kx * ex - Vx, -ky * ey
+
+
 class Guidance(NamedTuple):
     a: np.ndarray  # ux - Vx (must stay > 0: approach against the current)
     b: np.ndarray  # uy
@@ -61,10 +89,16 @@ class Guidance(NamedTuple):
     drd: np.ndarray  # η̈d
 
 
-def guidance(ex, dex, ddex, ey, dey, ddey, *, k, Vx, vd_max=None, knee=0.5) -> Guidance:
-    """Guidance law (24) with Vd, ηd and their derivatives (rd = η̇d, ṙd = η̈d; V̇d, V̈d)."""
-    a, da, dda = -k * ex - Vx, -k * dex, -k * ddex
-    b, db, ddb = -k * ey, -k * dey, -k * ddey
+def guidance(
+    ex, dex, ddex, ey, dey, ddey, *, k=None, kx=None, ky=None, Vx, vd_max=None, knee=0.5
+) -> Guidance:
+    """Guidance law (24) with Vd, ηd and their derivatives (rd = η̇d, ṙd = η̈d; V̇d, V̈d).
+
+    Gains: ``k`` for both axes (the ideal case), or ``kx`` and ``ky`` separately (Table II)."""
+    kx, ky = gains(k, kx, ky)
+    a, b = approach(ex, ey, kx=kx, ky=ky, Vx=Vx)
+    da, dda = -kx * dex, -kx * ddex
+    db, ddb = -ky * dey, -ky * ddey
     q = a * a + b * b
     rho = np.sqrt(q)
     adb = a * da + b * db

@@ -8,10 +8,12 @@ Joint vectors are (n, B) columns; gains and model coefficients are scalars or (B
 
 from __future__ import annotations
 
+from usr_rs.controllers.gait import phid_rate
+
 
 def reference_derivatives(terms, dlam, dphi0, ulam, uphi):
     """φ̇d and φ̈d of the gait (12) with λ̈ = uλ, φ̈0 = uφ (``terms``: :class:`GaitTerms`)."""
-    dphid = terms.phid_l * dlam + terms.g2p * dphi0
+    dphid = phid_rate(terms, dlam, dphi0)
     ddphid = terms.phid_l * ulam - terms.a1 * dlam**2 + (terms.g2pp * dphi0**2 + terms.g2p * uphi)
     return dphid, ddphid
 

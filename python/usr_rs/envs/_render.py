@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from usr_rs.controllers.guidance import point
+
 
 def make_figure(env: Any) -> dict[str, Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -67,8 +69,8 @@ def draw(env: Any, f: dict[str, Any]) -> np.ndarray:
         dx, dy = 0.45 * L * tx, 0.45 * L * ty
         line.set_data([cx[i] - dx, cx[i] + dx], [cy[i] - dy, cy[i] + dy])
     f["head"].set_data([cx[-1] + 0.5 * L * tx], [cy[-1] + 0.5 * L * ty])
-    eps = p.epsilon
-    f["point"].set_data([px + eps * tx], [py + eps * ty])
+    qx, qy = point(px, py, tx, ty, p.epsilon)
+    f["point"].set_data([qx], [qy])
     tr = np.roll(env._trail, -(env._trail_i % len(env._trail)), axis=0)
     f["trail"].set_data(tr[:, 0], tr[:, 1])
     Vx, Vy = env.current.Vx, float(env.current.vy(env.t)[0])
@@ -77,7 +79,7 @@ def draw(env: Any, f: dict[str, Any]) -> np.ndarray:
     f["arrow"].xy = (ox + scale * Vx + 0.3, oy + scale * Vy)
     f["arrow"].set_position((ox + 0.3, oy))
     f["label"].set_text(f"current ({Vx:+.3f}, {Vy:+.3f}) m/s")
-    e = math.hypot(px + eps * tx - p.xd, py + eps * ty - p.yd)
+    e = math.hypot(qx - p.xd, qy - p.yd)
     f["title"].set_text(f"t = {env.t:6.2f} s   |e| = {e:.3f} m")
     f["canvas"].draw()
     return np.asarray(f["canvas"].buffer_rgba())[..., :3].copy()

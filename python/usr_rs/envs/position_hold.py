@@ -172,7 +172,6 @@ class PositionHoldEnv(gym.Env):
         p = params
         self._j = np.arange(n, dtype=float) * p.delta
         self._ag = p.alpha * p.gamma1
-        self._vd_max = p.vd_max
         # work buffers (the step allocates only small temporaries)
         self.X = np.zeros(self.nx)
         self._k = np.zeros((4, self.nx))
@@ -203,14 +202,13 @@ class PositionHoldEnv(gym.Env):
         out[n : 2 * n] += (mats.DDt @ u) / p.m
         i = 2 * n + 6
         out[i], out[i + 1], out[i + 2], out[i + 3] = dlam, ulam, dphi0, uphi
-        # rd = η̇d of the guidance law (24) at the position point (44); Vd's saturation leaves ηd alone
-        se, ce = math.sin(eta), math.cos(eta)
-        eps = p.epsilon
-        ex, ey = px + eps * ce - p.xd, py + eps * se - p.yd
-        dex = out[2 * n + 1] - eps * se * r
-        dey = out[2 * n + 2] + eps * ce * r
-        a, b = -p.k * ex - self.current.Vx, -p.k * ey
-        rd = (a * (-p.k * dey) - b * (-p.k * dex)) / (a * a + b * b)
+        # rd = η̇d of the guidance law (24) at the position point (44): first derivatives only (the
+        # zeros stand for ṙ, p̈x, p̈y, which rd does not need); Vd's saturation leaves ηd alone
+        ex, dex, _, ey, dey, _ = _gd.position_point(
+            px, py, math.cos(eta), math.sin(eta), r, 0.0, out[2 * n + 1], out[2 * n + 2], 0.0, 0.0,
+            eps=p.epsilon, xd=p.xd, yd=p.yd,
+        )  # fmt: skip
+        rd = _gd.guidance(ex, dex, 0.0, ey, dey, 0.0, k=p.k, Vx=self.current.Vx).rd
         out[i + 4], out[i + 5] = f1, f2
         out[i + 6] = _filt.jerk(f0, f1, f2, rd, p.filter_omega, p.filter_zeta)
         w = u * vphi
@@ -254,12 +252,14 @@ class PositionHoldEnv(gym.Env):
         """ex, ey, η - ηd, Vd, ux - Vx at the current state."""
         p, n, X = self.params, self.n, self.X
         eta, px, py = X[2 * n], X[2 * n + 1], X[2 * n + 2]
-        eps = p.epsilon
-        ex, ey = px + eps * math.cos(eta) - p.xd, py + eps * math.sin(eta) - p.yd
-        a, b = -p.k * ex - self.current.Vx, -p.k * ey
-        rho = math.hypot(a, b)
-        Vd = rho if self._vd_max is None else float(_gd.saturate(rho, 0.0, 0.0, self._vd_max, p.vd_knee)[0])
-        return ex, ey, eta - math.atan2(b, a), Vd, a
+        ex, _, _, ey, _, _ = _gd.position_point(
+            px, py, math.cos(eta), math.sin(eta), eps=p.epsilon, xd=p.xd, yd=p.yd
+        )
+        # values only: the derivative slots are zero
+        g = _gd.guidance(
+            ex, 0.0, 0.0, ey, 0.0, 0.0, k=p.k, Vx=self.current.Vx, vd_max=p.vd_max, knee=p.vd_knee
+        )
+        return float(ex), float(ey), float(eta - g.etad), float(g.Vd), float(g.a)
 
     def _observe(self, sig) -> np.ndarray:
         n, X, o = self.n, self.X, self._obs

@@ -13,33 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
-def _t_signal(t: np.ndarray, signal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(signal, dtype=float)
-    if t.ndim != 1 or t.size < 2:
-        raise ValueError(f"t must be a 1-D array of at least 2 samples, got shape {t.shape}")
-    if x.shape[-1] != t.size:
-        raise ValueError(f"signal's last axis must match t ({t.size} samples), got shape {x.shape}")
-    if np.any(np.diff(t) <= 0):
-        raise ValueError("t must be strictly increasing")
-    return t, x
-
-
-def ultimate_bound(t: np.ndarray, signal: np.ndarray, tail: float = 100.0) -> np.ndarray | float:
-    """lim sup |signal| estimated as max |signal| over the last ``tail`` seconds.
-
-    ``signal`` may carry leading case axes (time last): the result then has those axes. Non-finite
-    samples in the window (a diverged case) give ``inf``.
-    """
-    t, x = _t_signal(t, signal)
-    span = t[-1] - t[0]
-    if not (isinstance(tail, (int, float)) and math.isfinite(tail) and 0 < tail <= span + 1e-9):
-        raise ValueError(f"tail must be in (0, {span:g}] s (the trajectory's span), got {tail!r}")
-    mask = t >= t[-1] - tail - 1e-9
-    w = np.abs(x[..., mask])
-    out = np.where(np.all(np.isfinite(w), axis=-1), np.max(np.nan_to_num(w, nan=np.inf), axis=-1), np.inf)
-    return float(out) if out.ndim == 0 else out
+from usr_rs.trajectory import check_time_signal, ultimate_bound  # ultimate_bound: also this module's API
 
 
 def tail_effect(
@@ -55,7 +29,7 @@ def time_outside_ball(t: np.ndarray, norm: np.ndarray, radius: float) -> dict[st
     Returns ``{"time_outside": s, "fraction_outside": -, "last_exit": s or nan, "entered_at": s or nan}``
     where ``entered_at`` is the first time after which the signal stays inside the ball.
     """
-    t, x = _t_signal(t, norm)
+    t, x = check_time_signal(t, norm)
     if x.ndim != 1:
         raise ValueError(f"norm must be 1-D (one case), got shape {x.shape}")
     if not (math.isfinite(radius) and radius > 0):

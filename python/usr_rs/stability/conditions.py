@@ -3,7 +3,7 @@
 Every condition is reported as a :class:`Condition` row: holds / fails / not evaluable, a signed
 margin (positive = holds, in the units of the inequality), the equation label and a one-line meaning.
 
-Conventions and corrections (DESIGN.md §5; derivations in docs/stability.md):
+Conventions and corrections (derivations in docs/stability.md §2):
 
 - a = λ1 + K1 (the printed "(λ1 − K1)" in (42) is a typo), a′ = λ1 + Kθ in App. D.
 - V3 = V2 + β eR y1 (the printed "½β" is inconsistent with (39) and (41); App. D's Vθ,2 has no ½).
@@ -25,10 +25,14 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
+from usr_rs.controllers.guidance import approach, guidance, position_point
+from usr_rs.params import TableI
 from usr_rs.stability import bounds as _b
-from usr_rs.stability._traj import arrays_of, select_case, time_axis
 from usr_rs.stability.gait import gait_bounds_for
+from usr_rs.stability.inputs import loop_inputs
+from usr_rs.trajectory import arrays_of, select_case, time_axis
 
 SQRT2 = math.sqrt(2.0)
 
@@ -129,8 +133,6 @@ def admissible_interval(
 
 def maximise(fn: Callable[[float], float], lo: float, hi: float) -> tuple[float, float]:
     """argmax and max of a concave fn on (lo, hi) (grid + bounded Brent)."""
-    from scipy.optimize import minimize_scalar
-
     grid = np.linspace(lo, hi, 201)[1:-1]
     vals = np.array([fn(b) for b in grid])
     j = int(np.argmax(vals))
@@ -216,26 +218,19 @@ def _na(label, name, meaning, why="needs a trajectory") -> Condition:
     return Condition(label, name, None, math.nan, why, meaning, "n/a")
 
 
-def _is_hifi(params) -> bool:
-    return hasattr(params, "K_theta")
-
-
-def _gains_xy(params) -> tuple[float, float]:
-    return (params.kx, params.ky) if hasattr(params, "kx") else (params.k, params.k)
-
-
 def initial_guidance(params) -> dict[str, float]:
-    """ex, ey, Vd, ηd, Ψ at t = 0 from the initial pose and the guidance law (24), (44)."""
-    kx, ky = _gains_xy(params)
+    """ex, ey, ux − Vx (``a``), uy (``b``), Vd (unsaturated), ηd, Ψ at t = 0 from the initial pose and
+    the guidance law (24) at the position point (44) — the controllers' own functions."""
+    inp = loop_inputs(params)
     eta0 = math.radians(params.eta0_deg)
-    eps = params.epsilon
-    ex = params.x0 + eps * math.cos(eta0) - params.xd
-    ey = params.y0 + eps * math.sin(eta0) - params.yd
-    ux, uy = -kx * ex, -ky * ey
-    vd = math.hypot(ux - params.Vx, uy)
-    eta_d = math.atan2(uy, ux - params.Vx)
-    psi = 1.0 - math.cos(eta0 - eta_d)
-    return {"ex": ex, "ey": ey, "ux": ux, "uy": uy, "Vd": vd, "eta_d": eta_d, "Psi": psi}
+    ex, _, _, ey, _, _ = position_point(
+        params.x0, params.y0, math.cos(eta0), math.sin(eta0), eps=params.epsilon, xd=params.xd, yd=params.yd
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):  # only the values are used: no derivatives
+        g = guidance(np.float64(ex), 0.0, 0.0, np.float64(ey), 0.0, 0.0, kx=inp.kx, ky=inp.ky, Vx=params.Vx)
+    psi = 1.0 - math.cos(eta0 - g.etad)
+    return {"ex": ex, "ey": ey, "a": float(g.a), "b": float(g.b), "Vd": float(g.Vd),
+            "eta_d": float(g.etad), "Psi": psi}  # fmt: skip
 
 
 def resolve_vm(params, vm: float | None, traj: dict[str, np.ndarray] | None) -> tuple[float, str]:
@@ -244,7 +239,7 @@ def resolve_vm(params, vm: float | None, traj: dict[str, np.ndarray] | None) -> 
         if not (isinstance(vm, (int, float)) and math.isfinite(vm) and vm > 0):
             raise ValueError(f"vm must be a finite number > 0 [m/s], got {vm!r}")
         return float(vm), "user value (vm)"
-    if getattr(params, "vd_max", None) is not None:
+    if params.vd_max is not None:
         return float(params.vd_max), "vd_max of the parameters (Vd saturation)"
     if traj is not None and "Vd" in traj:
         v = np.asarray(traj["Vd"], dtype=float)
@@ -264,7 +259,7 @@ def _g3_along(params, tr: dict[str, np.ndarray], alpha_bar_max: float) -> np.nda
     z1 = np.asarray(tr["z1"], float)
     vd = np.asarray(tr["Vd"], float)
     pt = np.asarray(tr["phi_tilde_norm"], float)
-    g2 = np.abs(np.asarray(tr["g2"], float)) if "g2" in tr else getattr(params, "phi0_max", 0.0)
+    g2 = np.abs(np.asarray(tr["g2"], float)) if "g2" in tr else loop_inputs(params).phi0_max
     # |ēᵀφ̃| ≤ √n‖φ̃‖, |ēᵀφd| ≤ n(sup|ᾱ| + |g2|)
     return params.lambda2 / n * (np.abs(z1 + vd) * math.sqrt(n) * pt + np.abs(z1) * n * (alpha_bar_max + g2))
 
@@ -296,19 +291,14 @@ def check_gains(
     if trajectory is not None:
         tr = select_case(arrays_of(trajectory), case)
         k_case = _case_gain(trajectory, case)
-        if k_case is not None and hasattr(params, "k") and k_case != params.k:
+        if k_case is not None and isinstance(params, TableI) and k_case != params.k:
             params = params.replace(k=k_case)
             notes.append(f"guidance gain k = {k_case:g} taken from the trajectory's case")
     vm_val, vm_src = resolve_vm(params, vm, tr)
     gb = gait_bounds_for(params)
-    rep = GainReport(
-        model="App. D implementation-adjusted loop (109)" if _is_hifi(params) else "Sec. V ideal loop (30)",
-        vm=vm_val,
-        vm_source=vm_src,
-        beta=None,
-        notes=notes,
-    )
-    if _is_hifi(params):
+    inp = loop_inputs(params)
+    rep = GainReport(model=inp.model, vm=vm_val, vm_source=vm_src, beta=None, notes=notes)
+    if inp.hifi:
         _rows_hifi(rep, params, vm_val, tr, gb, much_less)
     else:
         _rows_ideal(rep, params, vm_val, tr, gb, much_less, tail)
@@ -323,7 +313,7 @@ def _case_gain(trajectory: Any, case: int | None) -> float | None:
     if isinstance(cases, dict) and isinstance(cases.get("k"), (list, tuple)) and len(cases["k"]) > i:
         return float(cases["k"][i])
     plist = getattr(trajectory, "params", None)
-    if isinstance(plist, (list, tuple)) and len(plist) > i and hasattr(plist[i], "k"):
+    if isinstance(plist, (list, tuple)) and len(plist) > i and isinstance(plist[i], TableI):
         return float(plist[i].k)
     return None
 
@@ -342,7 +332,7 @@ def _psi0_y0(params, tr):
 
 
 def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
-    kR, a, l2, K2 = p.k_R, p.lambda1 + p.K1, p.lambda2, p.K2
+    kR, a, l2, K2 = p.k_R, loop_inputs(p).a(p.lambda1), p.lambda2, p.K2
     thr = l2 * vm / 2.0
     psi0, src, ys = _psi0_y0(p, tr)
     rep.rows.append(
@@ -482,7 +472,7 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
 
 
 def _rows_hifi(rep, p, vm, tr, gb, much_less) -> None:
-    kR, a1 = p.k_R, p.lambda1 + p.K_theta
+    kR, a1 = p.k_R, loop_inputs(p).a(p.lambda1)
     psi0, src, ys = _psi0_y0(p, tr)
     rep.rows.append(
         _row("(112a)", "Ψ(0) < 2", 2.0 - psi0, f"Ψ(0) = {psi0:.4g}", "heading not opposite to Rd", src)
@@ -559,9 +549,8 @@ def guidance_geometry_margin(params) -> tuple[float, str]:
     high-fidelity study: with ε = −0.85 m and a −0.05 m/s current, ky = 0.2 fails at once and
     ky = 0.05 (gain 0.85) starts a growing heading oscillation on reaching the target).
     """
-    _, ky = _gains_xy(params)
-    g = initial_guidance(params)
-    ax0 = g["ux"] - params.Vx
+    ky = loop_inputs(params).ky
+    ax0 = initial_guidance(params)["a"]
     if ax0 <= 0:
         return -math.inf, f"ux − Vx = {ax0:.4g} m/s ≤ 0 at t = 0"
     ax = min(ax0, -params.Vx) if params.Vx < 0 else ax0
@@ -571,7 +560,7 @@ def guidance_geometry_margin(params) -> tuple[float, str]:
 
 
 def _rows_trajectory(rep, p, tr, gb, tail) -> None:
-    kx, _ = _gains_xy(p)
+    inp = loop_inputs(p)
     margin, detail = guidance_geometry_margin(p)
     rep.rows.append(
         _row(
@@ -586,13 +575,13 @@ def _rows_trajectory(rep, p, tr, gb, tail) -> None:
         rep.rows.append(_na("(47)", "practical bound of |v̄n|", "sway velocity is ultimately bounded"))
         rep.rows.append(_na("(48)", "|η̃| < √2 ∀t", "attitude error small enough for V̇5 < 0"))
         rep.rows.append(_na("Vd>0", "Vd > 0 ∀t", "guidance law well defined"))
-        g = initial_guidance(p)
+        a0 = initial_guidance(p)["a"]
         rep.rows.append(
             _row(
                 "ux−Vx>0",
                 "ux − Vx > 0 (t = 0)",
-                g["ux"] - p.Vx,
-                f"at t = 0: {g['ux'] - p.Vx:.4g} m/s (whole run needs a trajectory)",
+                a0,
+                f"at t = 0: {a0:.4g} m/s (whole run needs a trajectory)",
                 "approach against the current (Prop. 7)",
             )
         )
@@ -640,7 +629,7 @@ def _rows_trajectory(rep, p, tr, gb, tail) -> None:
             _row("Vd>0", "Vd > 0 ∀t", mn, f"min Vd = {mn:.4g} m/s", "guidance law well defined", "trajectory")
         )
     if "ex" in tr:
-        d = -kx * np.asarray(tr["ex"], float) - p.Vx
+        d = approach(np.asarray(tr["ex"], float), 0.0, kx=inp.kx, ky=inp.ky, Vx=p.Vx)[0]
         mn = float(np.nanmin(d)) if np.any(np.isfinite(d)) else -math.inf
         rep.rows.append(
             _row(

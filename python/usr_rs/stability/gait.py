@@ -1,7 +1,9 @@
 """Gait-dependent coefficients the stability proofs bound: Xλ, X̃φ (16), ᾱ(λ) (30a), B̄ (10).
 
-Computed here from the parameters alone (a grid over the gait phase λ and the turning offset g2),
-independently of the simulator, so the gain report does not depend on a run.
+Computed here from the parameters alone (a grid over the gait phase λ and the turning offset g2), so
+the gain report does not depend on a run; the formulas are the controllers' own
+(:func:`usr_rs.controllers.gait.x_lambda`, :func:`~usr_rs.controllers.gait.x_phi_tilde`) and B̄ is
+the model's (:func:`usr_rs.model.matrices`, from the Rust core).
 """
 
 from __future__ import annotations
@@ -11,19 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def snake_matrices(n_links: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """D, A (n×N) and B̄ = A D̄ with D̄ = Dᵀ(DDᵀ)⁻¹ (n×n), eq. (10)."""
-    if n_links < 2:
-        raise ValueError(f"n_links must be an integer >= 2, got {n_links!r}")
-    n = n_links - 1
-    D = np.zeros((n, n_links))
-    A = np.zeros((n, n_links))
-    for i in range(n):
-        D[i, i], D[i, i + 1] = 1.0, -1.0
-        A[i, i] = A[i, i + 1] = 1.0
-    Dbar = D.T @ np.linalg.inv(D @ D.T)
-    return D, A, A @ Dbar
+from usr_rs.controllers.gait import x_lambda, x_phi_tilde
+from usr_rs.model import matrices
+from usr_rs.stability.inputs import loop_inputs
 
 
 @dataclass(frozen=True)
@@ -55,17 +47,17 @@ def gait_bounds(
     n_g2: int = 41,
 ) -> GaitBounds:
     """Grid bounds of Xλ = cp/(Nm) φdᵀB̄ ∂φd/∂λ, X̃φ = cp/(Nm) φdᵀB̄ē g2′, ᾱ (angles in rad, lengths in m)."""
-    _, _, Bbar = snake_matrices(n_links)
+    mats = matrices(n_links)
     n = n_links - 1
-    lam = np.linspace(0.0, 2.0 * math.pi, n_lambda, endpoint=False)[:, None, None]
-    g2 = np.linspace(-phi0_max, phi0_max, n_g2)[None, :, None]
-    i = np.arange(n)[None, None, :]
-    alpha1 = alpha * gamma1 * np.sin(lam + i * delta)  # (L, 1, n)
+    lam = np.linspace(0.0, 2.0 * math.pi, n_lambda, endpoint=False)[None, :, None]
+    g2 = np.linspace(-phi0_max, phi0_max, n_g2)[None, None, :]
+    i = np.arange(n)[:, None, None]
+    alpha1 = alpha * gamma1 * np.sin(lam + i * delta)  # (n, L, 1): joints first, the controllers' layout
     dalpha1 = alpha * gamma1 * np.cos(lam + i * delta)
-    phid = alpha1 + g2  # (L, G, n)
+    phid = (alpha1 + g2).reshape(n, -1)  # (n, L·G), one column per grid point
     c = cp / (n_links * m)
-    xl = c * np.einsum("lgi,ij,lgj->lg", phid, Bbar, np.broadcast_to(dalpha1, phid.shape))
-    xp = c * np.einsum("lgi,ij,j->lg", phid, Bbar, np.ones(n))
+    xl = x_lambda(phid, np.broadcast_to(dalpha1, (n, n_lambda, n_g2)).reshape(n, -1), mats.B_bar, c)
+    xp = x_phi_tilde(phid, 1.0, mats.Bbar_e, c)  # g2′ ≤ 1: its sup at g2′ = 1
     # ēᵀα1(λ) = αγ1 Σ sin(λ + iδ) is one sinusoid of amplitude αγ1|Σ e^{jiδ}|: its sup exactly
     abar_max = alpha * gamma1 * abs(np.exp(1j * delta * np.arange(n)).sum()) / n
     sign = float(np.sign(xl).max()) if np.all(np.sign(xl) == np.sign(xl).flat[0]) else 0.0
@@ -80,17 +72,13 @@ def gait_bounds(
 
 def gait_bounds_for(params) -> GaitBounds:
     """:func:`gait_bounds` for a TableI (prismatic, metres) or TableII (revolute, degrees) parameter set."""
-    if hasattr(params, "alpha_deg"):
-        alpha = math.radians(params.alpha_deg)
-        phi0_max = math.radians(params.phi0_max_deg)
-    else:
-        alpha, phi0_max = params.alpha, params.phi0_max
+    inp = loop_inputs(params)
     return gait_bounds(
         n_links=params.n_links,
         m=params.m,
         cp=params.cp,
-        alpha=alpha,
+        alpha=inp.alpha,
         gamma1=params.gamma1,
-        delta=math.radians(params.delta_deg),
-        phi0_max=phi0_max,
+        delta=inp.delta,
+        phi0_max=inp.phi0_max,
     )

@@ -12,26 +12,24 @@ Vθ,2 = Vθ,1 + β eR y1. Arrays keep their shape (a leading case axis stays).
 
 from __future__ import annotations
 
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
-from usr_rs.stability._traj import arrays_of, params_of
+from usr_rs.params import TableI
+from usr_rs.stability.conditions import check_gains, resolve_vm
+from usr_rs.stability.inputs import loop_inputs, params_from_dict
+from usr_rs.trajectory import arrays_of, params_of
 
 
 def _params(params: Any, obj: Any):
-    from usr_rs.params import TableI, TableII
-
     p = params if params is not None else params_of(obj)
     if isinstance(p, (list, tuple)) and p:
         p = p[0]  # an IdealRun: one TableI per case (k_R per case is handled by the caller)
     if p is None:
         return TableI()
     if isinstance(p, dict):
-        cls = TableII if "K_theta" in p else TableI
-        names = {f.name for f in fields(cls)}
-        return cls.from_dict({k: v for k, v in p.items() if k in names})
+        return params_from_dict(p)
     return p
 
 
@@ -43,11 +41,9 @@ def lyapunov(
     A function whose inputs the run did not record is left out. ``params`` defaults to the run's own
     (Table I when unknown); ``beta`` defaults to the maximiser of λmin(Q(β)) (see ``check_gains``).
     """
-    from usr_rs.stability.conditions import check_gains, resolve_vm
-
     arrs = {k: np.asarray(v) for k, v in arrays_of(result_or_run).items()}
     p = _params(params, result_or_run)
-    hifi = hasattr(p, "K_theta")
+    hifi = loop_inputs(p).hifi
     kR: Any = p.k_R
     plist = getattr(result_or_run, "params", None) if params is None else None
     if isinstance(plist, (list, tuple)) and len({q.k_R for q in plist}) > 1:

@@ -25,6 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from usr_rs import ideal
+from usr_rs.params import TableI
+from usr_rs.results import Result
+from usr_rs.sweep import backends
+
 OUTCOMES = ("converged", "left", "singular")
 _SINGULAR_CODES = (1, 2, 3, 6)  # Vd, Xλ, g2′, non-finite (usr_rs.ideal.STATUS)
 _LEFT_CODES = (4, 5)  # Ψ → 2, ux − Vx ≤ 0
@@ -85,6 +90,7 @@ class RoaStudy:
         }
 
     def figure(self):
+        # matplotlib stays a plot-time import (Agg backend chosen here, not at module import)
         import matplotlib
 
         matplotlib.use("Agg", force=False)
@@ -135,8 +141,6 @@ class RoaStudy:
         return fig
 
     def to_result(self):
-        from usr_rs.results import Result
-
         arrays = {f"initial_{k}": v for k, v in self.initial.items()}
         arrays.update(
             outcome=self.outcome.astype("U9"),
@@ -168,9 +172,6 @@ class RoaStudy:
 
 def _simulate_chunk(args: tuple[dict[str, Any], dict[str, np.ndarray], float, float]) -> dict[str, Any]:
     """Worker: one batch of initial states; returns only what the classification and plot need."""
-    from usr_rs import ideal
-    from usr_rs.params import TableI
-
     pdict, init, duration, record_dt = args
     p = TableI.from_dict(pdict)
     run = ideal.simulate(
@@ -216,9 +217,6 @@ def sample(
         record_dt: recording interval [s] (coarse is fine; singularities are checked every step).
         chunks: batches run in parallel (default: one per CPU); backend: "local", "dask", "serial".
     """
-    from usr_rs.params import TableI
-    from usr_rs.sweep import backends
-
     p = TableI() if params is None else params
     if not isinstance(p, TableI):
         raise TypeError(f"params must be TableI, got {type(p).__name__}")

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from usr_rs.sweep.store import WORKER_DIED
+from usr_rs.trajectory import arrays_of, select_case, time_axis, ultimate_bound
 
 BACKENDS = ("serial", "local", "dask")
 
@@ -31,9 +32,6 @@ class WorkerDied(ChildProcessError):
 def default_metrics(result, params, tails: Iterable[float]) -> dict[str, Any]:
     """Ultimate bounds lim sup |ex|, |ey| over each tail window, the scenario's status, and its scalar
     metrics (``summary.json``'s, or case 0's of a batched scenario) as columns ``m_<name>``."""
-    from usr_rs.stability._traj import arrays_of, select_case, time_axis
-    from usr_rs.stability.bounds import ultimate_bound
-
     arrs = select_case(arrays_of(result), 0)
     t = time_axis(arrs)
     out: dict[str, Any] = {}

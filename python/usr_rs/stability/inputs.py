@@ -1,0 +1,69 @@
+"""The one place that knows how the two parameter tables name what the stability conditions read.
+
+Sec. V checks the ideal loop (30) with :class:`~usr_rs.params.TableI` (prismatic joints in metres, one
+guidance gain k, attitude gain K1); App. D checks the implementation-adjusted loop (109) with
+:class:`~usr_rs.params.TableII` (revolute joints in degrees, gains kx, ky, heading-rate gain Kθ).
+:func:`loop_inputs` maps either to :class:`LoopInputs`; the conditions use nothing else to tell them
+apart (docs/stability.md §2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from usr_rs.params import TableI, TableII
+
+
+@dataclass(frozen=True)
+class LoopInputs:
+    """Condition inputs under one set of names (angles in rad, joint quantities in the joints' units)."""
+
+    hifi: bool  # App. D loop (TableII) rather than the Sec. V loop (TableI)
+    kx: float  # guidance gains of (24): ux = -kx ex, uy = -ky ey
+    ky: float
+    K_heading: float  # K1 of (30) or Kθ of (109): a = λ1 + K1, a′ = λ1 + Kθ
+    alpha: float  # gait amplitude α (m or rad)
+    phi0_max: float  # turning-offset bound φ0,max (m or rad)
+    delta: float  # phase shift δ [rad]
+
+    @property
+    def model(self) -> str:
+        return "App. D implementation-adjusted loop (109)" if self.hifi else "Sec. V ideal loop (30)"
+
+    def a(self, lambda1: float) -> float:
+        """a = λ1 + K1 (Sec. V) or a′ = λ1 + Kθ (App. D)."""
+        return lambda1 + self.K_heading
+
+
+def loop_inputs(params: TableI | TableII) -> LoopInputs:
+    """:class:`LoopInputs` of a TableI or TableII (or a subclass); ``TypeError`` for anything else."""
+    if isinstance(params, TableII):
+        return LoopInputs(
+            hifi=True,
+            kx=params.kx,
+            ky=params.ky,
+            K_heading=params.K_theta,
+            alpha=math.radians(params.alpha_deg),
+            phi0_max=math.radians(params.phi0_max_deg),
+            delta=math.radians(params.delta_deg),
+        )
+    if isinstance(params, TableI):
+        return LoopInputs(
+            hifi=False,
+            kx=params.k,
+            ky=params.k,
+            K_heading=params.K1,
+            alpha=params.alpha,
+            phi0_max=params.phi0_max,
+            delta=math.radians(params.delta_deg),
+        )
+    raise TypeError(f"params must be a TableI or a TableII, got {type(params).__name__}")
+
+
+def params_from_dict(d: dict[str, Any]) -> TableI | TableII:
+    """The table a saved parameter dict (``params.json``) belongs to: TableII if it names Kθ."""
+    cls = TableII if "K_theta" in d else TableI
+    names = {f.name for f in fields(cls)}
+    return cls.from_dict({k: v for k, v in d.items() if k in names})
