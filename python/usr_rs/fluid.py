@@ -210,38 +210,43 @@ class FluidSolver:
         return _finite("free_stream[0]", ux), _finite("free_stream[1]", uy)
 
     def step(self, dt: float | None = None) -> float:
-        """One step of Algorithm 1 (GIL released). ``dt=None``: adaptive
-        Δt = min(lcfl/‖∇u‖∞, 0.9h²/(4ν), dt_max). Returns the Δt used (s)."""
+        """One step of Algorithm 1 (GIL released). Returns the Δt used (s).
+
+        ``dt=None``: adaptive Δt = min(lcfl/‖∇u‖∞, 0.9h²/(4ν), dt_max). A given ``dt`` must lie in
+        ``(0, min(h²/(4ν), 1/‖∇u‖∞)]``: the explicit diffusion limit and the Lagrangian CFL limit
+        Δt·‖∇u‖∞ ≤ 1 (CFL number 1, beyond which remeshed particle paths cross), with ‖∇u‖∞ the
+        largest velocity gradient of the current velocity, the estimate the adaptive step uses with
+        ``lcfl`` ≤ 1. Otherwise ``ValueError`` naming ``dt``, both limits and ‖∇u‖∞; the step is
+        not taken.
+        """
         if dt is not None:
             dt = _finite("dt", dt, positive=True)
         self._s.set_free_stream(*self._stream_at(self._s.t))
         return self._s.step(dt)
 
     def step_until(self, t_end: float) -> float:
-        """One adaptive step, shortened if needed to land exactly on ``t_end`` (s). Returns Δt."""
+        """One adaptive step towards ``t_end`` (s), cut so that the steps landing on ``t_end`` are
+        even (no sliver step, whose forces would spike; the rule is ``vpm_core::next_dt_to``).
+        Returns Δt, or 0.0 without stepping once ``t`` has reached ``t_end``."""
         t_end = _finite("t_end", t_end)
         self._s.set_free_stream(*self._stream_at(self._s.t))
-        dt = self._s.begin_step(None)
-        if self._s.t + dt > t_end > self._s.t:
-            dt = self._s.begin_step(t_end - self._s.t)
-        self._s.finish_step()
-        return dt
+        dt = self._s.step_to(t_end)
+        return 0.0 if dt is None else dt
 
     def advance(self, t_end: float) -> int:
-        """Step adaptively until ``t`` reaches ``t_end`` (s). Returns the number of steps."""
+        """Step adaptively until ``t`` reaches ``t_end`` (s), landing on it without a sliver step
+        (see :meth:`step_until`). Returns the number of steps. ``t_end`` must be finite and
+        reachable within 1e9 adaptive steps."""
         t_end = _finite("t_end", t_end)
         if not callable(self._free_stream):
             self._s.set_free_stream(*self._stream_at(self._s.t))
             return self._s.advance(t_end)
         n = 0
-        while self._s.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+        while True:  # the free stream is evaluated at the start of every step
             self._s.set_free_stream(*self._stream_at(self._s.t))
-            dt = self._s.begin_step(None)
-            if self._s.t + dt > t_end:
-                self._s.begin_step(t_end - self._s.t)
-            self._s.finish_step()
+            if self._s.step_to(t_end) is None:
+                return n
             n += 1
-        return n
 
     @property
     def t(self) -> float:

@@ -2,41 +2,16 @@
 //! The Python side (`usr_rs.hifi.coupled`) validates parameters first; anything that still goes
 //! wrong in Rust comes back as `ValueError` (bad input) or `RuntimeError` (a diverged step).
 
-use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use numpy::ndarray::{Array1, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use fsi::{CoupledSim, Current, FsiError, JointPd};
+use crate::convert::{self, fsi as err, mbs as me, vpm as e, ArrayIn, Values};
+use fsi::{CoupledSim, Current, JointPd};
 use nalgebra::{DVector, Vector2};
 use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs, State};
-use vpm_core::{FluidSolver, Grid, Params, VpmError};
-
-fn err(e: FsiError) -> PyErr {
-    match e {
-        FsiError::Fluid(VpmError::NonFinite { .. })
-        | FsiError::Mbs(snake_mbs::MbsError::Diverged { .. })
-        | FsiError::Overlap { .. } => PyRuntimeError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    }
-}
-
-fn vec_of(name: &str, a: &PyReadonlyArray1<'_, f64>, n: usize) -> PyResult<Vec<f64>> {
-    let v: Vec<f64> = a.as_array().iter().copied().collect();
-    if v.len() != n {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have length {n}, got {}",
-            v.len()
-        )));
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{name}[{i}] must be finite, got {}",
-            v[i]
-        )));
-    }
-    Ok(v)
-}
+use vpm_core::{FluidSolver, Grid, Params};
 
 /// Fluid (VPM, Algorithm 1) + N-link snake (eqs. 57–62), stepped together in Rust.
 #[pyclass(name = "CoupledSim", module = "usr_rs._core", unsendable)]
@@ -81,7 +56,9 @@ impl PyCoupledSim {
         p0: (f64, f64),
         heading: f64,
     ) -> PyResult<Self> {
-        let e = |e: VpmError| PyValueError::new_err(e.to_string());
+        // Sizes first (n_links <= MAX_LINKS, the fluid's memory estimate), before anything large
+        // is allocated: both constructors refuse with a ValueError.
+        snake_mbs::check_link_count(n_links).map_err(|x| me(x.into()))?;
         let grid = Grid::new(nx, ny, lx, ly, origin).map_err(e)?;
         let mut p = Params::new(nu);
         p.rho_f = rho_f;
@@ -93,7 +70,6 @@ impl PyCoupledSim {
         for (x, y, r) in obstacles {
             fluid.add_circle(x, y, r, (0.0, 0.0, 0.0)).map_err(e)?;
         }
-        let me = |e: snake_mbs::MbsError| PyValueError::new_err(e.to_string());
         let geom = LinkGeometry::new(a, b, c, rho_s).map_err(me)?;
         let added = AddedMass::new(added_mass, added_inertia, added_mass_correction).map_err(me)?;
         let mut snake = SnakeMbs::new(n_links, geom, added).map_err(me)?;
@@ -115,26 +91,23 @@ impl PyCoupledSim {
     /// Set the MBS state (CM position/velocity, absolute link angles/rates); bodies follow.
     fn set_state(
         &mut self,
-        p_cm: PyReadonlyArray1<'_, f64>,
-        theta: PyReadonlyArray1<'_, f64>,
-        p_cm_dot: PyReadonlyArray1<'_, f64>,
-        theta_dot: PyReadonlyArray1<'_, f64>,
+        p_cm: ArrayIn<'_>,
+        theta: ArrayIn<'_>,
+        p_cm_dot: ArrayIn<'_>,
+        theta_dot: ArrayIn<'_>,
     ) -> PyResult<()> {
         let n = self.inner.snake().n_links();
-        let p = vec_of("p_cm", &p_cm, 2)?;
-        let pd = vec_of("p_cm_dot", &p_cm_dot, 2)?;
-        let th = vec_of("theta", &theta, n)?;
-        let thd = vec_of("theta_dot", &theta_dot, n)?;
+        let p = convert::vector("p_cm", &p_cm, 2, "x, y in m")?;
+        let pd = convert::vector("p_cm_dot", &p_cm_dot, 2, "m/s")?;
+        let th = convert::vector("theta", &theta, n, "absolute link angles, N = n_links")?;
+        let thd = convert::vector("theta_dot", &theta_dot, n, "rad/s, N = n_links")?;
         let state = State {
             p_cm: Vector2::new(p[0], p[1]),
             theta: DVector::from_vec(th),
             p_cm_dot: Vector2::new(pd[0], pd[1]),
             theta_dot: DVector::from_vec(thd),
         };
-        self.inner
-            .snake_mut()
-            .set_state(state)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        self.inner.snake_mut().set_state(state).map_err(me)?;
         self.inner.sync_bodies().map_err(err)
     }
 
@@ -160,27 +133,15 @@ impl PyCoupledSim {
 
     /// One coupled step with joint torques `u` (N−1); returns Δt.
     #[pyo3(signature = (u, dt = None))]
-    fn step(
-        &mut self,
-        py: Python<'_>,
-        u: PyReadonlyArray1<'_, f64>,
-        dt: Option<f64>,
-    ) -> PyResult<f64> {
-        let n = self.inner.snake().n_links();
-        let u = vec_of("joint_torques", &u, n - 1)?;
+    fn step(&mut self, py: Python<'_>, u: ArrayIn<'_>, dt: Option<f64>) -> PyResult<f64> {
+        let u = self.torques(&u)?;
         let inner = &mut self.inner;
         py.detach(|| inner.step(&u, dt)).map_err(err)
     }
 
     /// Step until `t_end` holding the joint torques `u`; returns the number of steps.
-    fn advance(
-        &mut self,
-        py: Python<'_>,
-        t_end: f64,
-        u: PyReadonlyArray1<'_, f64>,
-    ) -> PyResult<u64> {
-        let n = self.inner.snake().n_links();
-        let u = vec_of("joint_torques", &u, n - 1)?;
+    fn advance(&mut self, py: Python<'_>, t_end: f64, u: ArrayIn<'_>) -> PyResult<u64> {
+        let u = self.torques(&u)?;
         let inner = &mut self.inner;
         py.detach(|| inner.advance(t_end, &u)).map_err(err)
     }
@@ -196,14 +157,14 @@ impl PyCoupledSim {
     /// Joint references valid from now, extrapolated to second order inside the control period.
     fn set_joint_reference(
         &mut self,
-        phi_d: PyReadonlyArray1<'_, f64>,
-        phi_d_dot: PyReadonlyArray1<'_, f64>,
-        phi_d_ddot: PyReadonlyArray1<'_, f64>,
+        phi_d: ArrayIn<'_>,
+        phi_d_dot: ArrayIn<'_>,
+        phi_d_ddot: ArrayIn<'_>,
     ) -> PyResult<()> {
         let n = self.inner.snake().n_links() - 1;
-        let a = vec_of("phi_d", &phi_d, n)?;
-        let b = vec_of("phi_d_dot", &phi_d_dot, n)?;
-        let c = vec_of("phi_d_ddot", &phi_d_ddot, n)?;
+        let a = convert::vector("phi_d", &phi_d, n, "rad, one per joint")?;
+        let b = convert::vector("phi_d_dot", &phi_d_dot, n, "rad/s, one per joint")?;
+        let c = convert::vector("phi_d_ddot", &phi_d_ddot, n, "rad/s², one per joint")?;
         let t = self.inner.t();
         let pd = self
             .inner
@@ -212,7 +173,8 @@ impl PyCoupledSim {
         pd.set_reference(t, &a, &b, &c).map_err(err)
     }
 
-    /// Step until `t_end` with the in-loop joint controller; returns the number of steps.
+    /// Step until `t_end` (finite, within 1e9 adaptive steps) with the in-loop joint controller;
+    /// returns the number of steps.
     fn advance_pd(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
         let inner = &mut self.inner;
         py.detach(|| inner.advance_pd(t_end)).map_err(err)
@@ -242,21 +204,21 @@ impl PyCoupledSim {
     }
 
     /// Link CM poses `(N, 3)`: x, y, angle.
-    fn link_poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn link_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.snake().n_links();
         let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         self.inner.snake().link_poses_into(&mut x, &mut y, &mut a);
-        Array2::from_shape_fn((n, 3), |(i, k)| [x[i], y[i], a[i]][k]).into_pyarray(py)
+        convert::columns3(py, &x, &y, &a)
     }
 
     /// Link CM velocities `(N, 3)`: vx, vy, omega.
-    fn link_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn link_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.snake().n_links();
         let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         self.inner
             .snake()
             .link_velocities_into(&mut x, &mut y, &mut a);
-        Array2::from_shape_fn((n, 3), |(i, k)| [x[i], y[i], a[i]][k]).into_pyarray(py)
+        convert::columns3(py, &x, &y, &a)
     }
 
     /// Hydrodynamic loads of the last step `(N, 2, 3)`: [projection, penalization] × [Fx, Fy, M].
@@ -274,11 +236,7 @@ impl PyCoupledSim {
 
     /// `[Fx, Fy, M]` (penalization + projection) on fluid body `k` (obstacles first, then links).
     fn body_force<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let f = self
-            .inner
-            .fluid()
-            .body_forces(k)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let f = self.inner.fluid().body_forces(k).map_err(e)?;
         let v: Vec<f64> = (0..3)
             .map(|i| f.penalization[i] + f.projection[i])
             .collect();
@@ -291,22 +249,24 @@ impl PyCoupledSim {
     }
 
     /// Vorticity `(ny, nx)`.
-    fn vorticity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let g = *self.inner.fluid().grid();
-        let w = self.inner.fluid().vorticity();
-        Array2::from_shape_vec((g.ny, g.nx), w.to_vec())
-            .expect("grid-sized field")
-            .into_pyarray(py)
+    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let f = self.inner.fluid();
+        convert::field_out(py, f.grid(), f.vorticity())
     }
 
-    /// Replace the vorticity (resume from a checkpoint) and the simulation time.
-    fn set_vorticity(&mut self, omega: PyReadonlyArray2<'_, f64>, t: f64) -> PyResult<()> {
-        let w: Vec<f64> = omega.as_array().iter().copied().collect();
+    /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the simulation time `t`
+    /// (finite, >= 0, within 1e9 adaptive steps) to resume from a checkpoint. On error nothing
+    /// changes.
+    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: f64) -> PyResult<()> {
+        let g = *self.inner.fluid().grid();
+        let w = convert::field("vorticity", &omega, &g, Values::Finite)?;
         let f = self.inner.fluid_mut();
-        f.set_vorticity(&w)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        f.set_t(t)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let t_old = f.t();
+        f.set_t(t).map_err(e)?;
+        if let Err(x) = f.set_vorticity(&w) {
+            f.set_t(t_old).map_err(e)?;
+            return Err(e(x));
+        }
         Ok(())
     }
 
@@ -316,19 +276,25 @@ impl PyCoupledSim {
         Array1::from(self.inner.export_state()).into_pyarray(py)
     }
 
-    /// Restore [`export_state`]; call after `set_vorticity` and `set_state`.
-    fn import_state(&mut self, s: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        let v: Vec<f64> = s.as_array().iter().copied().collect();
+    /// Restore [`export_state`]; call after `set_vorticity` (with the checkpoint's `t`) and
+    /// `set_state`. Validated: length as exported, finite, `t` equal to the fluid time, the MBS
+    /// clock within `[0, t]`, counters and histories plausible. On error nothing changes.
+    fn import_state(&mut self, s: ArrayIn<'_>) -> PyResult<()> {
+        let want = self.inner.export_state().len();
+        let v = convert::take_in(
+            "solver state",
+            &s,
+            &[want],
+            "as returned by export_state for this simulation",
+            Values::Finite,
+        )?;
         self.inner.import_state(&v).map_err(err)
     }
 
     /// Characteristic function χ `(ny, nx)` of all bodies.
-    fn chi<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let g = *self.inner.fluid().grid();
-        let c = self.inner.fluid_mut().chi().to_vec();
-        Array2::from_shape_vec((g.ny, g.nx), c)
-            .expect("grid-sized field")
-            .into_pyarray(py)
+        convert::field_out(py, &g, self.inner.fluid_mut().chi())
     }
 
     /// Grid `(nx, ny, h, x0, y0)`.
@@ -336,6 +302,19 @@ impl PyCoupledSim {
         let g = self.inner.fluid().grid();
         let e = g.extent();
         (g.nx, g.ny, g.h, e[0], e[2])
+    }
+}
+
+impl PyCoupledSim {
+    /// Joint torques `u`: finite, one per joint (N−1).
+    fn torques(&self, u: &ArrayIn<'_>) -> PyResult<Vec<f64>> {
+        let n = self.inner.snake().n_links() - 1;
+        convert::vector(
+            "joint_torques",
+            u,
+            n,
+            "N·m per m, one per joint, N-1 = n_links-1",
+        )
     }
 }
 

@@ -1,21 +1,15 @@
 //! Bindings for `vpm_core::FluidSolver` as `usr_rs._core.FluidSolver`: conversion and GIL release
-//! only. Errors: `VpmError::NonFinite` → `RuntimeError` (names the step and time), everything
-//! else → `ValueError` (names the parameter and the allowed range). No panics cross the boundary.
+//! only. Errors (see `convert`): `VpmError::NonFinite` → `RuntimeError` (names the step and
+//! time), everything else → `ValueError` (names the parameter and the allowed range). No panics
+//! cross the boundary.
 
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use numpy::PyArray2;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Shape, VpmError};
-
-fn err(e: VpmError) -> PyErr {
-    match e {
-        VpmError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    }
-}
+use crate::convert::{self, vpm as err, ArrayIn, Values};
+use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Shape};
 
 /// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
 #[pyclass(name = "FluidSolver", module = "usr_rs._core")]
@@ -24,24 +18,8 @@ pub struct PyFluidSolver {
 }
 
 impl PyFluidSolver {
-    fn field<'py>(&self, py: Python<'py>, f: &[f64]) -> Bound<'py, PyArray2<f64>> {
-        let g = self.inner.grid();
-        Array2::from_shape_vec((g.ny, g.nx), f.to_vec())
-            .expect("field has nx*ny values")
-            .into_pyarray(py)
-    }
-
-    fn take_field(&self, name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<f64>> {
-        let g = self.inner.grid();
-        if a.shape() != [g.ny, g.nx] {
-            return Err(PyValueError::new_err(format!(
-                "{name} must have shape (ny, nx) = ({}, {}), got {:?}",
-                g.ny,
-                g.nx,
-                a.shape()
-            )));
-        }
-        Ok(a.as_array().iter().copied().collect())
+    fn field<'py>(&self, py: Python<'py>, f: &[f64]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        convert::field_out(py, self.inner.grid(), f)
     }
 }
 
@@ -130,14 +108,14 @@ impl PyFluidSolver {
     #[allow(clippy::too_many_arguments)]
     fn add_body_sampled(
         &mut self,
-        d: PyReadonlyArray2<'_, f64>,
+        d: ArrayIn<'_>,
         x: f64,
         y: f64,
         vx: f64,
         vy: f64,
         omega: f64,
     ) -> PyResult<usize> {
-        let d = self.take_field("sdf", &d)?;
+        let d = convert::field("sdf", &d, self.inner.grid(), Values::Any)?;
         if let Some(k) = d.iter().position(|v| v.is_nan()) {
             return Err(PyValueError::new_err(format!(
                 "sdf must not contain NaN (index {k})"
@@ -180,7 +158,8 @@ impl PyFluidSolver {
         self.inner.set_free_stream(ux, uy).map_err(err)
     }
 
-    /// One step (GIL released); `dt=None` adaptive. Returns the Δt used (s).
+    /// One step (GIL released); `dt=None` adaptive. Returns the Δt used (s). A given `dt` must
+    /// be in `(0, min(h²/(4ν), 1/‖∇u‖∞)]` (diffusion and Lagrangian CFL limits).
     #[pyo3(signature = (dt = None))]
     fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
         let inner = &mut self.inner;
@@ -200,10 +179,30 @@ impl PyFluidSolver {
         py.detach(|| inner.finish_step()).map_err(err)
     }
 
-    /// Adaptive steps up to `t_end` (GIL released); returns the number of steps.
+    /// Steps 1–2 towards `t_end`: the adaptive Δt cut by `vpm_core::next_dt_to` so that no
+    /// sliver step is left before `t_end` (> t); returns Δt.
+    fn begin_step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<f64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.begin_step_to(t_end)).map_err(err)
+    }
+
+    /// One full step towards `t_end` (see `begin_step_to`); `None` (and no step) once `t_end`
+    /// is reached (to 1e-12 relative). Returns the Δt taken.
+    fn step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<Option<f64>> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step_to(t_end)).map_err(err)
+    }
+
+    /// Adaptive steps up to `t_end` (GIL released; `step_to` until reached); returns the number
+    /// of steps. `t_end` must be finite and within 1e9 adaptive steps.
     fn advance(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
         let inner = &mut self.inner;
         py.detach(|| inner.advance(t_end)).map_err(err)
+    }
+
+    /// Set the simulation time (s): finite, >= 0 and at most 1e9 adaptive steps.
+    fn set_t(&mut self, t: f64) -> PyResult<()> {
+        self.inner.set_t(t).map_err(err)
     }
 
     /// Simulation time (s).
@@ -238,31 +237,32 @@ impl PyFluidSolver {
     }
 
     /// Vorticity (1/s), shape (ny, nx), a copy.
-    fn vorticity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.field(py, self.inner.vorticity())
     }
 
-    /// Replace the vorticity (shape (ny, nx)).
-    fn set_vorticity(&mut self, omega: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        let w = self.take_field("vorticity", &omega)?;
+    /// Replace the vorticity: shape exactly (ny, nx), finite values.
+    fn set_vorticity(&mut self, omega: ArrayIn<'_>) -> PyResult<()> {
+        let w = convert::field("vorticity", &omega, self.inner.grid(), Values::Finite)?;
         self.inner.set_vorticity(&w).map_err(err)
     }
 
     /// Velocity `(u, v)` (m/s) of the current vorticity and free stream, each (ny, nx).
+    #[allow(clippy::type_complexity)]
     fn velocity<'py>(
         &mut self,
         py: Python<'py>,
-    ) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
         let inner = &mut self.inner;
         py.detach(|| inner.update_velocity());
         let (u, v) = self.inner.velocity();
-        (self.field(py, u), self.field(py, v))
+        Ok((self.field(py, u)?, self.field(py, v)?))
     }
 
     /// Composite characteristic function χ of all bodies, (ny, nx).
-    fn chi<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let c = self.inner.chi().to_vec();
-        self.field(py, &c)
+    fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let g = *self.inner.grid();
+        convert::field_out(py, &g, self.inner.chi())
     }
 
     /// Forces on body `k` in the last step (per unit depth): penalization (55c–d) and

@@ -1,13 +1,12 @@
 //! `usr_rs._core`: thin pyo3 bindings. Conversion and GIL release only; the physics lives in
 //! `vpm_core` and `snake_mbs`.
 
-mod mbs;
-
+mod convert;
 mod coupled;
 mod fluid;
+mod mbs;
 
 use numpy::{PyArray2, ToPyArray};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// A named 2-D array returned to Python.
@@ -16,8 +15,7 @@ type NamedMatrix<'py> = (&'static str, Bound<'py, PyArray2<f64>>);
 /// Structural matrices (D, A, D̄, B̄, V, K) of an N-link snake as a dict of 2-D arrays.
 #[pyfunction]
 fn snake_matrices<'py>(py: Python<'py>, n_links: usize) -> PyResult<Vec<NamedMatrix<'py>>> {
-    let m =
-        snake_mbs::SnakeMatrices::new(n_links).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let m = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| convert::mbs(e.into()))?;
     let conv = |x: &nalgebra::DMatrix<f64>| {
         let rows = x.nrows();
         let cols = x.ncols();

@@ -2,59 +2,17 @@
 //! Every input is shape- and finiteness-checked here or in `snake_mbs`; errors become `ValueError`
 //! naming the parameter and the allowed range. No panics cross the boundary.
 
-use numpy::ndarray::Array2;
-use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods,
-};
+use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::{self, mbs as err, ArrayIn, Values};
 use snake_mbs::{AddedMass, Integrator, LinkGeometry, LinkLoads, MbsError, SnakeMbs, State};
 
-fn err(e: MbsError) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
-
-fn shape_str(s: &[usize]) -> String {
-    match s {
-        [a] => format!("({a},)"),
-        _ => format!(
-            "({})",
-            s.iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
-}
-
-/// Copy `arr` (any float-convertible array) into a flat C-order Vec after checking its shape
-/// and that every element is finite.
+/// Shape- and finiteness-checked copy of an array argument (see `convert::take`).
 fn take(name: &str, arr: &ArrayIn<'_>, shape: &[usize], what: &str) -> PyResult<Vec<f64>> {
-    if arr.shape() != shape {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have shape {} ({what}), got {}",
-            shape_str(shape),
-            shape_str(arr.shape())
-        )));
-    }
-    let view = arr.as_array();
-    let v: Vec<f64> = view.iter().copied().collect();
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        let idx = if shape.len() == 2 {
-            format!("[{}, {}]", i / shape[1], i % shape[1])
-        } else {
-            format!("[{i}]")
-        };
-        return Err(PyValueError::new_err(format!(
-            "{name}{idx} must be finite, got {}",
-            v[i]
-        )));
-    }
-    Ok(v)
+    convert::take_in(name, arr, shape, what, Values::Finite)
 }
 
 /// N-link underwater snake multibody model, eqs. (57)–(62). See `usr_rs.mbs.SnakeMBS`.
@@ -80,11 +38,9 @@ impl PySnakeMbs {
         added_mass_correction: bool,
         integrator: &str,
     ) -> PyResult<Self> {
-        if n_links < 2 {
-            return Err(err(MbsError::LinkCount {
-                given: n_links.max(0) as usize,
-            }));
-        }
+        // n_links in [2, MAX_LINKS] before anything is allocated (the model is dense in N).
+        let n_links = usize::try_from(n_links.max(0)).unwrap_or(usize::MAX);
+        snake_mbs::check_link_count(n_links).map_err(|e| err(e.into()))?;
         let method = match integrator {
             "rk4" => Integrator::Rk4,
             "semi_implicit_euler" => Integrator::SemiImplicitEuler,
@@ -97,7 +53,7 @@ impl PySnakeMbs {
         let geom = LinkGeometry::new(a, b, c, rho_s).map_err(err)?;
         let added =
             AddedMass::new(added_mass, added_inertia, added_mass_correction).map_err(err)?;
-        let inner = SnakeMbs::new(n_links as usize, geom, added)
+        let inner = SnakeMbs::new(n_links, geom, added)
             .map_err(err)?
             .with_integrator(method);
         Ok(Self { inner })
@@ -189,19 +145,19 @@ impl PySnakeMbs {
     }
 
     /// (N, 3) array: link CM x, y (eq. 61) and link angle θ.
-    fn link_poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn link_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.n_links();
         let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         self.inner.link_poses_into(&mut x, &mut y, &mut a);
-        Array2::from_shape_fn((n, 3), |(i, j)| [x[i], y[i], a[i]][j]).into_pyarray(py)
+        convert::columns3(py, &x, &y, &a)
     }
 
     /// (N, 3) array: link CM vx, vy and angular velocity ω.
-    fn link_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+    fn link_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.n_links();
         let (mut x, mut y, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         self.inner.link_velocities_into(&mut x, &mut y, &mut a);
-        Array2::from_shape_fn((n, 3), |(i, j)| [x[i], y[i], a[i]][j]).into_pyarray(py)
+        convert::columns3(py, &x, &y, &a)
     }
 
     /// Advance by dt with loads held constant, in n_sub sub-steps. Returns the exact work done by

@@ -1,0 +1,181 @@
+//! The one place where Python values become Rust values and Rust errors become Python exceptions,
+//! shared by every binding file. Inputs are checked here (exact shape, finiteness) before they
+//! reach the crates; nothing here can panic on user input.
+//!
+//! Error mapping: a bad input is `ValueError` naming the parameter and the allowed range (or the
+//! expected and the given shape); a run that went wrong (non-finite field, diverged MBS step,
+//! overlapping links) is `RuntimeError` naming the step and the time.
+
+use numpy::ndarray::{Array2, ArrayViewD};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLikeDyn};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+use fsi::FsiError;
+use snake_mbs::MbsError;
+use vpm_core::VpmError;
+
+/// Any float-convertible array-like (numpy array of any dtype, list, tuple).
+pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// Fluid errors: `NonFinite` → `RuntimeError`, everything else (bad parameter, body outside the
+/// domain, grid too large for the memory) → `ValueError`.
+pub fn vpm(e: VpmError) -> PyErr {
+    match e {
+        VpmError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// Multibody errors of the stand-alone `SnakeMBS`: all `ValueError` (a diverged step leaves the
+/// state unchanged and names the `dt` to reduce).
+pub fn mbs(e: MbsError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Coupled errors: a run that went wrong (non-finite fluid, diverged MBS, overlapping links) →
+/// `RuntimeError`; bad input → `ValueError`.
+pub fn fsi(e: FsiError) -> PyErr {
+    match e {
+        FsiError::Fluid(VpmError::NonFinite { .. })
+        | FsiError::Mbs(MbsError::Diverged { .. })
+        | FsiError::Overlap { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// `(a,)` / `(a, b)` as Python prints a shape.
+pub fn shape_str(s: &[usize]) -> String {
+    match s {
+        [a] => format!("({a},)"),
+        _ => format!(
+            "({})",
+            s.iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// Whether [`take`] also requires every element to be finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Values {
+    /// NaN or ±inf is a `ValueError` naming the first offending index.
+    Finite,
+    /// Any float (the callee checks what it needs, e.g. NaN-free signed distances).
+    Any,
+}
+
+/// Copy `view` into a flat C-order `Vec` after checking that its shape is exactly `shape`
+/// (a transposed or flattened array is an error, never silently reshaped) and, for
+/// [`Values::Finite`], that every element is finite. `what` describes the expected content.
+pub fn take(
+    name: &str,
+    view: ArrayViewD<'_, f64>,
+    shape: &[usize],
+    what: &str,
+    values: Values,
+) -> PyResult<Vec<f64>> {
+    if view.shape() != shape {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape {} ({what}), got {}",
+            shape_str(shape),
+            shape_str(view.shape())
+        )));
+    }
+    let v: Vec<f64> = view.iter().copied().collect();
+    if values == Values::Finite {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            let idx = match shape {
+                [_, cols] if *cols > 0 => format!("[{}, {}]", i / cols, i % cols),
+                _ => format!("[{i}]"),
+            };
+            return Err(PyValueError::new_err(format!(
+                "{name}{idx} must be finite, got {}",
+                v[i]
+            )));
+        }
+    }
+    Ok(v)
+}
+
+/// [`take`] for an array-like argument.
+pub fn take_in(
+    name: &str,
+    arr: &ArrayIn<'_>,
+    shape: &[usize],
+    what: &str,
+    values: Values,
+) -> PyResult<Vec<f64>> {
+    take(name, arr.as_array(), shape, what, values)
+}
+
+/// A finite vector of length `n` (the message speaks of a length, not a shape).
+pub fn vector(name: &str, arr: &ArrayIn<'_>, n: usize, what: &str) -> PyResult<Vec<f64>> {
+    let view = arr.as_array();
+    match view.shape() {
+        [m] if *m == n => take(name, view, &[n], what, Values::Finite),
+        [m] => Err(PyValueError::new_err(format!(
+            "{name} must have length {n} ({what}), got {m}"
+        ))),
+        s => Err(PyValueError::new_err(format!(
+            "{name} must have length {n} ({what}), got an array of shape {}",
+            shape_str(s)
+        ))),
+    }
+}
+
+/// A grid field of shape exactly `(ny, nx)`.
+pub fn field(
+    name: &str,
+    arr: &ArrayIn<'_>,
+    grid: &vpm_core::Grid,
+    values: Values,
+) -> PyResult<Vec<f64>> {
+    take_in(
+        name,
+        arr,
+        &[grid.ny, grid.nx],
+        &format!("(ny, nx) = ({}, {}) of the grid", grid.ny, grid.nx),
+        values,
+    )
+}
+
+/// A `(rows, cols)` array from row-major `data` (an error, not a panic, if the sizes disagree).
+pub fn array2<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = data.len();
+    Array2::from_shape_vec((rows, cols), data)
+        .map(|a| a.into_pyarray(py))
+        .map_err(|_| {
+            PyRuntimeError::new_err(format!(
+                "internal: {n} values do not fill a ({rows}, {cols}) array"
+            ))
+        })
+}
+
+/// A grid field `(ny, nx)` from row-major `data`.
+pub fn field_out<'py>(
+    py: Python<'py>,
+    grid: &vpm_core::Grid,
+    data: &[f64],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    array2(py, grid.ny, grid.nx, data.to_vec())
+}
+
+/// `(n, 3)` rows `[a[i], b[i], c[i]]` (link poses, link velocities).
+pub fn columns3<'py>(
+    py: Python<'py>,
+    a: &[f64],
+    b: &[f64],
+    c: &[f64],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = a.len().min(b.len()).min(c.len());
+    let data = (0..n).flat_map(|i| [a[i], b[i], c[i]]).collect();
+    array2(py, n, 3, data)
+}
