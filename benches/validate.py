@@ -1,4 +1,4 @@
-"""Validation of the fluid solver against the literature (DESIGN §7); prints a table.
+"""Validation of the fluid solver against the literature (docs/fluid.md, Validation); prints a table.
 
     python benches/validate.py            # full: Re=100 on 3 grids, Re=40 on 2, Re=550 on 3
     python benches/validate.py --quick    # coarse grids only (a couple of minutes)

@@ -37,7 +37,7 @@ def test_table_i_fails_36_passes_q():
 
 
 def test_table_i_beta_0040_is_vm_008():
-    # DESIGN's "β < 0.040 for Table I" is the Q(β) interval at Vm = 0.08 m/s = |Vx|
+    # "β < 0.040 for Table I" (docs/stability.md §1) is the Q(β) interval at Vm = 0.08 m/s = |Vx|
     kR, a, l2, K2 = 1.0, 8.0, 120.0, 1.0
     assert C.beta_q_small(kR, a, l2, VM, K2) == pytest.approx(0.0397, abs=1e-4)
     rep = check_gains(TableI(), vm=VM)
@@ -198,7 +198,7 @@ def test_gait_bounds_closed_forms():
 
     gi = gait_bounds_for(TableI())
     assert gi.alpha_bar_max == pytest.approx(0.0, abs=1e-12)  # 9 joints × 40° = 360°: ēᵀα1 ≡ 0
-    assert gi.x_lambda_sign == -1.0 and gi.x_lambda_min > 0  # Xλ < 0, bounded away from 0 (DESIGN §3)
+    assert gi.x_lambda_sign == -1.0 and gi.x_lambda_min > 0  # Xλ < 0, bounded away from 0 (docs/ideal.md)
     gh = gait_bounds_for(TableII())
     assert gh.alpha_bar_max == pytest.approx(math.radians(40.0) / 7, rel=1e-4)
 

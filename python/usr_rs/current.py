@@ -5,7 +5,7 @@ controller (17)-(19) needs V̇y and, through the Lie derivative of ψ1, V̈y. A 
 with an attribute ``Vx`` and a method ``vy(t) -> (Vy, V̇y, V̈y)``; values may be floats or arrays of
 shape (B,) (one per case of a batch).
 
-Default (DESIGN.md §3): Vx = -0.08 m/s, Vy(t) = -A sin(ω t) with A = 0.02 m/s, ω = 0.2 rad/s.
+Default (Table I; docs/ideal.md): Vx = -0.08 m/s, Vy(t) = -A sin(ω t) with A = 0.02 m/s, ω = 0.2 rad/s.
 """
 
 from __future__ import annotations

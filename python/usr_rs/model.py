@@ -1,6 +1,6 @@
 """Control-oriented model of the underwater snake robot, eq. (10), batched over cases.
 
-N links, n = N-1 prismatic joints (displacements φ in metres, DESIGN.md §2):
+N links, n = N-1 prismatic joints (displacements φ in metres; docs/ideal.md):
 
     φ̇ = v_φ,  η̇ = r
     ṗx = vt cos η - vn sin η + Vx,   ṗy = vt sin η + vn cos η + Vy(t)

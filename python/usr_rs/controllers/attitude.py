@@ -1,6 +1,6 @@
 """Attitude controller (30): backstepping from the yaw rate r through g2(φ0) to φ̈0 = uφ.
 
-With y1 = r - rd, ᾱ(λ) = ēᵀα1(λ)/(N-1) (DESIGN.md §3, correcting typos of the printed (30a)):
+With y1 = r - rd, ᾱ(λ) = ēᵀα1(λ)/(N-1) (docs/ideal.md, correcting typos of the printed (30a)):
 
     χ1 = [λ1 rd - λ2 Vd ᾱ(λ) + ṙd - K1 y1 - KR eR]/(λ2 Vd),   y2 = g2(φ0) - χ1
     χ2 = [χ̇1 - λ2 Vd y1 - K2 y2]/g2'(φ0),                      y3 = φ̇0 - χ2

@@ -1,6 +1,6 @@
 """Velocity controller (15)-(19): integrator backstepping on the gait frequency, λ̈ = uλ.
 
-Errors z1 = vt - Vd, z2 = λ̇ - ζ1, with (DESIGN.md §3, correcting sign slips of (17)-(19))
+Errors z1 = vt - Vd, z2 = λ̇ - ζ1, with (docs/ideal.md, correcting sign slips of (17)-(19))
 
     ψ1  = 2cp/(Nm)(ēᵀφ)vn + r(Vx sin η - Vy cos η) - V̇y sin η - V̇d
     ζ1* = -(ct/m)Vd + ψ1 + Kλ1 z1,     ζ1 = (ζ1* - X̃φ φ̇0)/Xλ

@@ -1,10 +1,10 @@
 """Table II: parameters of the high-fidelity study (VPM fluid + N-link multibody model, Sec. VI, VIII).
 
-Decisions on the paper's gaps (DESIGN.md §4, §6): Table II's "K1 = 100" is the heading-rate gain Kθ
+Decisions on the paper's gaps (docs/hifi.md, Decisions): Table II's "K1 = 100" is the heading-rate gain Kθ
 of (109); links are ellipses with semi-axes a, b = 0.2a and joints c beyond each tip (half link length
 l = a + c); joints are revolute here, so α and φ0,max are angles; ν = Vm·2a/Re with Vm = 0.16 m/s;
 the target position is not printed: (0.3, 0.5) m for the position point (44), i.e. the CM
-settles near x = 1.15 m (DESIGN's (1.0, 0.5) would put the head outside the domain).
+settles near x = 1.15 m (a target at (1.0, 0.5) would put the head outside the domain).
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ class TableII(Params):
     vy_amp: float = param(0.01, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
     vy_freq: float = param(0.1, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
     # --- target and start ---
-    # The target is for the position point (44), |ε| = 0.85 m behind the CM for Table II: DESIGN's
-    # xd = 1.0 would put the CM at 1.85 m and the head outside the 2 m domain.
+    # The target is for the position point (44), |ε| = 0.85 m behind the CM for Table II: a target
+    # xd = 1.0 would put the CM at 1.85 m and the head outside the 2 m domain (docs/hifi.md, item 6).
     xd: float = param(0.3, "m", "target x of the position point (44) (not printed in the paper)")
     yd: float = param(0.5, "m", "target y (not printed in the paper)")
     x0: float = param(0.50, "m", "initial x of the CM")
@@ -241,8 +241,9 @@ class TableII(Params):
 
 @dataclass(frozen=True)
 class TableIIWeakCurrent(TableII):
-    """The documented second case (DESIGN.md §6): a −0.05 m/s current that matches the paper's
-    ±0.16 m/s forward-velocity range, with a controller tuned to the coupled model (docs/hifi.md).
+    """The documented second case: a −0.05 m/s current that matches the paper's ±0.16 m/s
+    forward-velocity range, with a controller tuned to the coupled model (docs/hifi.md, The two
+    documented cases).
 
     - Position point ε = −0.2 m (``epsilon_pp``) instead of the model's −0.85 m: the geometry limit
       ky|ε| < ux − Vx (``usr-rs check-gains``, row ``geom``) with |ε| = 0.85 m caps ky at ~0.03 for

@@ -1,7 +1,7 @@
 """Table I: parameters of the ideal-case study (control-oriented model, eq. 10).
 
 Joint coordinates in this model are prismatic displacements in metres (Sec. IV), so the gait
-amplitude ``alpha`` and the turning bound ``phi0_max`` are lengths (DESIGN.md §2-3).
+amplitude ``alpha`` and the turning bound ``phi0_max`` are lengths (docs/ideal.md).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def check_plan(t_end: float, dt: float, record_dt: float, t_name: str = "t_end")
 
 @dataclass(frozen=True)
 class TableI(Params):
-    """Ideal-case parameters, defaults from Table I of the paper and DESIGN.md §3."""
+    """Ideal-case parameters, defaults from Table I of the paper (docs/ideal.md)."""
 
     # --- robot model (eq. 10) ---
     n_links: int = param(

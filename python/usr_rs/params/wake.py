@@ -17,7 +17,7 @@ derived here and must stay ``None``.
 
 Defaults and why (docs/wake.md): D = 0.125 m ≈ L/5.3 (L = 0.66 m) and exactly 16 cells at 256×128
 (32 at 512×256); distance_D = 4 (the head 4 D behind the cylinder centre, the body over 4–9.3 D,
-where the Kármán street is established); Vx = -0.05 m/s (the variant of DESIGN §6 that matches Table II's
+where the Kármán street is established); Vx = -0.05 m/s (paper-hifi's, docs/hifi.md, that matches Table II's
 ±0.16 m/s velocity range); ν = 4e-5 m²/s (``Re`` = Vm·2a/ν = 250) so that Re_D = |Vx| D/ν = 156:
 well above the shedding onset (≈ 47), inside Williamson's fit (49–180) and below the 3-D transition
 (≈ 190) where a 2-D simulation stops being physical; no cross current (vy_amp = 0: the wake stays on

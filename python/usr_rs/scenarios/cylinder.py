@@ -9,8 +9,8 @@ Shedding is triggered by spinning the cylinder at Ω = 0.5 u/d for the first ``k
 Metrics over the converged window ``t ≥ window_start`` (whole shedding periods only):
 ``strouhal`` = d/(T u) with T the mean period between upward zero crossings of Cl − mean(Cl);
 ``cd_mean`` the mean of Cd over those periods; ``cl_amplitude`` = (max Cl − min Cl)/2.
-References (DESIGN §7): St 0.164–0.165, Cd 1.33–1.35, Cl ±0.33–0.34 (Liu et al. 1998; Park et al.
-1998).
+References (docs/fluid.md, Validation): St 0.164–0.165, Cd 1.33–1.35, Cl ±0.33–0.34 (Liu et al.
+1998; Park et al. 1998).
 """
 
 from __future__ import annotations
