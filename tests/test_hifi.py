@@ -142,3 +142,317 @@ def test_initial_vorticity_starts_the_run_in_a_given_flow():
     assert np.all(np.isfinite(swirled["px"])) and not np.array_equal(quiet["py"], swirled["py"])
     with pytest.raises(ValueError, match=r"initial_vorticity must be a finite \(128, 256\) array"):
         run_hifi(p, initial_vorticity=np.zeros((10, 10)))
+
+
+# ---- controller state, checkpoints, resume, stop reasons, plan, energy ------------------------------
+
+SMALL = dict(nx=256, ny=128)
+
+
+def test_controller_state_round_trip_and_bad_states():
+    from usr_rs.hifi.controller import AdjustedController, Measurement
+    from usr_rs.params import TableIIWeakCurrent
+
+    p = TableIIWeakCurrent()
+    a, b = AdjustedController(p), AdjustedController(p)
+    n = p.n_links
+    th = np.linspace(0.0, 0.3, n)
+    m = Measurement(
+        0.0, np.array([0.5, 0.5]), np.array([0.01, 0.0]), th, np.zeros(n), np.diff(th), np.zeros(n - 1)
+    )
+    a.references(m, p.control_dt)
+    s = a.state()
+    assert s.shape == (a.state_size(),) and s[3] == 1.0
+    b.set_state(s)
+    assert np.array_equal(b.state(), s)
+    # identical next references from the restored controller
+    for r1, r2 in zip(a.references(m, p.control_dt), b.references(m, p.control_dt), strict=True):
+        assert np.array_equal(r1, r2)
+    with pytest.raises(ValueError, match=r"shape \(22,\)"):
+        b.set_state(np.zeros(5))
+    with pytest.raises(ValueError, match="finite"):
+        b.set_state(np.full(22, np.nan))
+
+
+@pytest.fixture(scope="module")
+def ckpt_dir(tmp_path_factory):
+    """A finished 0.1 s run with its checkpoint (records, snapshots, metadata)."""
+    d = tmp_path_factory.mktemp("ckpt")
+    run = run_hifi(TableII(**COARSE, duration=0.1), out_dir=d, checkpoint_every=0.05, snapshot_times=(0.05,))
+    assert run.status == "ok"
+    return d
+
+
+def _broken(tmp_path, ckpt_dir, kind):
+    import shutil
+    import zipfile
+
+    d = tmp_path / kind
+    d.mkdir()
+    raw = (ckpt_dir / "checkpoint.npz").read_bytes()
+    path = d / "checkpoint.npz"
+    if kind == "truncated":
+        path.write_bytes(raw[: len(raw) // 2])
+    elif kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "garbage":
+        path.write_bytes(b"not a checkpoint at all\n" * 100)
+    elif kind == "flipped":  # damage the compressed payload (CRC / zlib error)
+        b = bytearray(raw)
+        for i in range(len(b) // 3, len(b) // 3 + 2000):
+            b[i] ^= 0xFF
+        path.write_bytes(bytes(b))
+    elif kind == "npy":
+        with path.open("wb") as fh:
+            np.save(fh, np.zeros(3))
+    elif kind == "foreign":
+        np.savez(path, a=np.zeros(3))
+    elif kind == "old-format":  # a checkpoint without metadata
+        with np.load(ckpt_dir / "checkpoint.npz") as z:
+            np.savez_compressed(path, **{k: z[k] for k in z.files if k != "meta"})
+    elif kind == "missing-member":
+        with np.load(ckpt_dir / "checkpoint.npz") as z:
+            np.savez_compressed(path, **{k: z[k] for k in z.files if k != "solver_state"})
+    elif kind == "wrong-shape":
+        with np.load(ckpt_dir / "checkpoint.npz") as z:
+            data = {k: z[k] for k in z.files}
+        data["omega"] = data["omega"][:, :-1]
+        np.savez_compressed(path, **data)
+    elif kind == "nan-state":
+        with np.load(ckpt_dir / "checkpoint.npz") as z:
+            data = {k: z[k] for k in z.files}
+        data["theta"] = np.full_like(data["theta"], np.nan)
+        np.savez_compressed(path, **data)
+    elif kind == "short-record":
+        with np.load(ckpt_dir / "checkpoint.npz") as z:
+            data = {k: z[k] for k in z.files}
+        data["rec_phi"] = data["rec_phi"][:-1]
+        np.savez_compressed(path, **data)
+    else:
+        raise AssertionError(kind)
+    assert zipfile is not None and shutil is not None
+    return d, path
+
+
+BROKEN = {
+    "truncated": "truncated or corrupt",
+    "empty": "empty or truncated",
+    "garbage": "not a checkpoint archive",
+    "flipped": "corrupt|unreadable",
+    "npy": "single .npy array",
+    "foreign": "no metadata",
+    "old-format": "no metadata",
+    "missing-member": "lacks solver_state",
+    "wrong-shape": r"omega has shape \(128, 255\)",
+    "nan-state": "theta must hold finite floats",
+    "short-record": "rec_phi has shape",
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BROKEN))
+def test_unreadable_checkpoints_are_one_line_value_errors_naming_the_file(tmp_path, ckpt_dir, kind):
+    d, path = _broken(tmp_path, ckpt_dir, kind)
+    with pytest.raises(ValueError) as ei:
+        run_hifi(TableII(**COARSE, duration=0.2), out_dir=d, resume=True)
+    msg = str(ei.value)
+    assert msg.startswith(f"checkpoint {path}: ") and "\n" not in msg, msg
+    import re
+
+    assert re.search(BROKEN[kind], msg), msg
+
+
+def test_checkpoint_metadata_and_refused_resumes(tmp_path, ckpt_dir):
+    import shutil
+
+    from usr_rs import __version__
+    from usr_rs.hifi.run import CHECKPOINT_FORMAT, read_checkpoint
+
+    meta = read_checkpoint(ckpt_dir / "checkpoint.npz")["meta"]
+    assert meta["format"] == CHECKPOINT_FORMAT and meta["usr_rs_version"] == __version__
+    assert meta["grid"] == {"nx": 256, "ny": 128, "lx": 2.0, "ly": 1.0} and meta["scenario"] == ""
+    assert meta["params"] == json.loads(TableII(**COARSE, duration=0.1).to_json())
+    assert meta["fluid_steps"] > 0 and meta["wall_time_s"] > 0
+    d = tmp_path / "r"
+    shutil.copytree(ckpt_dir, d)
+    p = TableII(**COARSE, duration=0.2)
+    with pytest.raises(ValueError, match=r"parameters differ .* in k_R \(checkpoint 200\.0, run 7\.0\); ky"):
+        run_hifi(p.replace(k_R=7.0, ky=0.3), out_dir=d, resume=True)
+    with pytest.raises(ValueError, match=r"grid 256×128 on 2.0×1.0 m, this run 128×64"):
+        run_hifi(p.replace(nx=128, ny=64), out_dir=d, resume=True)
+    with pytest.raises(ValueError, match="written by scenario '', this run is 'paper-hifi'"):
+        run_hifi(p, out_dir=d, resume=True, scenario="paper-hifi")
+    with pytest.raises(ValueError, match="obstacles"):
+        run_hifi(p, out_dir=d, resume=True, obstacles=((1.6, 0.5, 0.05),))
+
+
+def test_resume_counts_the_whole_run_and_a_shorter_duration_just_finishes(tmp_path):
+    p = TableII(**COARSE, duration=0.3)
+    snaps = (0.05, 0.25)
+    full = run_hifi(p, snapshot_times=snaps)
+    run_hifi(p.replace(duration=0.1), out_dir=tmp_path, checkpoint_every=0.05, snapshot_times=snaps)
+    res = run_hifi(p, out_dir=tmp_path, resume=True, checkpoint_every=0.05, snapshot_times=snaps)
+    assert res.steps == full.steps  # fluid steps before the resume are counted
+    assert [round(s["t"], 3) for s in res.snapshots] == [0.05, 0.25]  # the one before the resume restored
+    assert np.array_equal(res.snapshots[0]["omega"], full.snapshots[0]["omega"])
+    assert res.wall_time_s > 0
+    for k in full.arrays:
+        assert np.array_equal(res.arrays[k], full.arrays[k]), k
+    # resuming a finished run with the same or a shorter duration runs nothing and keeps the records
+    again = run_hifi(p, out_dir=tmp_path, resume=True, checkpoint_every=0.05, snapshot_times=snaps)
+    assert again.steps == full.steps and np.array_equal(again.arrays["px"], full.arrays["px"])
+    shorter = run_hifi(p.replace(duration=0.2), out_dir=tmp_path, resume=True, checkpoint_every=0.05)
+    assert shorter.status == "ok" and shorter.arrays["t"].size == 30
+    assert any("past duration" in w for w in shorter.warnings)
+
+
+def test_stale_temporaries_are_removed_at_start(tmp_path):
+    (tmp_path / "frames").mkdir()
+    stale = [
+        tmp_path / ".checkpoint.npz.ab12cd34.tmp",
+        tmp_path / "frames" / ".frame_000001.npz.zz9_y8x7.tmp",
+    ]
+    for f in stale:
+        f.write_bytes(b"half a file")
+    keep = tmp_path / "notes.txt"
+    keep.write_text("mine")
+    run_hifi(TableII(**COARSE, duration=0.02), out_dir=tmp_path)
+    assert not any(f.exists() for f in stale) and keep.exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_checkpoint_interval_comes_from_the_parameters(tmp_path):
+    from dataclasses import fields
+
+    if "checkpoint_every" not in {f.name for f in fields(TableII)}:
+        pytest.skip("TableII has no checkpoint_every yet")
+    p = TableII(**COARSE, duration=0.2, checkpoint_every=0.05)
+    seen = []
+    import usr_rs.hifi.run as hr
+
+    orig = hr._checkpoint
+
+    def spy(path, sim, *a, **k):
+        seen.append(round(sim.t, 3))
+        return orig(path, sim, *a, **k)
+
+    hr._checkpoint = spy
+    try:
+        run_hifi(p, out_dir=tmp_path)
+    finally:
+        hr._checkpoint = orig
+    assert seen == [0.05, 0.1, 0.15, 0.2, 0.2]  # periodic, then the final one
+
+
+def test_plan_checks():
+    from types import SimpleNamespace
+
+    from usr_rs.hifi.run import check_plan
+
+    with pytest.raises(ValueError, match=r"control_dt = 1 s is longer than duration = 0.5 s"):
+        check_plan(SimpleNamespace(control_dt=1.0, duration=0.5))
+    with pytest.raises(ValueError, match="checkpoint_every must be a finite number > 0"):
+        check_plan(TableII(duration=1.0), checkpoint_every=0.0)
+    with pytest.raises(ValueError, match="dump_every"):
+        check_plan(TableII(duration=1.0), dump_every=float("nan"))
+    w = check_plan(SimpleNamespace(control_dt=0.01, duration=0.105), snapshot_times=(0.05, 2.0))
+    assert any("not a multiple of control_dt" in x for x in w) and any("[2.0]" in x for x in w)
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        run_hifi(TableII(**COARSE, duration=0.05), checkpoint_every=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("kw", "words"),
+    [
+        (dict(lambda_f=1e12), ["not positive definite", "likely cause: lambda_f = 1e+12"]),
+        (
+            dict(Vx=-0.5, x0=0.36, nx=256, ny=128),
+            ["not inside the domain", "likely cause: the current Vx = -0.5"],
+        ),
+    ],
+)
+def test_early_stops_name_the_likely_parameter(kw, words):
+    run = run_hifi(TableII(**{"nx": 128, "ny": 64, "Vx": -0.05, "duration": 0.3, **kw}))
+    assert run.status.startswith("stopped at t = "), run.status
+    for w in words:
+        assert w in run.status, run.status
+    assert run.arrays["phi"].shape == (run.arrays["t"].size, 7)
+    # a start outside the domain is refused before the run, with the same hint
+    with pytest.raises(
+        ValueError, match=r"not inside the domain.*likely cause: the start \(x0, y0\) = \(1.95"
+    ):
+        run_hifi(TableII(**COARSE, x0=1.95, duration=0.05))
+
+
+def test_stop_hints_for_the_known_reasons():
+    from usr_rs.hifi.run import stop_hint
+
+    p = TableII()
+    over = stop_hint("links 5 and 7 overlap at t = 0.1265 s (non-adjacent links must not intersect)", p)
+    assert "k_phi1 = 100" in over and "alpha_deg = 40" in over and "nx = 512" in over
+    out = stop_hint("body 0 (bounding box ...) is not inside the domain x in [0, 2]", p)
+    assert out.startswith("the current Vx = -0.5 m/s is faster than the swimmer")
+    assert "kx = 0.1" in stop_hint("ux - Vx = -0.01 <= 0 at t = 1.000 s: ...", p)
+    assert stop_hint("something new", p) is None
+
+
+def test_per_period_power_is_the_exact_work_counter():
+    from usr_rs.scenarios.paper_hifi import hifi_metrics, synced_joint_signals
+
+    p = TableII(**COARSE, duration=0.3)
+    a = run_hifi(p).arrays
+    dt = a["period_dt"]
+    assert np.allclose(dt, p.control_dt, rtol=1e-9)
+    exact = float(a["joint_work"]) / (a["t"][-1] + p.control_dt)
+    mean = np.sum(a["power"] * dt) / np.sum(dt)
+    assert mean == pytest.approx(exact, rel=1e-9)
+    assert np.sum(a["period_work"]) == pytest.approx(float(a["joint_work"]), rel=1e-9)
+    # the synced signals do the exact work of every period (their sum; the split is an estimate)
+    u, rate = synced_joint_signals(a)
+    assert np.allclose(np.sum(u * rate, axis=1), a["power"], rtol=1e-9, atol=1e-9)
+    m = hifi_metrics(a, p, tail_fraction=1.0)
+    assert m["energy_mean_power"] == pytest.approx(m["mean_joint_power_exact_W_per_m"], rel=1e-9)
+    assert m["mean_joint_power_W_per_m"] == pytest.approx(m["mean_joint_power_exact_W_per_m"], rel=1e-9)
+    assert m["energy_mean_power_pos"] >= max(m["energy_mean_power"], 0.0)
+    assert m["energy_window_start_s"] == 0.0
+
+
+def test_saturating_torques_no_longer_flip_the_sampled_power():
+    """With a low torque bound the joint law switches at the bound within each period: the period's
+    last torque times its mean rate misstates the work; the per-period counter is exact."""
+    from usr_rs.scenarios.paper_hifi import hifi_metrics
+
+    p = TableII(**COARSE, duration=0.5, u_max=1.0)
+    a = run_hifi(p).arrays
+    assert np.mean(np.abs(a["u"]) >= 0.999 * p.u_max) > 0.3  # saturated most of the time
+    m = hifi_metrics(a, p, tail_fraction=1.0)
+    assert m["energy_mean_power"] == pytest.approx(m["mean_joint_power_exact_W_per_m"], rel=1e-9)
+    last_torque_estimate = np.sum(a["u"] * a["dphi"]) / np.sum(a["period_dt"])
+    assert abs(last_torque_estimate - m["mean_joint_power_exact_W_per_m"]) > 0.1 * abs(
+        m["mean_joint_power_exact_W_per_m"]
+    )
+
+
+def test_scenario_names_and_the_as_printed_warning(caplog):
+    import logging
+
+    import usr_rs.scenarios.paper_hifi  # noqa: F401  (registers all three names)
+    from usr_rs import scenarios
+    from usr_rs.params import TableIIWeakCurrent
+
+    assert scenarios.get("paper-hifi").params_cls is TableIIWeakCurrent
+    assert scenarios.get("paper-hifi-weak-current").fn is scenarios.get("paper-hifi").fn
+    assert scenarios.get("paper-hifi-as-printed").params_cls is TableII
+    fast = dict(nx=128, ny=64, duration=0.03)
+    with caplog.at_level(logging.WARNING, logger="usr_rs.scenarios.paper_hifi"):
+        res = scenarios.get("paper-hifi-as-printed").fn(TableII(**fast))
+    assert res.scenario == "paper-hifi-as-printed"
+    first = caplog.records[0].getMessage()
+    assert first.startswith(
+        "paper-hifi-as-printed: the current |Vx| = 0.5 m/s exceeds the swimmer's top speed"
+    )
+    assert res.warnings[0] in first
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="usr_rs.scenarios.paper_hifi"):
+        res = scenarios.get("paper-hifi-weak-current").fn(TableIIWeakCurrent(**fast))
+    assert res.scenario == "paper-hifi" and not caplog.records
+    assert not any("top speed" in w for w in res.warnings)

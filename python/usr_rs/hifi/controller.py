@@ -120,6 +120,38 @@ class AdjustedController:
         self._initialised = False
         self.signals: dict[str, float] = {}
 
+    # ---- state (checkpoints) ------------------------------------------------------------------
+    def _filters(self) -> tuple[ReferenceFilter3, ...]:
+        return (self.g2_filter, self.rd_filter, *self.meas_filters)
+
+    def state_size(self) -> int:
+        """Length of :meth:`state`: λ, λ̇, ∫z1, the initialised flag and 3 per filter."""
+        return 4 + 3 * len(self._filters())
+
+    def state(self) -> np.ndarray:
+        """Everything the next :meth:`references` call depends on, as one float array.
+
+        Layout: ``[λ, λ̇, ∫z1, initialised (0/1), g2 filter (y, ẏ, ÿ), rd filter (3),
+        measurement filters (4 × 3)]``; :meth:`set_state` restores it exactly.
+        """
+        filt = [np.asarray(f.x, dtype=float) for f in self._filters()]
+        return np.concatenate([[self.lam, self.lam_dot, self.integral, float(self._initialised)], *filt])
+
+    def set_state(self, s: np.ndarray) -> None:
+        """Restore a state from :meth:`state`; ``ValueError`` for a wrong length or non-finite values."""
+        s = np.asarray(s, dtype=float)
+        n = self.state_size()
+        if s.shape != (n,):
+            raise ValueError(f"controller state must have shape ({n},), got {s.shape}")
+        if not np.all(np.isfinite(s)):
+            raise ValueError("controller state must be finite")
+        if s[3] not in (0.0, 1.0):
+            raise ValueError(f"controller state[3] (initialised flag) must be 0 or 1, got {s[3]!r}")
+        self.lam, self.lam_dot, self.integral = float(s[0]), float(s[1]), float(s[2])
+        self._initialised = bool(s[3])
+        for i, f in enumerate(self._filters()):
+            f.x = np.array(s[4 + 3 * i : 7 + 3 * i])
+
     # ---- references ---------------------------------------------------------------------------
     def _gait(self, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """α sin(λ + (i-1)δ) and its first two λ-derivatives (eq. 12), via controllers.gait."""

@@ -3,21 +3,39 @@ controllers (Sec. VI-C), with recording, checkpoints, field dumps and progress.
 
 Per control period ``control_dt`` Python is called once: it reads the MBS state, runs the outer
 loops (:class:`~usr_rs.hifi.controller.AdjustedController`) and hands joint references to the
-in-loop joint law (13), which Rust evaluates at every MBS sub-step of every fluid step.
+in-loop joint law (13), which Rust evaluates at every MBS sub-step of every fluid step. The joint
+work of each period is the difference of Rust's exact work counter (``period_work``), so the recorded
+``power`` (= ``period_work / period_dt``) integrates to the counter exactly, whatever the torques do
+inside the period (saturation switching included).
 
-Checkpoints (``checkpoint.npz``, written atomically every ``checkpoint_every`` simulated seconds)
-hold the vorticity, the MBS state, the solver state the next step depends on (projection-momentum
-history and forces of every body, the MBS's added-mass accelerations, work counters), the controller
-states and the records so far; ``resume=True`` continues from the last one and reproduces the
-uninterrupted trajectory exactly (tested).
+Before the run, :func:`check_plan` refuses a plan that cannot finish (e.g. ``control_dt`` longer
+than ``duration``, a non-positive checkpoint interval). A run that stops early (links overlap,
+indefinite mass matrix, body leaving the domain, controller singularity) reports
+``"stopped at t = …: <reason>; likely cause: <parameters>"`` (:func:`stop_hint`).
+
+Checkpoints (``checkpoint.npz``, written atomically every ``checkpoint_every`` simulated seconds,
+default ``TableII.checkpoint_every``) hold the vorticity, the MBS state, the solver state the next
+step depends on (projection-momentum history and forces of every body, the MBS's added-mass
+accelerations, work counters), the controller state (:meth:`AdjustedController.state`), the records
+and the vorticity snapshots so far, and metadata (format version, scenario, parameters, usr_rs
+version, grid, obstacles, fluid steps and wall time so far). ``resume=True`` continues from the last
+one and reproduces the uninterrupted trajectory exactly (tested, also after ``kill -9``). It refuses
+a checkpoint of another scenario, grid or parameter set (anything but ``duration`` differing); a
+longer ``duration`` extends the run, a shorter or equal one just finishes. A checkpoint that cannot
+be read is a one-line ``ValueError`` naming the file (:func:`read_checkpoint`).
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import time
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import EllipsisType
 from typing import Any
 
 import numpy as np
@@ -32,6 +50,22 @@ from usr_rs.results import atomic_savez
 #: Signals recorded once per control period (besides t and the arrays below).
 SIGNALS = ("px", "py", "ex", "ey", "eta", "vt", "vn", "Vd", "r", "rd", "rd_hat", "eR", "g2", "lambda_dot",
            "eta_raw", "r_raw")  # fmt: skip
+
+#: Everything recorded per control period k (one row each): ``t`` is the period's start t_k; ``phi``
+#: the joint angles at t_k; ``u`` the torques of the period's last MBS sub-step; ``period_work`` the
+#: exact joint work over [t_k, t_k+1] (Rust's counter), ``period_dt`` = t_k+1 - t_k, ``power`` their
+#: ratio (the period's mean joint power); ``dphi`` = φ(t_k+1) - φ(t_k); ``loads`` the link loads and
+#: ``obstacle_forces`` the obstacles' forces at t_k+1.
+RECORDS = ("t", *SIGNALS, "phi", "u", "power", "period_work", "period_dt", "dphi", "loads",
+           "obstacle_forces")  # fmt: skip
+
+#: Version of the checkpoint layout; a checkpoint of another version is refused.
+CHECKPOINT_FORMAT = 2
+#: Parameters that may differ between a checkpoint and the run resuming it.
+RESUMABLE_CHANGES = ("duration",)
+#: Measured top speed [m/s] of the 8-link swimmer through the water (Table II gait, up to 2 Hz;
+#: docs/hifi.md): a current faster than this carries it away whatever the controller does.
+SWIMMER_TOP_SPEED = 0.22
 
 
 @dataclass
@@ -74,16 +108,284 @@ def resolution_warning(p: TableII) -> str | None:
     return None
 
 
-def _controller_state(c: AdjustedController) -> np.ndarray:
-    filt = [f.x for f in (c.g2_filter, c.rd_filter, *c.meas_filters)]
-    return np.concatenate([[c.lam, c.lam_dot, c.integral, float(c._initialised)], *filt])
+# ------------------------------------------------------------------------------------------------
+# the plan and the stop reasons
 
 
-def _set_controller_state(c: AdjustedController, s: np.ndarray) -> None:
-    c.lam, c.lam_dot, c.integral = float(s[0]), float(s[1]), float(s[2])
-    c._initialised = bool(s[3])
-    for i, f in enumerate((c.g2_filter, c.rd_filter, *c.meas_filters)):
-        f.x = np.array(s[4 + 3 * i : 7 + 3 * i])
+def _interval(name: str, value: float | None) -> None:
+    if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0 s or None, got {value!r}")
+
+
+def check_plan(
+    p: TableII,
+    *,
+    checkpoint_every: float | None = None,
+    dump_every: float | None = None,
+    frame_every: float | None = None,
+    snapshot_times: tuple[float, ...] = (),
+) -> list[str]:
+    """Check before a run that its plan can finish; ``ValueError`` naming the parameter otherwise.
+
+    Returns warnings for plans that run but not as literally asked (a duration that is not a
+    multiple of ``control_dt``, snapshot times outside the run).
+    """
+    for name, v in (("checkpoint_every", checkpoint_every), ("dump_every", dump_every),
+                    ("frame_every", frame_every)):  # fmt: skip
+        _interval(name, v)
+    if not p.control_dt <= p.duration:
+        raise ValueError(
+            f"control_dt = {p.control_dt:g} s is longer than duration = {p.duration:g} s: "
+            "the run would not complete one control period; lower control_dt or raise duration"
+        )
+    warnings = []
+    n_ctrl = round(p.duration / p.control_dt)
+    t_end = n_ctrl * p.control_dt
+    if not math.isclose(t_end, p.duration, rel_tol=1e-9, abs_tol=1e-12):
+        warnings.append(
+            f"duration = {p.duration:g} s is not a multiple of control_dt = {p.control_dt:g} s: "
+            f"the run ends at t = {t_end:g} s ({n_ctrl} control periods)"
+        )
+    late = [ts for ts in snapshot_times if not (math.isfinite(ts) and 0.0 < ts <= t_end + 1e-9)]
+    if late:
+        warnings.append(f"snapshot times {late} lie outside the run (0, {t_end:g}] s and are not taken")
+    return warnings
+
+
+def stop_hint(message: str, p: TableII) -> str | None:
+    """The parameters most likely at fault for a run that stopped with ``message`` (None: unknown)."""
+    if "overlap" in message:
+        cells = 2 * p.b / p.h
+        return (
+            f"the joint gains or the gait amplitude (k_phi1 = {p.k_phi1:g}, k_phi2 = {p.k_phi2:g}, "
+            f"alpha_deg = {p.alpha_deg:g}), or the grid (nx = {p.nx}, ny = {p.ny}: {cells:.1f} cells "
+            "across a link; under ~2 the forces on the links are unresolved)"
+        )
+    if "not positive definite" in message:
+        return (
+            f"lambda_f = {p.lambda_f:g} 1/s (the penalization factor; Table II: 1e4): too stiff a "
+            "penalization makes the coupled MBS step indefinite"
+        )
+    if "not inside the domain" in message:
+        if abs(p.Vx) > SWIMMER_TOP_SPEED:
+            return (
+                f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ "
+                f"{SWIMMER_TOP_SPEED} m/s) and carries it out; otherwise the start (x0, y0) = "
+                f"({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m"
+            )
+        return (
+            f"the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m "
+            f"too close to the domain's edge [0, {p.lx:g}]×[0, {p.ly:g}] m, or the current Vx = {p.Vx:g} m/s "
+            f"against the swimmer's speed (top ≈ {SWIMMER_TOP_SPEED} m/s)"
+        )
+    if "ux - Vx" in message:
+        return (
+            f"the guidance gain kx = {p.kx:g} 1/s with the current Vx = {p.Vx:g} m/s: the position point "
+            f"is more than |Vx|/kx = {abs(p.Vx) / p.kx:.2f} m upstream of the target xd = {p.xd:g} m"
+        )
+    if "Vd = " in message:
+        return f"the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m was reached exactly (Vd -> 0); vd_max"
+    if "Xλ" in message:
+        return f"the gait amplitude alpha_deg = {p.alpha_deg:g} or phase shift delta_deg = {p.delta_deg:g}"
+    if "non-finite" in message:
+        return (
+            f"the time step (dt_max = {p.dt_max:g} s, lcfl = {p.lcfl:g}, n_sub = {p.n_sub}) or the "
+            f"stiffness of the gains (k_phi1 = {p.k_phi1:g}, k_phi2 = {p.k_phi2:g}, "
+            f"lambda_f = {p.lambda_f:g})"
+        )
+    return None
+
+
+# ------------------------------------------------------------------------------------------------
+# checkpoints
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """Delete the temporaries of atomic writes that a killed run left in ``out`` (and its subfolders
+    ``frames``, ``fields``); uses :func:`usr_rs.results.remove_stale_temporaries` when present."""
+    from usr_rs import results
+
+    fn = getattr(results, "remove_stale_temporaries", None)
+    if fn is not None:
+        fn(out)
+        return
+    for folder in (out, out / "frames", out / "fields"):
+        if folder.is_dir():
+            for tmp in folder.glob(".*.tmp"):  # atomic_write_bytes: .<name>.<random>.tmp
+                if tmp.is_file():
+                    tmp.unlink(missing_ok=True)
+
+
+def _record_shapes(p: TableII, n_obst: int) -> dict[str, tuple[int, ...]]:
+    """Row shape of every record (after the leading time axis)."""
+    n = p.n_links
+    shapes: dict[str, tuple[int, ...]] = {k: () for k in RECORDS}
+    shapes.update(phi=(n - 1,), u=(n - 1,), dphi=(n - 1,), loads=(n, 3), obstacle_forces=(n_obst, 3))
+    return shapes
+
+
+def _stack(rec: dict[str, list[Any]], p: TableII, n_obst: int) -> dict[str, np.ndarray]:
+    """The records as arrays (T, *row), also for T = 0 or rows of size 0."""
+    n_rows = len(rec["t"])
+    return {
+        k: np.asarray(rec[k], dtype=float).reshape(n_rows, *row)
+        for k, row in _record_shapes(p, n_obst).items()
+    }
+
+
+_STATE_KEYS = ("omega", "t", "p_cm", "theta", "p_cm_dot", "theta_dot", "controller", "solver_state",
+               "snap_t", "snap_omega", "snap_poses", "meta")  # fmt: skip
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """All members of a checkpoint, ``meta`` parsed; a one-line ``ValueError`` naming the file and the
+    fault for a missing, truncated, corrupt or foreign file (never a zip/numpy traceback)."""
+    path = Path(path)
+
+    def bad(what: str) -> ValueError:
+        return ValueError(f"checkpoint {path}: {what}")
+
+    try:
+        z = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise bad("does not exist") from None
+    except (zipfile.BadZipFile, zlib.error) as e:
+        raise bad(f"is truncated or corrupt ({e})") from None
+    except EOFError:
+        raise bad("is empty or truncated") from None
+    except (ValueError, OSError) as e:
+        raise bad(f"is not a checkpoint archive ({e})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise bad("is a single .npy array, not a checkpoint archive (.npz)")
+    try:
+        with z:
+            data: dict[str, Any] = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, zlib.error, EOFError) as e:
+        raise bad(f"is truncated or corrupt ({type(e).__name__}: {e})") from None
+    except (KeyError, ValueError, OSError) as e:
+        raise bad(f"has an unreadable member ({type(e).__name__}: {e})") from None
+    if "meta" not in data:
+        raise bad(
+            "has no metadata: not a usr_rs hi-fi checkpoint, or one written before the checkpoint "
+            f"format {CHECKPOINT_FORMAT}; start the run again without --resume"
+        )
+    try:
+        meta = json.loads(str(data["meta"][()]))
+        fmt = meta["format"]
+    except (ValueError, KeyError, TypeError, IndexError) as e:
+        raise bad(f"has unreadable metadata ({type(e).__name__}: {e})") from None
+    if fmt != CHECKPOINT_FORMAT:
+        raise bad(f"has format {fmt!r}; this usr_rs reads format {CHECKPOINT_FORMAT} (start the run again)")
+    missing = [k for k in (*_STATE_KEYS, *(f"rec_{r}" for r in RECORDS)) if k not in data]
+    if missing:
+        raise bad(f"lacks {', '.join(missing)}")
+    for key in ("params", "scenario", "grid", "obstacles", "fluid_steps", "wall_time_s"):
+        if key not in meta:
+            raise bad(f"metadata lacks {key!r}")
+    data["meta"] = meta
+    return data
+
+
+def _params_diff(saved: dict[str, Any], run: dict[str, Any]) -> list[str]:
+    out = []
+    for k in sorted(set(saved) | set(run)):
+        if k in RESUMABLE_CHANGES:
+            continue
+        a, b = saved.get(k, "<missing>"), run.get(k, "<missing>")
+        if a != b:
+            out.append(f"{k} (checkpoint {a!r}, run {b!r})")
+    return out
+
+
+def _restore(
+    path: Path, p: TableII, scenario: str, obstacles: tuple[tuple[float, float, float], ...],
+    sim: CoupledSim, ctl: AdjustedController,
+) -> tuple[dict[str, list[Any]], list[dict[str, Any]], dict[str, Any]]:  # fmt: skip
+    """Check a checkpoint against this run and load it into ``sim`` and ``ctl``; returns the
+    records, the snapshots and the metadata."""
+    ck = read_checkpoint(path)
+    meta = ck["meta"]
+
+    def bad(what: str) -> ValueError:
+        return ValueError(f"checkpoint {path}: {what}")
+
+    if meta["scenario"] != scenario:
+        raise bad(f"was written by scenario {meta['scenario']!r}, this run is {scenario!r}")
+    g = meta["grid"]
+    if [g.get(k) for k in ("nx", "ny", "lx", "ly")] != [p.nx, p.ny, p.lx, p.ly]:
+        raise bad(
+            f"has the grid {g.get('nx')}×{g.get('ny')} on {g.get('lx')}×{g.get('ly')} m, this run "
+            f"{p.nx}×{p.ny} on {p.lx:g}×{p.ly:g} m"
+        )
+    diff = _params_diff(meta["params"], json.loads(p.to_json()))
+    if diff:
+        raise bad(
+            f"parameters differ from this run's in {'; '.join(diff)} (only {', '.join(RESUMABLE_CHANGES)} "
+            "may change on resume)"
+        )
+    if [list(map(float, o)) for o in meta["obstacles"]] != [list(map(float, o)) for o in obstacles]:
+        raise bad(f"has the obstacles {meta['obstacles']}, this run {[list(o) for o in obstacles]}")
+    n, n_obst = p.n_links, len(obstacles)
+    expect = {
+        "omega": (p.ny, p.nx), "t": (), "p_cm": (2,), "theta": (n,), "p_cm_dot": (2,), "theta_dot": (n,),
+        "controller": (ctl.state_size(),), "solver_state": sim.export_state().shape,
+    }  # fmt: skip
+    for k, shape in expect.items():
+        v = ck[k]
+        if v.shape != shape:
+            raise bad(f"{k} has shape {v.shape}, this run needs {shape}")
+        if not (np.issubdtype(v.dtype, np.floating) and np.all(np.isfinite(v))):
+            raise bad(f"{k} must hold finite floats")
+    t_len = ck["rec_t"].shape[:1]
+    for k, row in _record_shapes(p, n_obst).items():
+        v = ck[f"rec_{k}"]
+        if v.shape != (*t_len, *row):
+            raise bad(f"rec_{k} has shape {v.shape}, expected {(*t_len, *row)}")
+    n_snap = ck["snap_t"].shape
+    if (
+        len(n_snap) != 1
+        or ck["snap_omega"].shape != (*n_snap, p.ny, p.nx)
+        or ck["snap_poses"].shape != (*n_snap, n, 3)
+    ):
+        raise bad(
+            f"snapshot arrays have inconsistent shapes {ck['snap_omega'].shape}, {ck['snap_poses'].shape}"
+        )
+    try:
+        sim.set_vorticity(ck["omega"], float(ck["t"]))
+        sim.set_state(ck["p_cm"], ck["theta"], ck["p_cm_dot"], ck["theta_dot"])
+        sim.import_state(ck["solver_state"])
+        ctl.set_state(ck["controller"])
+    except (ValueError, RuntimeError) as e:
+        raise bad(f"cannot be restored ({e})") from None
+    rec = {k: list(ck[f"rec_{k}"]) for k in RECORDS}
+    snaps = [
+        {"t": float(ts), "omega": w, "poses": po}
+        for ts, w, po in zip(ck["snap_t"], ck["snap_omega"], ck["snap_poses"], strict=True)
+    ]
+    return rec, snaps, meta
+
+
+def _checkpoint(
+    path: Path, sim: CoupledSim, ctl: AdjustedController, rec: dict[str, list[Any]],
+    snapshots: list[dict[str, Any]], meta: dict[str, Any], p: TableII,
+) -> None:  # fmt: skip
+    p_cm, th, p_dot, th_dot = sim.state()
+    data = {
+        "omega": sim.vorticity(), "t": np.asarray(sim.t), "p_cm": p_cm, "theta": th,
+        "p_cm_dot": p_dot, "theta_dot": th_dot, "work": np.asarray(sim.total_work()),
+        "controller": ctl.state(), "solver_state": sim.export_state(),
+        "meta": np.asarray(json.dumps({**meta, "t": sim.t})),
+        "snap_t": np.array([s["t"] for s in snapshots], dtype=float),
+        "snap_omega": np.array([s["omega"] for s in snapshots], dtype=float).reshape(-1, p.ny, p.nx),
+        "snap_poses": np.array([s["poses"] for s in snapshots], dtype=float).reshape(-1, p.n_links, 3),
+    }  # fmt: skip
+    for k, v in _stack(rec, p, len(meta["obstacles"])).items():
+        data[f"rec_{k}"] = v
+    atomic_savez(path, data)
+
+
+# ------------------------------------------------------------------------------------------------
+# the run
 
 
 def run_hifi(
@@ -93,49 +395,60 @@ def run_hifi(
     out_dir: str | Path | None = None,
     resume: bool = False,
     obstacles: tuple[tuple[float, float, float], ...] = (),
-    checkpoint_every: float | None = 5.0,
+    checkpoint_every: float | None | EllipsisType = ...,
     dump_every: float | None = None,
     snapshot_times: tuple[float, ...] = (),
     frame_every: float | None = None,
     initial_vorticity: np.ndarray | None = None,
     desc: str = "hifi",
+    scenario: str = "",
 ) -> HifiRun:
     """Run the coupled closed loop for ``p.duration`` seconds (see the module docstring).
 
-    ``obstacles`` are fixed penalized circles ``(x, y, R)``; their force ``[Fx, Fy, M]`` (projection
-    plus penalization, eq. 52 and 55c–d) is recorded each control period as ``obstacle_forces``
-    ``(T, n_obstacles, 3)``. ``frame_every`` (needs ``out_dir``) writes an animation frame (vorticity
-    at half resolution, float32, with the link poses) to ``out_dir/frames/`` at that interval of
-    simulated time; :func:`usr_rs.plots.animation.write_animation` assembles them. Frames sit on
-    disk, so a resumed run keeps the ones written before the interruption. ``initial_vorticity``
-    ``(ny, nx)`` replaces the quiescent start (e.g. an established cylinder wake; the robot is then
-    inserted into that flow at t = 0); ignored on resume.
+    ``checkpoint_every`` [s of simulated time] defaults to ``p.checkpoint_every`` (5 s); ``None``
+    writes only the final one; checkpoints need ``out_dir``. ``scenario`` is stored in the
+    checkpoint, and a resume must name the same. ``obstacles`` are fixed penalized circles
+    ``(x, y, R)``; their force ``[Fx, Fy, M]`` (projection plus penalization, eq. 52 and 55c–d) is recorded
+    each control period as ``obstacle_forces`` ``(T, n_obstacles, 3)``. ``frame_every`` (needs
+    ``out_dir``) writes an animation frame (vorticity at half resolution, float32, with the link
+    poses) to ``out_dir/frames/`` at that interval of simulated time;
+    :func:`usr_rs.plots.animation.write_animation` assembles them. Frames sit on disk, so a resumed
+    run keeps the ones written before the interruption. ``initial_vorticity`` ``(ny, nx)`` replaces
+    the quiescent start (e.g. an established cylinder wake; the robot is then inserted into that
+    flow at t = 0); ignored on resume.
+
+    ``HifiRun.steps``, ``wall_time_s`` and ``snapshots`` cover the whole run across resumes.
     """
-    out = Path(out_dir) if out_dir is not None else None
-    sim = build_sim(p, obstacles=obstacles)
-    ctl = AdjustedController(p)
-    warnings = [w for w in [resolution_warning(p)] if w]
-    rec: dict[str, list[Any]] = {
-        k: [] for k in ("t", *SIGNALS, "phi", "u", "power", "loads", "obstacle_forces")
-    }
-    n_obst = len(obstacles)
-    if frame_every is not None and (out is None or not frame_every > 0):
+    if checkpoint_every is ...:
+        checkpoint_every = getattr(p, "checkpoint_every", 5.0)
+    ck_every: float | None = checkpoint_every  # type: ignore[assignment]
+    if frame_every is not None and (out_dir is None or not frame_every > 0):
         raise ValueError(f"frame_every must be > 0 s and needs out_dir, got {frame_every!r}")
+    warnings = [w for w in [resolution_warning(p)] if w]
+    warnings += check_plan(p, checkpoint_every=ck_every, dump_every=dump_every, frame_every=frame_every,
+                           snapshot_times=snapshot_times)  # fmt: skip
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK):
+            raise ValueError(f"out_dir {out} is not writable")
+        _remove_stale_temporaries(out)
     ckpt = out / "checkpoint.npz" if out is not None else None
+    try:
+        sim = build_sim(p, obstacles=obstacles)
+    except ValueError as e:  # e.g. the start pose outside the domain
+        hint = stop_hint(str(e), p)
+        raise ValueError(f"{e}; likely cause: {hint}" if hint else str(e)) from None
+    ctl = AdjustedController(p)
+    n_obst = len(obstacles)
+    rec: dict[str, list[Any]] = {k: [] for k in RECORDS}
+    snapshots: list[dict[str, Any]] = []
+    prior_steps, prior_wall = 0, 0.0
     if resume:
         if ckpt is None or not ckpt.exists():
             raise ValueError(f"--resume: no checkpoint.npz in {out_dir}")
-        with np.load(ckpt) as z:
-            sim.set_vorticity(z["omega"], float(z["t"]))
-            sim.set_state(z["p_cm"], z["theta"], z["p_cm_dot"], z["theta_dot"])
-            sim.import_state(z["solver_state"])
-            _set_controller_state(ctl, z["controller"])
-            for k in rec:
-                if f"rec_{k}" in z:
-                    rec[k] = list(z[f"rec_{k}"])
-                else:  # checkpoints written before the signal was recorded
-                    shape = (n_obst, 3) if k == "obstacle_forces" else ()
-                    rec[k] = [np.full(shape, np.nan)] * len(z["rec_t"])
+        rec, snapshots, meta = _restore(ckpt, p, scenario, obstacles, sim, ctl)
+        prior_steps, prior_wall = int(meta["fluid_steps"]), float(meta["wall_time_s"])
     elif initial_vorticity is not None:
         omega0 = np.asarray(initial_vorticity, dtype=float)
         if omega0.shape != (p.ny, p.nx) or not np.all(np.isfinite(omega0)):
@@ -143,31 +456,51 @@ def run_hifi(
                 f"initial_vorticity must be a finite ({p.ny}, {p.nx}) array, got shape {omega0.shape}"
             )
         sim.set_vorticity(omega0, 0.0)
-    t_end = p.duration
-    n_ctrl = int(round(t_end / p.control_dt))
+    n_ctrl = int(round(p.duration / p.control_dt))
+    t_end = n_ctrl * p.control_dt
     k0 = int(round(sim.t / p.control_dt))
-    next_ckpt = (
-        (math.floor(sim.t / checkpoint_every) + 1) * checkpoint_every if checkpoint_every else math.inf
-    )
+    if resume and k0 > n_ctrl:
+        warnings.append(
+            f"the checkpoint is at t = {sim.t:.3f} s, past duration = {p.duration:g} s: nothing to run, "
+            "the records end at the checkpoint"
+        )
+    from usr_rs import __version__
+
+    meta_run = {
+        "format": CHECKPOINT_FORMAT, "scenario": scenario, "params": json.loads(p.to_json()),
+        "usr_rs_version": __version__, "grid": {"nx": p.nx, "ny": p.ny, "lx": p.lx, "ly": p.ly},
+        "obstacles": [list(map(float, o)) for o in obstacles],
+    }  # fmt: skip
+    next_ckpt = (math.floor(sim.t / ck_every + 1e-9) + 1) * ck_every if ck_every else math.inf
     next_dump = (math.floor(sim.t / dump_every) + 1) * dump_every if dump_every else math.inf
     # frames at the multiples of frame_every after the start (1e-6 s absorbs the rounding of sim.t)
     next_frame = (math.floor((sim.t + 1e-6) / frame_every) + 1) * frame_every if frame_every else math.inf
-    pending_snaps = sorted(ts for ts in snapshot_times if ts > sim.t)
-    snapshots: list[dict[str, Any]] = []
+    taken = [s["t"] for s in snapshots]
+    pending_snaps = sorted(
+        ts for ts in snapshot_times if ts > sim.t + 1e-9 and not any(abs(ts - u) < 1e-9 for u in taken)
+    )
     status = "ok"
     w0 = time.perf_counter()
     steps0 = sim.steps
+
+    def progress_meta() -> dict[str, Any]:
+        return {**meta_run, "fluid_steps": prior_steps + sim.steps - steps0,
+                "wall_time_s": prior_wall + time.perf_counter() - w0}  # fmt: skip
+
+    work_done = sim.total_work()[0]
     with sim_progress(t_end, enabled=progress, desc=desc, t0=sim.t) as bar:
         for k in range(k0, n_ctrl):
             t = sim.t
             p_cm, th, p_dot, th_dot = sim.state()
             phi, phi_dot = np.diff(th), np.diff(th_dot)
+            work0 = sim.total_work()[0]
             try:
                 refs = ctl.references(Measurement(t, p_cm, p_dot, th, th_dot, phi, phi_dot), p.control_dt)
                 sim.set_joint_reference(*refs)
                 sim.advance_pd((k + 1) * p.control_dt)
             except (ControllerError, RuntimeError, ValueError) as e:
-                status = f"stopped at t = {t:.3f} s: {e}"
+                hint = stop_hint(str(e), p)
+                status = f"stopped at t = {t:.3f} s: {e}" + (f"; likely cause: {hint}" if hint else "")
                 warnings.append(status)
                 break
             s = ctl.signals
@@ -175,11 +508,15 @@ def run_hifi(
             s = {**s, "px": p_cm[0], "py": p_cm[1]}
             for name in SIGNALS:
                 rec[name].append(s[name])
-            u = sim.last_torques()
             rec["phi"].append(phi)
-            rec["u"].append(u)
-            # u is the torque of the period's last sub-step: pair it with φ̇ at the period's end
-            rec["power"].append(float(u @ np.diff(sim.state()[3])))
+            rec["u"].append(sim.last_torques())
+            # the exact joint work of the period (the counter integrates every MBS sub-step)
+            work_done = sim.total_work()[0]
+            work, dt_k = work_done - work0, sim.t - t
+            rec["period_work"].append(work)
+            rec["period_dt"].append(dt_k)
+            rec["power"].append(work / dt_k)
+            rec["dphi"].append(np.diff(sim.state()[1]) - phi)
             rec["loads"].append(sim.loads().sum(axis=1))
             rec["obstacle_forces"].append(
                 np.array([sim.body_force(j) for j in range(n_obst)]).reshape(n_obst, 3)
@@ -199,15 +536,17 @@ def run_hifi(
                 write_vti(out / "fields" / f"omega_{sim.t:08.3f}.vti", {"vorticity": sim.vorticity(),
                           "chi": sim.chi()}, h=h, origin=(x0, y0), time=sim.t)  # fmt: skip
             if ckpt is not None and sim.t >= next_ckpt - 1e-9:
-                next_ckpt += checkpoint_every  # type: ignore[operator]
-                _checkpoint(ckpt, sim, ctl, rec)
+                next_ckpt += ck_every  # type: ignore[operator]
+                _checkpoint(ckpt, sim, ctl, rec, snapshots, progress_meta(), p)
     if ckpt is not None and status == "ok":
-        _checkpoint(ckpt, sim, ctl, rec)
-    arrays = {k: np.asarray(v) for k, v in rec.items()}
-    arrays["joint_work"] = np.asarray(sim.total_work()[0])
+        _checkpoint(ckpt, sim, ctl, rec, snapshots, progress_meta(), p)
+    arrays = _stack(rec, p, n_obst)
+    # the counter at the end of the last recorded period (a stopped run's partial period excluded)
+    arrays["joint_work"] = np.asarray(work_done)
+    done = progress_meta()
     return HifiRun(
-        params=p, arrays=arrays, snapshots=snapshots, wall_time_s=time.perf_counter() - w0,
-        steps=sim.steps - steps0, status=status, warnings=warnings,
+        params=p, arrays=arrays, snapshots=snapshots, wall_time_s=done["wall_time_s"],
+        steps=done["fluid_steps"], status=status, warnings=warnings,
     )  # fmt: skip
 
 
@@ -219,15 +558,3 @@ def _write_frame(folder: Path, index: int, sim: CoupledSim) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     atomic_savez(folder / f"frame_{index:06d}.npz", {"omega": half, "poses": sim.link_poses(),
                  "t": np.asarray(sim.t), "grid": np.asarray(sim.grid())})  # fmt: skip
-
-
-def _checkpoint(path: Path, sim: CoupledSim, ctl: AdjustedController, rec: dict[str, list[Any]]) -> None:
-    p_cm, th, p_dot, th_dot = sim.state()
-    data = {
-        "omega": sim.vorticity(), "t": np.asarray(sim.t), "p_cm": p_cm, "theta": th,
-        "p_cm_dot": p_dot, "theta_dot": th_dot, "work": np.asarray(sim.total_work()),
-        "controller": _controller_state(ctl), "solver_state": sim.export_state(),
-    }  # fmt: skip
-    for k, v in rec.items():
-        data[f"rec_{k}"] = np.asarray(v)
-    atomic_savez(path, data)

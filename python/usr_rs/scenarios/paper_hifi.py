@@ -1,70 +1,162 @@
-"""Scenario ``paper-hifi``: Table II / Figs. 7–8 — the swimmer in a 2-D Navier–Stokes flow.
+"""Scenarios ``paper-hifi`` and ``paper-hifi-as-printed``: Table II / Figs. 7–8 — the swimmer in a
+2-D Navier–Stokes flow.
 
 The Rust coupled solver (VPM fluid + N-link MBS, Algorithm 1) driven by the implementation-adjusted
-controllers (Sec. VI-C, App. D). Defaults: Table II, 512×256 on [0, 2]×[0, 1] m, Re = 100 as the
-paper defines it (ν = Vm·2a/Re = 1e-4 m²/s), Vx = -0.5 m/s, Vy = -0.01 sin(0.1 t) m/s, start
-(0.50, 0.525), kx = 0.1, ky = 0.2, target (0.3, 0.5) for the position point (44), which sits
-|ε| = 0.85 m behind the CM (the paper prints no target; see TableII).
+controllers (Sec. VI-C, App. D), 512×256 on [0, 2]×[0, 1] m, Re = 100 as the paper defines it
+(ν = Vm·2a/Re = 1e-4 m²/s), Vy = -0.01 sin(0.1 t) m/s.
 
-Table II is not self-consistent (DESIGN.md §6): near the target Vd ≥ |ux - Vx| ≈ 0.5 m/s, far above
-the ±0.16 m/s the text reports. The result states the measured maximum sustained vt; the variant
-``--set Vx=-0.05`` matches the printed velocity range.
+- ``paper-hifi`` (:class:`~usr_rs.params.hifi.TableIIWeakCurrent`; old name
+  ``paper-hifi-weak-current``, still accepted): the reproducible Fig. 8 case — a −0.05 m/s current
+  that matches the paper's ±0.16 m/s velocity range, position point ε = −0.2 m, kx = ky = 0.1,
+  KR = Kθ = 5, target (0.95, 0.5) for the position point (44) (the CM settles near x = 1.15 m).
+- ``paper-hifi-as-printed`` (:class:`~usr_rs.params.hifi.TableII`): Table II literally, Vx = −0.5 m/s,
+  kx = 0.1, ky = 0.2, target (0.3, 0.5), |ε| = 0.85 m. Table II is not self-consistent (DESIGN.md §6):
+  the current is faster than the swimmer can swim (measured top speed ≈ 0.22 m/s), so it is carried
+  downstream. The scenario says so before it starts (a logged warning, also in the result's
+  warnings) and then runs as far as it can; the result states the measured maximum sustained vt.
+
+Energy: ``power`` is the exact mean joint power of each control period (Rust's work counter, see
+:mod:`usr_rs.hifi.run`), so its time integral is the counter ``joint_work`` exactly;
+:func:`hifi_energy_metrics` integrates per period (zero-order hold). Per-joint quantities (P⁺, cost
+of transport) need per-joint work, which the solver does not count: they use the torques of
+:func:`synced_joint_signals`, corrected to do the exact work of each period.
 """
 
 from __future__ import annotations
 
+import logging
+import math
 from pathlib import Path
 
 import numpy as np
 
 from usr_rs import energy as en
-from usr_rs.hifi.run import run_hifi
+from usr_rs.hifi.run import SWIMMER_TOP_SPEED, run_hifi
 from usr_rs.params.hifi import TableII, TableIIWeakCurrent
 from usr_rs.plots.hifi import fig8, vorticity_figure
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
+log = logging.getLogger(__name__)
+
 #: Radius [m] of the disc ‖e‖ < R that counts as "on station" in the energy metrics.
 STATION_RADIUS = 0.1
 
 
-def synced_joint_signals(a: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Joint torques and rates at the recorded times t_k, shape (T, n) each.
+def _has_period_work(a: dict[str, np.ndarray]) -> bool:
+    return all(k in a for k in ("period_work", "period_dt", "dphi"))
 
-    ``run_hifi`` records φ at the start of control period k and u = ``last_torques()`` at its end,
-    i.e. at t_{k+1}; here u is shifted by one period (u(t_0) = 0: the run starts at rest) and φ̇ is the
-    centred difference of the recorded φ (the gait is ~1 Hz, sampled at 1/control_dt).
+
+def synced_joint_signals(a: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Joint torques and rates per control period k, shape (T, n) each, such that Σᵢ uᵢ φ̇ᵢ is the
+    exact mean joint power of the period (``period_work / period_dt``).
+
+    φ̇ is the period's mean rate Δφ/Δt. The recorded torque is that of the period's last MBS sub-step
+    only; when the joint law saturates it switches within the period, and that torque paired with any
+    rate misstates the work (even its sign). It is therefore corrected by the least change along Δφ
+    that does the period's exact work (Rust's counter): u = u_last + c Δφ, c = (W - u_last·Δφ)/|Δφ|².
+    The sum is exact; the split between joints (P⁺ per joint) remains an estimate.
+
+    Records without ``period_work`` (results written before it was recorded) fall back to the old
+    estimate: u shifted by one period (u(t_0) = 0), φ̇ the centred difference of the recorded φ.
     """
-    u = np.zeros_like(a["u"])
-    u[1:] = a["u"][:-1]
-    return u, np.gradient(a["phi"], a["t"], axis=0)
+    if not _has_period_work(a):
+        u = np.zeros_like(a["u"])
+        u[1:] = a["u"][:-1]
+        return u, np.gradient(a["phi"], a["t"], axis=0)
+    dphi = np.asarray(a["dphi"], dtype=float)
+    u_last = np.asarray(a["u"], dtype=float)
+    work = np.asarray(a["period_work"], dtype=float)
+    norm2 = np.sum(dphi * dphi, axis=1)
+    gap = work - np.sum(u_last * dphi, axis=1)
+    c = np.divide(gap, norm2, out=np.zeros_like(gap), where=norm2 > 0.0)
+    return u_last + c[:, None] * dphi, dphi / np.asarray(a["period_dt"], dtype=float)[:, None]
+
+
+def _periods(a: dict[str, np.ndarray], window: tuple[float, float] | None = None) -> np.ndarray:
+    """Mask of the control periods that start inside ``window`` (all if None)."""
+    t = a["t"]
+    if window is None:
+        return np.ones(t.shape, dtype=bool)
+    return (t >= window[0] - 1e-12) & (t <= window[1] + 1e-12)
+
+
+def _period_mean(v: np.ndarray, dt: np.ndarray, mask: np.ndarray) -> float:
+    """Σ v dt / Σ dt over the masked periods (nan if none)."""
+    dur = float(np.sum(dt[mask]))
+    return float(np.sum(v[mask] * dt[mask]) / dur) if dur > 0 else math.nan
+
+
+def period_energy_arrays(a: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``power`` (exact per-period mean), ``power_pos`` (P⁺ per joint, estimate) and ``energy`` (∫P⁺ dt
+    from t = 0 to the start t_k of each period, zero-order hold) of a run with ``period_work``."""
+    u, phi_dot = synced_joint_signals(a)
+    dt = np.asarray(a["period_dt"], dtype=float)
+    pp = en.positive_power(u, phi_dot)
+    energy = np.concatenate([[0.0], np.cumsum(pp * dt)[:-1]])
+    return {"power": np.asarray(a["period_work"]) / dt, "power_pos": pp, "energy": energy}
 
 
 def hifi_energy_metrics(
     a: dict[str, np.ndarray], p: TableII, window: tuple[float, float]
 ) -> dict[str, float]:
-    """``energy_*`` metrics (:func:`usr_rs.energy.energy_metrics`) of a recorded high-fidelity run.
+    """``energy_*`` metrics (as :func:`usr_rs.energy.energy_metrics`) of a recorded high-fidelity run.
 
-    From :func:`synced_joint_signals`, so P⁺ (per joint), the power on station (‖e‖ < STATION_RADIUS)
-    and the cost of transport are estimates at the control rate. The exact joint work is Rust's
-    counter (``joint_work``); ``mean_joint_power_exact_W_per_m`` is that work over the run's time.
+    Each control period counts with its exact work (``period_work``, Rust's counter) over its
+    duration (zero-order hold): the mean power over the whole run equals the counter
+    (``mean_joint_power_exact_W_per_m``) to rounding, and over ``window`` (periods starting in it) it
+    is exact too. P⁺ (per joint), the power on station (‖e‖ < STATION_RADIUS) and the cost of
+    transport use :func:`synced_joint_signals` (exact in sum, estimated per joint). Records without
+    ``period_work`` fall back to the trapezoid rule on the old sampled estimate.
+
+    ``energy_mean_power`` is over ``window`` (``energy_window_start_s`` to the end: the tail in
+    :func:`hifi_metrics`), ``mean_joint_power_exact_W_per_m`` over the whole run; they may differ even
+    in sign (Table II as printed at 512×256: the start-up transient does half the work in 0.1 s,
+    +18.9 W/m over the run, while in the tail the current drives the joints, -4.7 W/m).
     """
     t = a["t"]
-    u, phi_dot = synced_joint_signals(a)
-    em = en.energy_metrics(t=t, u=u, phi_dot=phi_dot, ex=a["ex"], ey=a["ey"], px=a["px"], py=a["py"],
-                           total_mass=p.n_links * p.m, radius=STATION_RADIUS, window=window)  # fmt: skip
-    out = {f"energy_{k}": v for k, v in em.as_dicts()[0].items()}
+    out: dict[str, float]
+    if _has_period_work(a):
+        dt = np.asarray(a["period_dt"], dtype=float)
+        e = period_energy_arrays(a)
+        P, Pp = e["power"], e["power_pos"]
+        win, on = _periods(a, window), np.hypot(a["ex"], a["ey"]) < STATION_RADIUS
+        e_pos = float(np.sum(Pp * dt))
+        path = float(en.path_length(a["px"], a["py"])) if t.size > 1 else 0.0
+        out = {
+            "energy_mean_power": _period_mean(P, dt, win),
+            "energy_mean_power_pos": _period_mean(Pp, dt, win),
+            "energy_energy_pos": e_pos,
+            "energy_station_power_pos": _period_mean(Pp, dt, on),
+            "energy_time_on_station": float(np.sum(dt[on])),
+            "energy_cost_of_transport": e_pos / (p.n_links * p.m * path) if path > 1e-3 else math.nan,
+        }
+    else:
+        u, phi_dot = synced_joint_signals(a)
+        em = en.energy_metrics(t=t, u=u, phi_dot=phi_dot, ex=a["ex"], ey=a["ey"], px=a["px"], py=a["py"],
+                               total_mass=p.n_links * p.m, radius=STATION_RADIUS, window=window)  # fmt: skip
+        out = {f"energy_{k}": v for k, v in em.as_dicts()[0].items()}
     out["energy_station_radius"] = STATION_RADIUS
+    # energy_mean_power(_pos) are over this window (the tail), the exact counter below over the run
+    out["energy_window_start_s"] = float(window[0])
     # the work counter runs from t = 0 to the end of the last control period
     out["mean_joint_power_exact_W_per_m"] = float(a["joint_work"]) / (float(t[-1]) + p.control_dt)
     return out
 
 
+def _mean_power(P: np.ndarray, a: dict[str, np.ndarray]) -> float:
+    if "period_dt" in a:
+        return _period_mean(P, np.asarray(a["period_dt"], dtype=float), _periods(a))
+    return float(en.mean_power(P, a["t"]))
+
+
 def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.3) -> dict[str, float]:
     """Tail errors, velocity tracking, max sustained vt and energy of a high-fidelity run.
 
-    ``mean_joint_power_W_per_m`` is the trapezoid mean of the recorded P = u·φ̇ (one sample per
-    control period); ``energy_*`` and ``mean_joint_power_exact_W_per_m`` see :func:`hifi_energy_metrics`.
+    ``mean_joint_power_W_per_m`` is the mean of the recorded per-period power over the run (each
+    period weighted by its duration: the counter's work over the run's time; for records without
+    ``period_work`` the trapezoid mean of the sampled P); ``energy_*`` and
+    ``mean_joint_power_exact_W_per_m`` see :func:`hifi_energy_metrics`.
     """
     t = a["t"]
     if t.size < 2:
@@ -84,8 +176,8 @@ def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.
         "tail_rms_vt_minus_Vd": float(np.sqrt(np.mean((a["vt"] - a["Vd"])[tail] ** 2))),
         "tail_mean_vt_minus_Vd": float(np.mean((a["vt"] - a["Vd"])[tail])),
         "max_sustained_vt": float(np.max(vt_avg)),
-        "mean_joint_power_W_per_m": float(en.mean_power(a["power"], t)),
-        "mean_positive_joint_power_W_per_m": float(en.mean_power(np.maximum(a["power"], 0.0), t)),
+        "mean_joint_power_W_per_m": _mean_power(a["power"], a),
+        "mean_positive_joint_power_W_per_m": _mean_power(np.maximum(a["power"], 0.0), a),
         "joint_work_J_per_m": float(a["joint_work"]),
     }
     if "phi" in a and "u" in a:
@@ -95,13 +187,36 @@ def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.
     return out
 
 
-@register("paper-hifi", TableII, "Table II / Figs. 7-8: swimmer in the VPM Navier-Stokes solver")
-def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None = None, resume: bool = False):
+def _register(name: str, params_cls: type, description: str):
+    """``register`` with the capability keywords where the registry takes them."""
+    try:
+        return register(name, params_cls, description, resumable=True, writes_out_dir=True)
+    except TypeError:  # a registry without capability keywords
+        return register(name, params_cls, description)
+
+
+def current_warning(params: TableII) -> str | None:
+    """The warning for a current faster than the swimmer can swim (None otherwise)."""
+    if abs(params.Vx) <= SWIMMER_TOP_SPEED:
+        return None
+    return (
+        f"the current |Vx| = {abs(params.Vx):g} m/s exceeds the swimmer's top speed (measured ≈ "
+        f"{SWIMMER_TOP_SPEED} m/s): it cannot hold station and will be carried downstream; the run "
+        "goes on as far as it can (paper-hifi is the reproducible -0.05 m/s case)"
+    )
+
+
+def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, resume: bool) -> Result:
+    warnings = []
+    early = current_warning(params)
+    if early is not None:  # said before the (long) run starts
+        log.warning("%s: %s", name, early)
+        warnings.append(early)
     snaps = tuple(params.duration * f for f in (0.1, 0.5, 1.0))
     frame_every = params.animation_every if out_dir is not None else None
     run = run_hifi(params, progress=progress, out_dir=out_dir, resume=resume, snapshot_times=snaps,
                    dump_every=params.duration / 10 if out_dir is not None else None,
-                   frame_every=frame_every)  # fmt: skip
+                   frame_every=frame_every, scenario=name, desc=name)  # fmt: skip
     a = run.arrays
     if frame_every is not None and out_dir is not None:
         from usr_rs.plots.animation import write_animation
@@ -111,32 +226,49 @@ def paper_hifi(params: TableII, *, progress: bool = False, out_dir: Path | None 
     metrics = hifi_metrics(a, params)
     metrics.update({"status": run.status, "fluid_steps": run.steps, "sim_wall_time_s": run.wall_time_s,
                     "cells_across_link": 2 * params.b / params.h})  # fmt: skip
-    warnings = list(run.warnings)
+    warnings += run.warnings
     need = abs(params.Vx)
     if metrics.get("max_sustained_vt", 0.0) < need:
         warnings.append(
-            f"the swimmer cannot hold station against Vx = {params.Vx} m/s with this gait: maximum "
-            f"sustained vt = {metrics.get('max_sustained_vt', 0.0):.3f} m/s < |Vx|; "
-            "see the documented variant --set Vx=-0.05"
+            f"the swimmer did not hold station against Vx = {params.Vx} m/s with this gait: maximum "
+            f"sustained vt = {metrics.get('max_sustained_vt', 0.0):.3f} m/s < |Vx|"
         )
     arrays = {k: v for k, v in a.items() if k not in ("loads", "obstacle_forces")}
     arrays["link_forces"] = a["loads"]
     x0, x1 = 0.0, params.lx
     figs = {"fig8": fig8(a, params)} if a["t"].size > 1 else {}
     if a["t"].size > 2:
-        e = en.energy_arrays(*synced_joint_signals(a), a["t"])
-        # "power" stays the recorded u·φ̇; power_pos and energy are from the synced signals
+        e = period_energy_arrays(a)
+        # "power" stays the recorded (exact) per-period power; power_pos and energy from the synced signals
         arrays.update(power_pos=e["power_pos"], energy=e["energy"])
         figs["power"] = en.power_figure(a["t"], arrays["power"], arrays["power_pos"])
     if run.snapshots:
         figs["fig7"] = vorticity_figure(run.snapshots, params, extent=(x0, x1, 0.0, params.ly))
-    name = "paper-hifi-weak-current" if isinstance(params, TableIIWeakCurrent) else "paper-hifi"
     return Result(scenario=name, params=params.to_dict(), arrays=arrays, metrics=metrics,
                   figures=figs, warnings=warnings)  # fmt: skip
 
 
-register(
-    "paper-hifi-weak-current",
+@_register(
+    "paper-hifi",
     TableIIWeakCurrent,
-    "Table II variant: -0.05 m/s current, gains within the loops' limits (DESIGN §6 second case)",
-)(paper_hifi)
+    "Figs. 7-8 reproduced: -0.05 m/s current, controller tuned to the coupled model (DESIGN §6)",
+)
+def paper_hifi(params: TableIIWeakCurrent, *, progress: bool = False, out_dir: Path | None = None,
+               resume: bool = False) -> Result:  # fmt: skip
+    """The reproducible Fig. 8 case (see the module docstring)."""
+    return _run("paper-hifi", params, progress=progress, out_dir=out_dir, resume=resume)
+
+
+#: old name of paper-hifi (same parameters, same function, results named paper-hifi)
+_register("paper-hifi-weak-current", TableIIWeakCurrent, "alias of paper-hifi")(paper_hifi)
+
+
+@_register(
+    "paper-hifi-as-printed",
+    TableII,
+    "Table II as printed: -0.5 m/s current, faster than the swimmer (warned; runs as far as it can)",
+)
+def paper_hifi_as_printed(params: TableII, *, progress: bool = False, out_dir: Path | None = None,
+                          resume: bool = False) -> Result:  # fmt: skip
+    """Table II literally (see the module docstring)."""
+    return _run("paper-hifi-as-printed", params, progress=progress, out_dir=out_dir, resume=resume)
