@@ -228,7 +228,9 @@ def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, re
                     "cells_across_link": 2 * params.b / params.h})  # fmt: skip
     warnings += run.warnings
     need = abs(params.Vx)
-    if metrics.get("max_sustained_vt", 0.0) < need:
+    # the sustained speed is a 1-s moving average: meaningless for shorter runs
+    lasted = float(a["t"][-1] - a["t"][0]) if a["t"].size else 0.0
+    if lasted >= 1.0 and metrics.get("max_sustained_vt", 0.0) < need:
         warnings.append(
             f"the swimmer did not hold station against Vx = {params.Vx} m/s with this gait: maximum "
             f"sustained vt = {metrics.get('max_sustained_vt', 0.0):.3f} m/s < |Vx|"
