@@ -217,14 +217,19 @@ def _error_norm(ex: npt.ArrayLike, ey: npt.ArrayLike | None, shape: tuple[int, .
         raise ValueError(f"position error of shape {e.shape} does not match P of shape {shape}") from None
 
 
-def _radius(radius: float) -> float:
+def _positive(value: Any, name: str, unit: str) -> float:
+    """``value`` as a float, ``ValueError`` naming ``name`` unless it is finite and > 0."""
     try:
-        r = float(radius)
+        v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"radius must be a finite number > 0 [m], got {radius!r}") from None
-    if not (np.isfinite(r) and r > 0):
-        raise ValueError(f"radius must be a finite number > 0 [m], got {radius!r}")
-    return r
+        v = np.nan
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+    return v
+
+
+def _radius(radius: float) -> float:
+    return _positive(radius, "radius", "m")
 
 
 def time_on_station(
@@ -287,12 +292,7 @@ def cost_of_transport(
     (> 0). The path is that of the CM (px, py); where it is shorter than ``min_distance`` [m] (the
     robot holds station instead of travelling) the result is nan.
     """
-    try:
-        M = float(total_mass)
-    except (TypeError, ValueError):
-        raise ValueError(f"total_mass must be a finite number > 0 [kg], got {total_mass!r}") from None
-    if not (np.isfinite(M) and M > 0):
-        raise ValueError(f"total_mass must be a finite number > 0 [kg], got {total_mass!r}")
+    M = _positive(total_mass, "total_mass", "kg")
     if not (np.isfinite(min_distance) and min_distance >= 0):
         raise ValueError(f"min_distance must be a finite number >= 0 [m], got {min_distance!r}")
     E = energy(P, t)
@@ -362,6 +362,7 @@ def energy_metrics(
 
 def power_figure(t: npt.ArrayLike, P: npt.ArrayLike, P_pos: npt.ArrayLike, labels: Any = None):
     """Matplotlib figure of P and P⁺ (rows of a (B, T) batch as separate lines) and ∫P⁺ dt."""
+    # matplotlib at plot time (the Agg backend must be chosen before its figure machinery loads)
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -136,6 +136,7 @@ class ClosedLoop:
         self.cpNm = bp.cp / (bp.n_links * bp.m)
         self.jdelta = np.arange(n, dtype=float)[:, None] * bp.delta  # (n, 1) or (n, B)
         self.alpha_gamma = bp.alpha * bp.gamma1
+        self._joint_gains = _joint.joint_gains(bp, self.mats)
 
     # the right-hand side -------------------------------------------------------------------------
     def __call__(self, X: np.ndarray, t: float) -> np.ndarray:
@@ -205,10 +206,7 @@ class ClosedLoop:
             )  # fmt: skip
         # joint controller (13); the model's input term closes the loop
         _, ddphid = _joint.reference_derivatives(gt, dlam, dphi0, v.ulam, a.uphi)
-        u, ubar = _joint.joint_control(
-            phi, vphi, vt, gt.phid, dphid, ddphid, m=bp.m, cn=bp.cn, cp=bp.cp,
-            k_phi1=bp.k_phi1, k_phi2=bp.k_phi2, DDt_inv=mats.DDt_inv, ADt=mats.ADt,
-        )  # fmt: skip
+        u, ubar = _joint.joint_control(phi, vphi, vt, gt.phid, dphid, ddphid, **self._joint_gains)
         d[n : 2 * n] += (mats.DDt @ u) / bp.m
         i = 2 * n + 6
         d[i] = dlam

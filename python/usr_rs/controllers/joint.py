@@ -18,6 +18,13 @@ def reference_derivatives(terms, dlam, dphi0, ulam, uphi):
     return dphid, ddphid
 
 
+def joint_gains(params, mats) -> dict:
+    """The keyword arguments of :func:`joint_control` from parameters with ``m, cn, cp, k_phi1, k_phi2``
+    (a TableI or a batch of them) and :class:`usr_rs.model.Matrices`."""
+    p = params
+    return dict(m=p.m, cn=p.cn, cp=p.cp, k_phi1=p.k_phi1, k_phi2=p.k_phi2, DDt_inv=mats.DDt_inv, ADt=mats.ADt)
+
+
 def joint_control(phi, vphi, vt, phid, dphid, ddphid, *, m, cn, cp, k_phi1, k_phi2, DDt_inv, ADt):
     """Joint torques u (n, B) of (13) and the commanded joint acceleration ū."""
     ubar = ddphid - k_phi1 * (vphi - dphid) - k_phi2 * (phi - phid)

@@ -16,6 +16,7 @@ from usr_rs.controllers.guidance import point
 
 
 def make_figure(env: Any) -> dict[str, Any]:
+    # matplotlib only when render() is first called: the env itself does not need it
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

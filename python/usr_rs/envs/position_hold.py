@@ -34,6 +34,7 @@ from usr_rs.controllers import filters as _filt
 from usr_rs.controllers import gait as _gait
 from usr_rs.controllers import guidance as _gd
 from usr_rs.controllers import joint as _joint
+from usr_rs.envs._render import draw, make_figure
 from usr_rs.ideal import ClosedLoop
 from usr_rs.model import model_rhs
 from usr_rs.params.base import Params, param
@@ -172,6 +173,7 @@ class PositionHoldEnv(gym.Env):
         p = params
         self._j = np.arange(n, dtype=float) * p.delta
         self._ag = p.alpha * p.gamma1
+        self._joint_gains = _joint.joint_gains(p, self.mats)
         # work buffers (the step allocates only small temporaries)
         self.X = np.zeros(self.nx)
         self._k = np.zeros((4, self.nx))
@@ -195,10 +197,7 @@ class PositionHoldEnv(gym.Env):
         # gait (12) with λ̈ = uλ, φ̈0 = uφ and the joint controller (13)
         gt = _gait.gait(lam, phi0, j=self._j, alpha_gamma=self._ag, delta=1.0, phi0_max=p.phi0_max)
         dphid, ddphid = _joint.reference_derivatives(gt, dlam, dphi0, ulam, uphi)
-        u, _ = _joint.joint_control(
-            phi, vphi, vt, gt.phid, dphid, ddphid, m=p.m, cn=p.cn, cp=p.cp,
-            k_phi1=p.k_phi1, k_phi2=p.k_phi2, DDt_inv=mats.DDt_inv, ADt=mats.ADt,
-        )  # fmt: skip
+        u, _ = _joint.joint_control(phi, vphi, vt, gt.phid, dphid, ddphid, **self._joint_gains)
         out[n : 2 * n] += (mats.DDt @ u) / p.m
         i = 2 * n + 6
         out[i], out[i + 1], out[i + 2], out[i + 3] = dlam, ulam, dphi0, uphi
@@ -361,11 +360,7 @@ class PositionHoldEnv(gym.Env):
         """RGB image (H, W, 3) uint8 of the robot (links from φ), target, position point and current."""
         if self.render_mode != "rgb_array":
             return None
-        from usr_rs.envs._render import draw
-
         if self._fig is None:
-            from usr_rs.envs._render import make_figure
-
             self._fig = make_figure(self)
         return draw(self, self._fig)
 

@@ -12,6 +12,7 @@ import numpy as np
 
 def fig5(run, *, labels: list[str] | None = None):
     """The Fig. 5 figure of an :class:`usr_rs.ideal.IdealRun` (one colour per case)."""
+    # matplotlib at plot time (the Agg backend must be chosen before its figure machinery loads)
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -26,19 +27,14 @@ def fig5(run, *, labels: list[str] | None = None):
     xd, yd = run.params[0].xd, run.params[0].yd
     x, y = xd + run["ex"], yd + run["ey"]  # position point (44)
 
-    a = ax[0, 0]
-    for i in range(B):
-        a.plot(t, y[i], color=colors[i], lw=1, label=labels[i])
-    a.axhline(yd, color="0.5", ls="--", lw=1, label="target")
-    a.set(xlabel="t [s]", ylabel="y (position point) [m]", title="(a) position along the y-axis")
-    a.legend(fontsize=8)
-
-    a = ax[0, 1]
-    for i in range(B):
-        a.plot(t, x[i], color=colors[i], lw=1, label=labels[i])
-    a.axhline(xd, color="0.5", ls="--", lw=1, label="target")
-    a.set(xlabel="t [s]", ylabel="x (position point) [m]", title="(b) position along the x-axis")
-    a.legend(fontsize=8)
+    for a, s, target, c, panel in ((ax[0, 0], y, yd, "y", "(a)"), (ax[0, 1], x, xd, "x", "(b)")):
+        for i in range(B):
+            a.plot(t, s[i], color=colors[i], lw=1, label=labels[i])
+        a.axhline(target, color="0.5", ls="--", lw=1, label="target")
+        a.set(
+            xlabel="t [s]", ylabel=f"{c} (position point) [m]", title=f"{panel} position along the {c}-axis"
+        )
+        a.legend(fontsize=8)
 
     a = ax[1, 0]
     for i in range(B):

@@ -27,6 +27,7 @@ import numpy as np
 from usr_rs import energy as en
 from usr_rs.ideal import RECORDED, IdealRun, simulate
 from usr_rs.params.ideal import TableI
+from usr_rs.plots.ideal import fig5
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
@@ -129,8 +130,6 @@ def paper_ideal(params: TableI, *, progress: bool = False, out_dir=None) -> Resu
     metrics = [case_metrics(run, i, params.tail_window) for i in range(len(plist))]
     for m, e in zip(metrics, energy_case_metrics(run, params.tail_window), strict=True):
         m.update(e)
-    from usr_rs.plots.ideal import fig5
-
     arrays = dict(run.arrays)
     arrays["status"] = run.arrays["status"]
     arrays.update(en.energy_arrays(run["u"], run["vphi"], run.t))

@@ -331,6 +331,12 @@ def _psi0_y0(params, tr):
     return psi0, src, ys
 
 
+def _level_set_row(label, name, ysq, kR, psi0, meaning) -> Condition:
+    """(33b) / (112b): Σy²(0) < 2KR(2 − Ψ(0)), i.e. V(0) < 2KR — the start keeps Ψ < 2."""
+    rhs = 2 * kR * (2 - psi0)
+    return _row(label, name, rhs - ysq, f"{ysq:.4g} vs {rhs:.4g}", meaning, "trajectory")
+
+
 def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
     kR, a, l2, K2 = p.k_R, loop_inputs(p).a(p.lambda1), p.lambda2, p.K2
     thr = l2 * vm / 2.0
@@ -339,16 +345,14 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
         _row("(33a)", "Ψ(0) < 2", 2.0 - psi0, f"Ψ(0) = {psi0:.4g}", "initial heading not opposite to Rd", src)
     )
     if ys is not None and len(ys) == 3:
-        s = sum(y * y for y in ys)
-        rhs = 2 * kR * (2 - psi0)
         rep.rows.append(
-            _row(
+            _level_set_row(
                 "(33b)",
                 "y1²+y2²+y3² (0) < 2KR(2−Ψ(0))",
-                rhs - s,
-                f"{s:.4g} vs {rhs:.4g}",
+                sum(y * y for y in ys),
+                kR,
+                psi0,
                 "V2(0) < 2KR: the start lies inside the level set keeping Ψ < 2",
-                "trajectory",
             )
         )
     else:
@@ -478,16 +482,8 @@ def _rows_hifi(rep, p, vm, tr, gb, much_less) -> None:
         _row("(112a)", "Ψ(0) < 2", 2.0 - psi0, f"Ψ(0) = {psi0:.4g}", "heading not opposite to Rd", src)
     )
     if ys:
-        rhs = 2 * kR * (2 - psi0)
         rep.rows.append(
-            _row(
-                "(112b)",
-                "y1(0)² < 2KR(2−Ψ(0))",
-                rhs - ys[0] ** 2,
-                f"{ys[0] ** 2:.4g} vs {rhs:.4g}",
-                "Vθ,1(0) < 2KR",
-                "trajectory",
-            )
+            _level_set_row("(112b)", "y1(0)² < 2KR(2−Ψ(0))", ys[0] ** 2, kR, psi0, "Vθ,1(0) < 2KR")
         )
     else:
         rep.rows.append(_na("(112b)", "y1(0)² < 2KR(2−Ψ(0))", "Vθ,1(0) < 2KR (needs y1 at t = 0)"))

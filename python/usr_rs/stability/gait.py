@@ -72,13 +72,13 @@ def gait_bounds(
 
 def gait_bounds_for(params) -> GaitBounds:
     """:func:`gait_bounds` for a TableI (prismatic, metres) or TableII (revolute, degrees) parameter set."""
-    inp = loop_inputs(params)
+    p, inp = params, loop_inputs(params)
     return gait_bounds(
-        n_links=params.n_links,
-        m=params.m,
-        cp=params.cp,
+        n_links=p.n_links,
+        m=p.m,
+        cp=p.cp,
         alpha=inp.alpha,
-        gamma1=params.gamma1,
+        gamma1=p.gamma1,
         delta=inp.delta,
         phi0_max=inp.phi0_max,
     )

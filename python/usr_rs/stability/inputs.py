@@ -39,27 +39,14 @@ class LoopInputs:
 
 def loop_inputs(params: TableI | TableII) -> LoopInputs:
     """:class:`LoopInputs` of a TableI or TableII (or a subclass); ``TypeError`` for anything else."""
-    if isinstance(params, TableII):
-        return LoopInputs(
-            hifi=True,
-            kx=params.kx,
-            ky=params.ky,
-            K_heading=params.K_theta,
-            alpha=math.radians(params.alpha_deg),
-            phi0_max=math.radians(params.phi0_max_deg),
-            delta=math.radians(params.delta_deg),
-        )
-    if isinstance(params, TableI):
-        return LoopInputs(
-            hifi=False,
-            kx=params.k,
-            ky=params.k,
-            K_heading=params.K1,
-            alpha=params.alpha,
-            phi0_max=params.phi0_max,
-            delta=math.radians(params.delta_deg),
-        )
-    raise TypeError(f"params must be a TableI or a TableII, got {type(params).__name__}")
+    p = params
+    if isinstance(p, TableII):  # revolute joints: angles in degrees
+        names = (True, p.kx, p.ky, p.K_theta, math.radians(p.alpha_deg), math.radians(p.phi0_max_deg))
+    elif isinstance(p, TableI):  # prismatic joints: lengths in metres, one guidance gain
+        names = (False, p.k, p.k, p.K1, p.alpha, p.phi0_max)
+    else:
+        raise TypeError(f"params must be a TableI or a TableII, got {type(p).__name__}")
+    return LoopInputs(*names, delta=math.radians(p.delta_deg))
 
 
 def params_from_dict(d: dict[str, Any]) -> TableI | TableII:

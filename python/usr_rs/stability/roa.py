@@ -162,7 +162,7 @@ class RoaStudy:
 
     def save(self, out_dir) -> Path:
         """``result.npz``, ``summary.json`` and ``roa.png`` in ``out_dir``."""
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # plot-only path, as in figure()
 
         res = self.to_result()
         out = res.save(out_dir)
