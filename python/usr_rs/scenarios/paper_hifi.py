@@ -10,7 +10,7 @@ controllers (Sec. VI-C, App. D), 512×256 on [0, 2]×[0, 1] m, Re = 100 as the p
   that matches the paper's ±0.16 m/s velocity range, position point ε = −0.2 m, kx = ky = 0.1,
   KR = Kθ = 5, target (0.95, 0.5) for the position point (44) (the CM settles near x = 1.15 m).
 - ``paper-hifi-as-printed`` (:class:`~usr_rs.params.hifi.TableII`): Table II literally, Vx = −0.5 m/s,
-  kx = 0.1, ky = 0.2, target (0.3, 0.5), |ε| = 0.85 m. Table II is not self-consistent (DESIGN.md §6):
+  kx = 0.1, ky = 0.2, target (0.3, 0.5), |ε| = 0.85 m. Table II is not self-consistent (docs/hifi.md):
   the current is faster than the swimmer can swim (measured top speed ≈ 0.22 m/s), so it is carried
   downstream. The scenario says so before it starts (a logged warning, also in the result's
   warnings) and then runs as far as it can; the result states the measured maximum sustained vt.
@@ -253,7 +253,7 @@ def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, re
 @_register(
     "paper-hifi",
     TableIIWeakCurrent,
-    "Figs. 7-8 reproduced: -0.05 m/s current, controller tuned to the coupled model (DESIGN §6)",
+    "Figs. 7-8 reproduced: -0.05 m/s current, controller tuned to the coupled model (docs/hifi.md)",
 )
 def paper_hifi(params: TableIIWeakCurrent, *, progress: bool = False, out_dir: Path | None = None,
                resume: bool = False) -> Result:  # fmt: skip
