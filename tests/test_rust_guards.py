@@ -91,7 +91,7 @@ class TestSliverFinalStep:
 
 
 class TestSizesBeforeAllocation:
-    @pytest.mark.parametrize("n", [10**6, 100_000, 1001, 2**40])
+    @pytest.mark.parametrize("n", [10**6, 100_000, 1001, 2**40, 2**70, np.int64(5000)])
     def test_link_count_is_capped(self, n):
         with pytest.raises(ValueError, match=r"n_links must be an integer in \[2, 1000\]"):
             SnakeMBS(n, 0.03125, 0.00625, 0.01, 1000.0)
@@ -106,8 +106,9 @@ class TestSizesBeforeAllocation:
         assert SnakeMBS(1000, 0.03125, 0.00625, 0.01, 1000.0).n_links == 1000
 
     def test_coupled_sim_link_count_is_capped(self):
-        with pytest.raises(ValueError, match="n_links"):
-            _coupled(n_links=100_000)
+        for n in (100_000, 2**70, -1, 1):
+            with pytest.raises(ValueError, match="n_links"):
+                _coupled(n_links=n)
 
     def test_fluid_grid_larger_than_the_memory_is_refused_with_the_sizes(self):
         need = 160 * 16384**2  # the estimate of vpm_core::memory::solver_bytes (free space)

@@ -53,7 +53,9 @@ class FluidSolver:
     """VPM fluid solver on a uniform grid of ``nx × ny`` square cells covering ``lx × ly`` (m).
 
     Args:
-        nx, ny: cells along x and y, integers in [8, 16384]; ``lx/nx`` must equal ``ly/ny``.
+        nx, ny: cells along x and y, integers in [8, 16384]; ``lx/nx`` must equal ``ly/ny``. A grid
+            whose workspace (≈ 160 B per cell in free space) exceeds the available memory is
+            refused with a ``ValueError`` stating both, before anything is allocated.
         lx, ly: domain size (m), > 0.
         nu: kinematic viscosity (m²/s), > 0.
         origin: lower-left corner of the domain (m).

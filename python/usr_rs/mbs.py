@@ -42,7 +42,8 @@ class SnakeMBS:
     Parameters
     ----------
     n_links:
-        Number of links N >= 2.
+        Number of links N, an integer in [2, 1000] (the model is dense in N: N×N matrices and an
+        O(N³) factorisation per evaluation; larger counts are refused before any allocation).
     a, b:
         Ellipse semi-axes along / across the link [m], > 0 (Table II: 0.03125, 0.2a).
     c:

@@ -10,6 +10,7 @@ use numpy::ndarray::{Array2, ArrayViewD};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLikeDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyBool;
 
 use fsi::FsiError;
 use snake_mbs::MbsError;
@@ -42,6 +43,28 @@ pub fn fsi(e: FsiError) -> PyErr {
         | FsiError::Overlap { .. } => PyRuntimeError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// A link count from any Python integer, checked against `[2, MAX_LINKS]` before anything is
+/// allocated (an int beyond 64 bits is a `ValueError` too, not an `OverflowError`).
+pub fn link_count(obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let bad = || -> PyResult<PyErr> {
+        Ok(PyValueError::new_err(format!(
+            "n_links must be an integer in [2, {}], got {}",
+            snake_mbs::MAX_LINKS,
+            obj.repr()?
+        )))
+    };
+    if obj.is_instance_of::<PyBool>() {
+        return Err(bad()?);
+    }
+    // Python and numpy integers (anything with __index__); floats and overflow are errors.
+    let n = match obj.extract::<i64>() {
+        Ok(v) => usize::try_from(v.max(0)).unwrap_or(usize::MAX),
+        Err(_) => return Err(bad()?),
+    };
+    snake_mbs::check_link_count(n).map_err(|e| mbs(e.into()))?;
+    Ok(n)
 }
 
 /// `(a,)` / `(a, b)` as Python prints a shape.

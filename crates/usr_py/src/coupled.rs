@@ -34,7 +34,7 @@ impl PyCoupledSim {
         lx: f64,
         ly: f64,
         nu: f64,
-        n_links: usize,
+        n_links: &Bound<'_, PyAny>,
         a: f64,
         b: f64,
         c: f64,
@@ -58,7 +58,7 @@ impl PyCoupledSim {
     ) -> PyResult<Self> {
         // Sizes first (n_links <= MAX_LINKS, the fluid's memory estimate), before anything large
         // is allocated: both constructors refuse with a ValueError.
-        snake_mbs::check_link_count(n_links).map_err(|x| me(x.into()))?;
+        let n_links = convert::link_count(n_links)?;
         let grid = Grid::new(nx, ny, lx, ly, origin).map_err(e)?;
         let mut p = Params::new(nu);
         p.rho_f = rho_f;

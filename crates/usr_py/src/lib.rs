@@ -14,7 +14,11 @@ type NamedMatrix<'py> = (&'static str, Bound<'py, PyArray2<f64>>);
 
 /// Structural matrices (D, A, D̄, B̄, V, K) of an N-link snake as a dict of 2-D arrays.
 #[pyfunction]
-fn snake_matrices<'py>(py: Python<'py>, n_links: usize) -> PyResult<Vec<NamedMatrix<'py>>> {
+fn snake_matrices<'py>(
+    py: Python<'py>,
+    n_links: &Bound<'py, PyAny>,
+) -> PyResult<Vec<NamedMatrix<'py>>> {
+    let n_links = convert::link_count(n_links)?;
     let m = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| convert::mbs(e.into()))?;
     let conv = |x: &nalgebra::DMatrix<f64>| {
         let rows = x.nrows();

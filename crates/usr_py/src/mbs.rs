@@ -28,7 +28,7 @@ impl PySnakeMbs {
                         added_mass_correction = false, integrator = "rk4"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        n_links: i64,
+        n_links: &Bound<'_, PyAny>,
         a: f64,
         b: f64,
         c: f64,
@@ -39,8 +39,7 @@ impl PySnakeMbs {
         integrator: &str,
     ) -> PyResult<Self> {
         // n_links in [2, MAX_LINKS] before anything is allocated (the model is dense in N).
-        let n_links = usize::try_from(n_links.max(0)).unwrap_or(usize::MAX);
-        snake_mbs::check_link_count(n_links).map_err(|e| err(e.into()))?;
+        let n_links = convert::link_count(n_links)?;
         let method = match integrator {
             "rk4" => Integrator::Rk4,
             "semi_implicit_euler" => Integrator::SemiImplicitEuler,
