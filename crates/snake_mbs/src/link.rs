@@ -1,4 +1,4 @@
-//! Link geometry and inertia (Sec. VI-B, Table II, DESIGN §6).
+//! Link geometry and inertia (Sec. VI-B, Table II).
 //!
 //! Each link is an ellipse with semi-axes `a` (along the link) and `b` (across). The joints sit a gap
 //! `c` beyond each tip, so the joint-to-CM distance used in eqs. (57)–(61) is the half link length
@@ -56,7 +56,7 @@ impl LinkGeometry {
     }
 }
 
-/// Optional extra inertia per link, added to `m` and `J` in eqs. (57)–(58) (DESIGN §6, coupling
+/// Optional extra inertia per link, added to `m` and `J` in eqs. (57)–(58) (docs/mbs.md, coupling
 /// stability).
 ///
 /// The mechanism: with `mass = m_a` and `inertia = J_a` the model integrates

@@ -3,7 +3,7 @@
 //! velocity `u_s = V + Ω × (x − x_c)`.
 //!
 //! `χ = ½ + ½ cos(π · clamp((d + ε/2)/ε, 0, 1))` — 1 for `d ≤ −ε/2` (inside), 0 for `d ≥ ε/2`,
-//! ½ on the surface; `ε = eps_factor · h` with `eps_factor = 2√2` by default (DESIGN §6).
+//! ½ on the surface; `ε = eps_factor · h` with `eps_factor = 2√2` by default.
 //!
 //! Each body is rasterised only inside its bounding box (bounding radius + ε + one cell) into a
 //! box-local buffer whose capacity is fixed when the body is added, so pose updates
@@ -80,7 +80,7 @@ impl Shape {
     }
 }
 
-/// Mollified characteristic function of a signed distance (DESIGN §6).
+/// Mollified characteristic function of a signed distance.
 #[inline]
 pub fn mollify(d: f64, eps: f64) -> f64 {
     let s = ((d + 0.5 * eps) / eps).clamp(0.0, 1.0);

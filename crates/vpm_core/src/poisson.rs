@@ -2,7 +2,7 @@
 //!
 //! * [`PoissonSolver::free_space`]: unbounded domain by Hockney–Eastwood zero-padded convolution
 //!   `ψ = G ∗ ω` on a `2nx × 2ny` periodic grid with `G(r) = −ln(r)/(2π)` and the cell-averaged
-//!   `G(0) = (1 − 2 ln(h/√π))/(4π)` (DESIGN §6). `Ĝ` is computed once in `new()`.
+//!   `G(0) = (1 − 2 ln(h/√π))/(4π)`. `Ĝ` is computed once in `new()`.
 //! * [`PoissonSolver::periodic`]: doubly periodic domain, `ψ̂ = ω̂/|k|²` (mean mode zero), for
 //!   the Taylor–Green tests.
 //!

@@ -1,4 +1,4 @@
-//! The M4′ kernel (DESIGN §6) and its two uses: interpolation grid → point (velocity at a
+//! The M4′ kernel (docs/fluid.md) and its two uses: interpolation grid → point (velocity at a
 //! particle) and remeshing particle → grid (vorticity), each on a 4 × 4 stencil.
 //!
 //! `W(s) = 1 − 5s²/2 + 3|s|³/2` for `|s| ≤ 1`, `½(2 − |s|)²(1 − |s|)` for `1 < |s| ≤ 2`, else 0.

@@ -115,7 +115,7 @@ pub struct Params {
 }
 
 impl Params {
-    /// Defaults of DESIGN §6 for viscosity `nu`.
+    /// The default parameters (docs/fluid.md) for viscosity `nu`.
     pub fn new(nu: f64) -> Self {
         Params {
             nu,

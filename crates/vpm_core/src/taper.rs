@@ -1,4 +1,4 @@
-//! Tapering of the vorticity at open boundaries (Algorithm 1, after step 5; DESIGN §6): the
+//! Tapering of the vorticity at open boundaries (Algorithm 1, after step 5): the
 //! field is multiplied by `f(i) f(j)` with `f` rising as `½(1 − cos(π d/n))` from 0 on the edge
 //! node to 1 at `d = n` cells from the edge. Applied every step this acts as a sponge: vorticity
 //! that reaches the last `n` cells is removed before remeshing can push it off the grid, and the
