@@ -69,22 +69,13 @@ class Scenario:
 
 _REGISTRY: dict[str, Scenario] = {}
 
-# Transitional: capabilities of registrations that do not declare them yet (paper_hifi.py registers
-# without the keywords; delete this table once it passes resumable=True, writes_out_dir=True).
-_UNDECLARED: dict[str, dict[str, bool]] = {
-    "paper-hifi": {"resumable": True, "writes_out_dir": True},
-    "paper-hifi-as-printed": {"resumable": True, "writes_out_dir": True},
-    "paper-hifi-weak-current": {"resumable": True, "writes_out_dir": True},
-}
-
-
 def register(
     name: str,
     params_cls: type[Params],
     description: str,
     *,
-    resumable: bool | None = None,
-    writes_out_dir: bool | None = None,
+    resumable: bool = False,
+    writes_out_dir: bool = False,
 ) -> Callable[[Callable[..., Result]], Callable[..., Result]]:
     """Decorator registering a scenario function under ``name`` (which must be in :data:`SCENARIOS`
     or :data:`ALIASES`). ``resumable`` / ``writes_out_dir`` (default False): see the module docstring."""
@@ -92,9 +83,7 @@ def register(
         raise ValueError(
             f"scenario {name!r} is not in usr_rs.scenarios.SCENARIOS: add it there (name -> module)"
         )
-    legacy = _UNDECLARED.get(name, {}) if resumable is None and writes_out_dir is None else {}
-    res = bool(legacy.get("resumable", resumable or False))
-    wod = bool(legacy.get("writes_out_dir", writes_out_dir or False)) or res
+    res, wod = resumable, writes_out_dir or resumable
 
     def deco(fn: Callable[..., Result]) -> Callable[..., Result]:
         _REGISTRY[name] = Scenario(name, params_cls, description, fn, resumable=res, writes_out_dir=wod)

@@ -188,11 +188,8 @@ def hifi_metrics(a: dict[str, np.ndarray], p: TableII, tail_fraction: float = 0.
 
 
 def _register(name: str, params_cls: type, description: str):
-    """``register`` with the capability keywords where the registry takes them."""
-    try:
-        return register(name, params_cls, description, resumable=True, writes_out_dir=True)
-    except TypeError:  # a registry without capability keywords
-        return register(name, params_cls, description)
+    """``register`` for a hi-fi scenario: resumable from its checkpoint, writes into ``--out``."""
+    return register(name, params_cls, description, resumable=True, writes_out_dir=True)
 
 
 def current_warning(params: TableII) -> str | None:
@@ -259,10 +256,6 @@ def paper_hifi(params: TableIIWeakCurrent, *, progress: bool = False, out_dir: P
                resume: bool = False) -> Result:  # fmt: skip
     """The reproducible Fig. 8 case (see the module docstring)."""
     return _run("paper-hifi", params, progress=progress, out_dir=out_dir, resume=resume)
-
-
-#: old name of paper-hifi (same parameters, same function, results named paper-hifi)
-_register("paper-hifi-weak-current", TableIIWeakCurrent, "alias of paper-hifi")(paper_hifi)
 
 
 @_register(
