@@ -1,173 +1,27 @@
-//! One coupled fluid–structure step of Algorithm 1 (eqs. 51–56) for the N-link snake.
+//! The coupled simulation: the order of one fluid–structure step of Algorithm 1 (eqs. 51–56)
+//! for the N-link snake (57)–(62).
 //!
 //! Order of operations per step (the paper's, unchanged):
-//! 1. `FluidSolver::begin_step`: Poisson (51), time step, projection momenta/forces from
-//!    `χⁿ, uⁿ` (52a–b).
-//! 2. Hydrodynamic link loads `τ_hyd = F(F_projⁿ⁺¹ + F_penⁿ, M_projⁿ⁺¹ + M_penⁿ)` (53a): forces at
-//!    each link CM and moments about it, world frame.
-//! 3. MBS step (57) with the joint torques held over the step (53b), `n_sub` sub-steps.
-//! 4. Link poses and rigid velocities → `χⁿ⁺¹, u_sⁿ⁺¹` (54a) via `FluidSolver::set_pose`.
+//! 1. Free stream `U∞(tⁿ)` of the current ([`crate::current`]), then `FluidSolver::begin_step`:
+//!    Poisson (51), time step, projection momenta/forces from `χⁿ, uⁿ` (52a–b).
+//! 2. Hydrodynamic link loads `τ_hyd = F(F_projⁿ⁺¹ + F_penⁿ, M_projⁿ⁺¹ + M_penⁿ)` (53a)
+//!    ([`crate::loads`]): forces at each link CM and moments about it, world frame.
+//! 3. MBS step (57) with the loads held over the step (53b), `n_sub` sub-steps; the joint torques
+//!    are held too, or recomputed by the joint law (13) ([`crate::joint_law`]) before each
+//!    sub-step.
+//! 4. Link poses (61) and rigid velocities → `χⁿ⁺¹, u_sⁿ⁺¹` (54a) via `FluidSolver::set_pose`.
 //! 5. `FluidSolver::finish_step`: penalization (55a–d), advection–diffusion (56).
 //!
 //! Links are ellipses with semi-axes `a, b` centred at the link CMs (61) and aligned with θᵢ.
+//! Exact checkpoints of the coupled state are in [`crate::checkpoint`].
 
-use snake_mbs::{LinkLoads, SnakeMbs, StepWork};
+use snake_mbs::{SnakeMbs, StepWork};
 use vpm_core::{reached, FluidSolver};
 
+use crate::current::Current;
 use crate::error::FsiError;
-
-/// Free stream `U∞(t) = (Vx, −A sin(ωt))` of the paper's current (Sec. VII-A, VIII-A).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Current {
-    /// Constant current along x (m/s).
-    pub vx: f64,
-    /// Amplitude A of the transverse current (m/s).
-    pub vy_amp: f64,
-    /// Angular frequency ω of the transverse current (rad/s).
-    pub vy_freq: f64,
-}
-
-impl Current {
-    /// `U∞(t)`.
-    pub fn at(&self, t: f64) -> (f64, f64) {
-        (self.vx, -self.vy_amp * (self.vy_freq * t).sin())
-    }
-}
-
-/// Hydrodynamic load on one link in the last step: `[Fx, Fy, M]` (N/m, N·m/m), world frame,
-/// moment about the link CM, split into its projection (52) and penalization (55c–d) parts.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LinkLoad {
-    /// Projection part `F_projⁿ⁺¹, M_projⁿ⁺¹`.
-    pub projection: [f64; 3],
-    /// Penalization part `F_penⁿ, M_penⁿ` (from the previous step's penalization).
-    pub penalization: [f64; 3],
-}
-
-impl LinkLoad {
-    /// Total load applied to the MBS.
-    pub fn total(&self) -> [f64; 3] {
-        [
-            self.projection[0] + self.penalization[0],
-            self.projection[1] + self.penalization[1],
-            self.projection[2] + self.penalization[2],
-        ]
-    }
-}
-
-/// Joint controller (13) evaluated inside the coupled loop at every fluid step, without the drag
-/// cancellation terms (Sec. VI-C (i)): `u = m (DDᵀ)⁻¹ [φ̈d − Kφ1 (φ̇ − φ̇d) − Kφ2 (φ − φd)]`.
-///
-/// The references are given at `t0` with their first two derivatives and extrapolated to second
-/// order inside the control period, so the stiff joint loop is closed at the fluid rate while the
-/// outer (Python) loops run once per control period.
-#[derive(Debug, Clone)]
-pub struct JointPd {
-    /// `m (DDᵀ)⁻¹`, row-major (N−1)×(N−1).
-    scale: Vec<f64>,
-    kp: f64,
-    kd: f64,
-    t0: f64,
-    phi_d: Vec<f64>,
-    phi_d_dot: Vec<f64>,
-    phi_d_ddot: Vec<f64>,
-    u_max: f64,
-    // scratch
-    phi: Vec<f64>,
-    phi_dot: Vec<f64>,
-    ubar: Vec<f64>,
-}
-
-impl JointPd {
-    /// Joint law with model mass `m`, gains `Kφ1 = kd`, `Kφ2 = kp`, torque bound `u_max`.
-    pub fn new(n_links: usize, m: f64, kd: f64, kp: f64, u_max: f64) -> Result<Self, FsiError> {
-        for (name, v) in [("m", m), ("k_phi1", kd), ("k_phi2", kp), ("u_max", u_max)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(FsiError::Invalid {
-                    name,
-                    value: v,
-                    allowed: "finite and > 0",
-                });
-            }
-        }
-        let mats = snake_mbs::SnakeMatrices::new(n_links).map_err(|e| FsiError::Mbs(e.into()))?;
-        let n = n_links - 1;
-        let scale = (0..n * n)
-            .map(|k| m * mats.ddt_inv[(k / n, k % n)])
-            .collect();
-        let z = || vec![0.0; n];
-        Ok(Self {
-            scale,
-            kp,
-            kd,
-            t0: 0.0,
-            phi_d: z(),
-            phi_d_dot: z(),
-            phi_d_ddot: z(),
-            u_max,
-            phi: z(),
-            phi_dot: z(),
-            ubar: z(),
-        })
-    }
-
-    /// New references `φd, φ̇d, φ̈d` valid from time `t0`.
-    pub fn set_reference(
-        &mut self,
-        t0: f64,
-        phi_d: &[f64],
-        phi_d_dot: &[f64],
-        phi_d_ddot: &[f64],
-    ) -> Result<(), FsiError> {
-        let n = self.phi_d.len();
-        for (name, v) in [
-            ("phi_d", phi_d),
-            ("phi_d_dot", phi_d_dot),
-            ("phi_d_ddot", phi_d_ddot),
-        ] {
-            if v.len() != n {
-                return Err(FsiError::Invalid {
-                    name,
-                    value: v.len() as f64,
-                    allowed: "of length N-1",
-                });
-            }
-            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-                return Err(FsiError::Invalid {
-                    name,
-                    value: *x,
-                    allowed: "finite",
-                });
-            }
-        }
-        self.t0 = t0;
-        self.phi_d.copy_from_slice(phi_d);
-        self.phi_d_dot.copy_from_slice(phi_d_dot);
-        self.phi_d_ddot.copy_from_slice(phi_d_ddot);
-        Ok(())
-    }
-
-    /// Torques for the snake's current state at time `t`, written into `u`; saturated at ±u_max.
-    fn torques(&mut self, snake: &SnakeMbs, t: f64, u: &mut [f64]) {
-        let th = snake.state().theta.as_slice();
-        let thd = snake.state().theta_dot.as_slice();
-        snake_mbs::kinematics::joint_angles(th, &mut self.phi);
-        snake_mbs::kinematics::joint_angles(thd, &mut self.phi_dot);
-        let tau = t - self.t0;
-        for i in 0..self.phi.len() {
-            let (p, v, a) = (self.phi_d[i], self.phi_d_dot[i], self.phi_d_ddot[i]);
-            let pd = p + v * tau + 0.5 * a * tau * tau;
-            let vd = v + a * tau;
-            self.ubar[i] = a - self.kd * (self.phi_dot[i] - vd) - self.kp * (self.phi[i] - pd);
-        }
-        let n = self.phi.len();
-        for (i, ui) in u.iter_mut().enumerate() {
-            let row = &self.scale[i * n..(i + 1) * n];
-            let v: f64 = row.iter().zip(&self.ubar).map(|(s, b)| s * b).sum();
-            *ui = v.clamp(-self.u_max, self.u_max);
-        }
-    }
-}
+use crate::joint_law::JointPd;
+use crate::loads::{HydroLoads, LinkLoad};
 
 /// How a coupled step chooses its `Δt` (see `FluidSolver::begin_step`).
 #[derive(Debug, Clone, Copy)]
@@ -180,16 +34,13 @@ enum Dt {
 
 /// The coupled fluid + multibody simulation. Owns both solvers; allocation-free per step.
 pub struct CoupledSim {
-    fluid: FluidSolver,
-    snake: SnakeMbs,
+    pub(crate) fluid: FluidSolver,
+    pub(crate) snake: SnakeMbs,
     links: Vec<usize>,
     current: Current,
     n_sub: usize,
     check_overlap: bool,
-    loads: Vec<LinkLoad>,
-    fx: Vec<f64>,
-    fy: Vec<f64>,
-    tau: Vec<f64>,
+    pub(crate) loads: HydroLoads,
     x: Vec<f64>,
     y: Vec<f64>,
     ang: Vec<f64>,
@@ -197,8 +48,8 @@ pub struct CoupledSim {
     vy: Vec<f64>,
     om: Vec<f64>,
     work: StepWork,
-    joint_work_total: f64,
-    external_work_total: f64,
+    pub(crate) joint_work_total: f64,
+    pub(crate) external_work_total: f64,
     pd: Option<JointPd>,
     u: Vec<f64>,
 }
@@ -223,7 +74,6 @@ impl CoupledSim {
         }
         let (ux, uy) = current.at(fluid.t());
         fluid.set_free_stream(ux, uy)?;
-        let z = || vec![0.0; n];
         let sim = Self {
             fluid,
             snake,
@@ -231,10 +81,7 @@ impl CoupledSim {
             current,
             n_sub: 1,
             check_overlap: true,
-            loads: vec![LinkLoad::default(); n],
-            fx: z(),
-            fy: z(),
-            tau: z(),
+            loads: HydroLoads::new(n),
             x,
             y,
             ang,
@@ -306,7 +153,13 @@ impl CoupledSim {
 
     /// Hydrodynamic loads applied in the last step, per link.
     pub fn loads(&self) -> &[LinkLoad] {
-        &self.loads
+        self.loads.split()
+    }
+
+    /// The free stream `U∞(t)` of the current at time `t` (what the fluid is given at a step
+    /// starting at `t`, (51)).
+    pub fn free_stream(&self, t: f64) -> (f64, f64) {
+        self.current.at(t)
     }
 
     /// Work of the joint torques and of the hydrodynamic loads in the last step (J/m).
@@ -317,75 +170,6 @@ impl CoupledSim {
     /// Accumulated joint work and hydrodynamic work since construction (J/m).
     pub fn total_work(&self) -> (f64, f64) {
         (self.joint_work_total, self.external_work_total)
-    }
-
-    /// The coupled state besides ω and the MBS [`snake_mbs::State`], for exact checkpoints:
-    /// `[fluid state…, MBS aux…, work (2), loads (6 N)]` with the fluid part from
-    /// `FluidSolver::export_state` and the MBS part from `SnakeMbs::export_aux`.
-    pub fn export_state(&self) -> Vec<f64> {
-        let mut v = Vec::new();
-        self.fluid.export_state(&mut v);
-        v.extend(self.snake.export_aux());
-        v.push(self.joint_work_total);
-        v.push(self.external_work_total);
-        for l in &self.loads {
-            v.extend_from_slice(&l.projection);
-            v.extend_from_slice(&l.penalization);
-        }
-        v
-    }
-
-    /// Inverse of [`Self::export_state`]; call after restoring ω and the MBS state.
-    pub fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
-        let nf = self.fluid.state_len();
-        let n = self.snake.n_links();
-        let want = nf + (1 + 3 * n) + 2 + 6 * n;
-        if s.len() != want {
-            return Err(FsiError::Invalid {
-                name: "coupled state length",
-                value: s.len() as f64,
-                allowed: "as exported",
-            });
-        }
-        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-            return Err(FsiError::Invalid {
-                name: "coupled state value",
-                value: s[i],
-                allowed: "finite (every entry)",
-            });
-        }
-        // Consistency: the state's time is the time set with the vorticity (`set_vorticity(ω,
-        // t)` comes first), and the MBS clock (reset by `set_state`) cannot run ahead of it.
-        let t = s[0];
-        let tol = 1e-9 * t.abs().max(1.0);
-        if (t - self.fluid.t()).abs() > tol {
-            return Err(FsiError::Invalid {
-                name: "coupled state time",
-                value: t,
-                allowed: "equal to the fluid time set with the vorticity of the same checkpoint \
-                          (call set_vorticity(omega, t) first)",
-            });
-        }
-        let t_mbs = s[nf];
-        if !(0.0..=t + tol).contains(&t_mbs) {
-            return Err(FsiError::Invalid {
-                name: "coupled state MBS time",
-                value: t_mbs,
-                allowed: "in [0, t] (the MBS clock starts at set_state and runs with the fluid)",
-            });
-        }
-        self.fluid.import_state(&s[..nf])?;
-        self.snake.import_aux(&s[nf..nf + 1 + 3 * n])?;
-        let mut k = nf + 1 + 3 * n;
-        self.joint_work_total = s[k];
-        self.external_work_total = s[k + 1];
-        k += 2;
-        for l in self.loads.iter_mut() {
-            l.projection.copy_from_slice(&s[k..k + 3]);
-            l.penalization.copy_from_slice(&s[k + 3..k + 6]);
-            k += 6;
-        }
-        Ok(())
     }
 
     /// Approximate overlap test of non-adjacent links: centres closer than `a + b`.
@@ -455,23 +239,8 @@ impl CoupledSim {
             Dt::Given(dt) => self.fluid.begin_step(dt)?,
             Dt::To(t_end) => self.fluid.begin_step_to(t_end)?,
         };
-        for (k, &b) in self.links.iter().enumerate() {
-            let f = self.fluid.body_forces(b)?;
-            let load = LinkLoad {
-                projection: f.projection,
-                penalization: f.penalization,
-            };
-            let tot = load.total();
-            self.loads[k] = load;
-            self.fx[k] = tot[0];
-            self.fy[k] = tot[1];
-            self.tau[k] = tot[2];
-        }
-        let loads = LinkLoads {
-            fx: &self.fx,
-            fy: &self.fy,
-            torque: &self.tau,
-        };
+        self.loads.gather(&self.fluid, &self.links)?;
+        let loads = self.loads.mbs();
         let h = dt / self.n_sub as f64;
         let t0 = self.fluid.t();
         let mut work = StepWork::default();
@@ -512,10 +281,10 @@ impl CoupledSim {
 
     /// Install the in-loop joint controller (see [`JointPd`]).
     pub fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError> {
-        if pd.phi.len() + 1 != self.snake.n_links() {
+        if pd.n_joints() + 1 != self.snake.n_links() {
             return Err(FsiError::Invalid {
                 name: "joint controller size",
-                value: pd.phi.len() as f64,
+                value: pd.n_joints() as f64,
                 allowed: "N-1 joints",
             });
         }
@@ -577,12 +346,19 @@ impl CoupledSim {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use snake_mbs::{AddedMass, LinkGeometry};
     use vpm_core::{Grid, Params};
 
-    fn sim() -> CoupledSim {
+    pub(crate) fn sim() -> CoupledSim {
+        sim_in(Current {
+            vx: 0.05,
+            ..Default::default()
+        })
+    }
+
+    fn sim_in(cur: Current) -> CoupledSim {
         let g = Grid::new(64, 32, 1.0, 0.5, (0.0, 0.0)).unwrap();
         let mut p = Params::new(1e-4);
         p.dt_max = 1e-3;
@@ -592,11 +368,26 @@ mod tests {
         let mut st = snake.state().clone();
         st.p_cm = nalgebra::Vector2::new(0.5, 0.25);
         snake.set_state(st).unwrap();
+        CoupledSim::new(fluid, snake, cur).unwrap()
+    }
+
+    #[test]
+    fn each_step_gives_the_fluid_the_current_at_its_start() {
         let cur = Current {
             vx: 0.05,
-            ..Default::default()
+            vy_amp: 0.01,
+            vy_freq: 300.0,
         };
-        CoupledSim::new(fluid, snake, cur).unwrap()
+        let mut c = sim_in(cur);
+        assert_eq!(c.current(), cur);
+        assert_eq!(c.fluid().free_stream(), cur.at(0.0));
+        for _ in 0..3 {
+            let t0 = c.t();
+            c.step(&[0.0; 2], None).unwrap();
+            assert_eq!(c.fluid().free_stream(), cur.at(t0));
+            assert_eq!(c.free_stream(t0), cur.at(t0));
+        }
+        assert_ne!(c.fluid().free_stream().1, 0.0);
     }
 
     #[test]
@@ -613,27 +404,5 @@ mod tests {
         let last = c.fluid().last_dt();
         let dt_auto = c.fluid_mut().begin_step(None).unwrap();
         assert!(last > 0.5 * dt_auto, "{last} vs {dt_auto} ({n} steps)");
-    }
-
-    #[test]
-    fn import_state_checks_values_and_time_consistency() {
-        let mut c = sim();
-        c.advance(3e-3, &[0.0; 2]).unwrap();
-        let s = c.export_state();
-        c.import_state(&s).unwrap();
-        let mut b = s.clone();
-        b[0] = 1e300;
-        assert!(c.import_state(&b).is_err());
-        b[0] = s[0] + 1.0;
-        let e = c.import_state(&b).unwrap_err().to_string();
-        assert!(e.contains("time"), "{e}");
-        let mut b = s.clone();
-        let nf = c.fluid().state_len();
-        b[nf] = s[0] + 1.0; // MBS clock ahead of the fluid
-        assert!(c.import_state(&b).is_err());
-        let mut b = s.clone();
-        *b.last_mut().unwrap() = f64::NAN;
-        assert!(c.import_state(&b).is_err());
-        assert_eq!(c.export_state(), s, "refused imports change nothing");
     }
 }

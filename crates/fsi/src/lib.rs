@@ -3,10 +3,26 @@
 //!
 //! `vpm_core` knows grids and bodies, `snake_mbs` knows links; this crate rasterises the links as
 //! ellipse bodies, maps the per-body projection/penalization forces to link loads and orders the
-//! two solvers' half-steps.
+//! two solvers' half-steps. One concept per module:
+//!
+//! | module | concept | paper |
+//! |---|---|---|
+//! | [`current`] | the current `U∞(t) = (Vx, −A sin ωt)`, the fluid's free stream | (51), Sec. VII-A |
+//! | [`loads`] | per-body projection + penalization forces → link loads | (52), (55c–d), (53a) |
+//! | [`joint_law`] | the joint law closed at every MBS sub-step | (13), (59)–(60) |
+//! | [`coupled`] | [`CoupledSim`]: the order of the coupled step | Alg. 1, (51)–(57), (61) |
+//! | [`checkpoint`] | export/import of the state besides ω and the MBS state | (52a), (55c–d), (57) |
+//! | [`error`] | errors naming the quantity at fault | |
 
+pub mod checkpoint;
 pub mod coupled;
+pub mod current;
 pub mod error;
+pub mod joint_law;
+pub mod loads;
 
-pub use coupled::{CoupledSim, Current, JointPd, LinkLoad};
+pub use coupled::CoupledSim;
+pub use current::Current;
 pub use error::FsiError;
+pub use joint_law::JointPd;
+pub use loads::{HydroLoads, LinkLoad};

@@ -1,0 +1,158 @@
+//! Exact checkpoints of the coupled state besides the vorticity ω and the MBS state.
+//!
+//! A step of Algorithm 1 depends on more than ω and `(p_cm, θ, ṗ_cm, θ̇)`: the fluid's projection
+//! history (the body momenta of (52a) whose difference gives `F_projⁿ⁺¹`), the last penalization
+//! forces `F_penⁿ` (55c–d) that enter the next link loads (53a), the MBS's own clock and the link
+//! accelerations of its added-mass correction (57), and the work counters. [`CoupledSim::
+//! export_state`] writes them as one flat vector and [`CoupledSim::import_state`] restores them,
+//! refusing a vector that is not this simulation's (length, non-finite entries, a time other than
+//! the fluid's, an MBS clock ahead of it) and changing nothing when it refuses.
+//!
+//! Layout: `[fluid state…, MBS aux (1 + 3N), work (2), loads (6N)]`, the fluid part from
+//! `FluidSolver::export_state`, the MBS part from `SnakeMbs::export_aux`, the loads per link as
+//! `[projection (3), penalization (3)]`.
+
+use crate::coupled::CoupledSim;
+use crate::error::FsiError;
+use crate::loads::LinkLoad;
+
+impl CoupledSim {
+    /// The coupled state besides ω and the MBS [`snake_mbs::State`], for exact checkpoints:
+    /// `[fluid state…, MBS aux…, work (2), loads (6 N)]` with the fluid part from
+    /// `FluidSolver::export_state` and the MBS part from `SnakeMbs::export_aux`.
+    pub fn export_state(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        self.fluid.export_state(&mut v);
+        v.extend(self.snake.export_aux());
+        v.push(self.joint_work_total);
+        v.push(self.external_work_total);
+        for l in self.loads.split() {
+            v.extend_from_slice(&l.projection);
+            v.extend_from_slice(&l.penalization);
+        }
+        v
+    }
+
+    /// Inverse of [`Self::export_state`]; call after restoring ω and the MBS state.
+    pub fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
+        let nf = self.fluid.state_len();
+        let n = self.snake.n_links();
+        let want = nf + (1 + 3 * n) + 2 + 6 * n;
+        if s.len() != want {
+            return Err(FsiError::Invalid {
+                name: "coupled state length",
+                value: s.len() as f64,
+                allowed: "as exported",
+            });
+        }
+        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+            return Err(FsiError::Invalid {
+                name: "coupled state value",
+                value: s[i],
+                allowed: "finite (every entry)",
+            });
+        }
+        // Consistency: the state's time is the time set with the vorticity (`set_vorticity(ω,
+        // t)` comes first), and the MBS clock (reset by `set_state`) cannot run ahead of it.
+        let t = s[0];
+        let tol = 1e-9 * t.abs().max(1.0);
+        if (t - self.fluid.t()).abs() > tol {
+            return Err(FsiError::Invalid {
+                name: "coupled state time",
+                value: t,
+                allowed: "equal to the fluid time set with the vorticity of the same checkpoint \
+                          (call set_vorticity(omega, t) first)",
+            });
+        }
+        let t_mbs = s[nf];
+        if !(0.0..=t + tol).contains(&t_mbs) {
+            return Err(FsiError::Invalid {
+                name: "coupled state MBS time",
+                value: t_mbs,
+                allowed: "in [0, t] (the MBS clock starts at set_state and runs with the fluid)",
+            });
+        }
+        self.fluid.import_state(&s[..nf])?;
+        self.snake.import_aux(&s[nf..nf + 1 + 3 * n])?;
+        let mut k = nf + 1 + 3 * n;
+        self.joint_work_total = s[k];
+        self.external_work_total = s[k + 1];
+        k += 2;
+        for i in 0..n {
+            let mut l = LinkLoad::default();
+            l.projection.copy_from_slice(&s[k..k + 3]);
+            l.penalization.copy_from_slice(&s[k + 3..k + 6]);
+            self.loads.set(i, l);
+            k += 6;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::coupled::tests::sim;
+
+    /// Resume: a fresh simulation given ω, t, the MBS state and the exported state continues
+    /// exactly as the original does.
+    #[test]
+    fn export_import_round_trip_resumes_bit_for_bit() {
+        let mut a = sim();
+        a.advance(3e-3, &[0.01, -0.02]).unwrap();
+        let s = a.export_state();
+        let n = a.snake().n_links();
+        assert_eq!(s.len(), a.fluid().state_len() + (1 + 3 * n) + 2 + 6 * n);
+
+        let mut b = sim();
+        let w = a.fluid().vorticity().to_vec();
+        b.fluid_mut().set_t(a.t()).unwrap();
+        b.fluid_mut().set_vorticity(&w).unwrap();
+        b.snake_mut().set_state(a.snake().state().clone()).unwrap();
+        b.sync_bodies().unwrap();
+        b.import_state(&s).unwrap();
+        assert_eq!(b.export_state(), s);
+        assert_eq!(b.loads(), a.loads());
+        assert_eq!(b.total_work(), a.total_work());
+
+        a.advance(5e-3, &[0.01, -0.02]).unwrap();
+        b.advance(5e-3, &[0.01, -0.02]).unwrap();
+        assert_eq!(a.export_state(), b.export_state());
+        assert_eq!(a.fluid().vorticity(), b.fluid().vorticity());
+        assert_eq!(a.snake().state(), b.snake().state());
+    }
+
+    #[test]
+    fn import_state_checks_values_and_time_consistency() {
+        let mut c = sim();
+        c.advance(3e-3, &[0.0; 2]).unwrap();
+        let s = c.export_state();
+        c.import_state(&s).unwrap();
+        let mut b = s.clone();
+        b[0] = 1e300;
+        assert!(c.import_state(&b).is_err());
+        b[0] = s[0] + 1.0;
+        let e = c.import_state(&b).unwrap_err().to_string();
+        assert!(e.contains("time"), "{e}");
+        let mut b = s.clone();
+        let nf = c.fluid().state_len();
+        b[nf] = s[0] + 1.0; // MBS clock ahead of the fluid
+        assert!(c.import_state(&b).is_err());
+        let mut b = s.clone();
+        *b.last_mut().unwrap() = f64::NAN;
+        assert!(c.import_state(&b).is_err());
+        assert_eq!(c.export_state(), s, "refused imports change nothing");
+    }
+
+    #[test]
+    fn a_state_of_another_length_is_refused() {
+        let mut c = sim();
+        let s = c.export_state();
+        for len in [0, s.len() - 1, s.len() + 6] {
+            let mut b = s.clone();
+            b.resize(len, 0.0);
+            let e = c.import_state(&b).unwrap_err().to_string();
+            assert!(e.contains("length"), "{e}");
+        }
+        assert_eq!(c.export_state(), s);
+    }
+}
