@@ -6,7 +6,7 @@ with ``bash -e -o pipefail`` using the installed ``usr-rs`` console script. Othe
 output listings) are not code.
 
 Reduced size is a per-block option written in the Markdown source just above the fence, visible
-to anyone editing the page and listed in docs/README.md::
+to anyone editing the page (README.md, "Docs are tests")::
 
     <!-- doctest: --duration 300 => --duration 3 ; n=200 => n=8 -->
 
