@@ -190,6 +190,11 @@ impl SnakeMbs {
     /// Δt is large for the stiff chain, or with [`Integrator::SemiImplicitEuler`]); it does not
     /// make the fluid–structure coupling any more implicit. Allocation-free. On error the state is
     /// left as it was.
+    ///
+    /// The phases, in this order: [`Self::take_inputs`] (checks, copies), [`Self::record_start`]
+    /// (work bookkeeping at the start), [`Self::add_added_mass_correction`], the load mapping of
+    /// (57a), [`Self::integrate`] (sub-steps, rollback on failure), [`Self::update_accelerations`]
+    /// (for the next step's correction) and [`Self::step_work`].
     pub fn step(
         &mut self,
         dt: f64,
@@ -197,6 +202,28 @@ impl SnakeMbs {
         joint_torques: &[f64],
         n_sub: usize,
     ) -> Result<StepWork, MbsError> {
+        let has_ext = self.take_inputs(dt, loads, joint_torques, n_sub)?;
+        self.record_start(has_ext);
+        self.add_added_mass_correction();
+        self.dynamics
+            .prepare_loads(&self.fx, &self.fy, &self.tau, &self.u, &mut self.loads);
+        self.integrate(dt, n_sub)?;
+        self.time += dt;
+        self.update_accelerations()?;
+        Ok(self.step_work(loads, has_ext))
+    }
+
+    /// Check the inputs of [`Self::step`] (`dt > 0`, `n_sub ≥ 1`, N−1 finite joint torques, loads
+    /// empty or N finite values each) and copy them into the scratch buffers (empty loads as
+    /// zeros). Returns whether any external load was given. Nothing is changed on error but the
+    /// scratch buffers.
+    fn take_inputs(
+        &mut self,
+        dt: f64,
+        loads: LinkLoads<'_>,
+        joint_torques: &[f64],
+        n_sub: usize,
+    ) -> Result<bool, MbsError> {
         let n = self.n_links();
         check_positive("dt", dt)?;
         if n_sub == 0 {
@@ -207,9 +234,13 @@ impl SnakeMbs {
         copy_or_zero("link_forces_y", loads.fy, &mut self.fy)?;
         copy_or_zero("link_torques", loads.torque, &mut self.tau)?;
         self.u.copy_from_slice(joint_torques);
-        let has_ext = !(loads.fx.is_empty() && loads.fy.is_empty() && loads.torque.is_empty());
+        Ok(!(loads.fx.is_empty() && loads.fy.is_empty() && loads.torque.is_empty()))
+    }
 
-        // Work bookkeeping uses the applied loads only (before the added-mass correction).
+    /// Work bookkeeping at the start of the step: joint angles `φⁿ` and, with external loads,
+    /// link CM positions `pᵢⁿ` (61). Uses the applied loads only (before the added-mass
+    /// correction).
+    fn record_start(&mut self, has_ext: bool) {
         let l = self.dynamics.l;
         let k = &self.dynamics.mats.k;
         kinematics::joint_angles(self.state.theta.as_slice(), &mut self.phi0);
@@ -223,17 +254,25 @@ impl SnakeMbs {
                 &mut self.y0,
             );
         }
+    }
 
+    /// Partitioned-coupling added-mass correction (if enabled): add `m_a aᵢ` and `J_a θ̈ᵢ`, with
+    /// the link accelerations of the previous step, to the link forces and torques. The MBS (57)
+    /// integrates with the effective `m + m_a, J + J_a`; the fluid loads already hold the fluid's
+    /// (lagged) added-mass reaction, which this term gives back so it is not counted twice.
+    fn add_added_mass_correction(&mut self) {
         if self.added.correction {
-            for i in 0..n {
+            for i in 0..self.n_links() {
                 self.fx[i] += self.added.mass * self.acc_x[i];
                 self.fy[i] += self.added.mass * self.acc_y[i];
                 self.tau[i] += self.added.inertia * self.acc_th[i];
             }
         }
-        self.dynamics
-            .prepare_loads(&self.fx, &self.fy, &self.tau, &self.u, &mut self.loads);
+    }
 
+    /// Integrate (57) over `dt` in `n_sub` sub-steps with the prepared loads held. On a failed
+    /// sub-step or a non-finite result the state is rolled back to the step's start.
+    fn integrate(&mut self, dt: f64, n_sub: usize) -> Result<(), MbsError> {
         self.backup.copy_from(&self.state);
         let h = dt / n_sub as f64;
         let mut result = Ok(());
@@ -258,8 +297,12 @@ impl SnakeMbs {
             self.state.copy_from(&self.backup);
             return Err(e);
         }
-        self.time += dt;
+        Ok(())
+    }
 
+    /// With the added-mass correction: the link accelerations `θ̈ⁿ⁺¹` (57a) and `aᵢⁿ⁺¹`
+    /// (second derivative of 61) at the end of the step, for the next step's correction.
+    fn update_accelerations(&mut self) -> Result<(), MbsError> {
         if self.added.correction {
             self.dynamics.theta_ddot(
                 &mut self.ws,
@@ -269,8 +312,8 @@ impl SnakeMbs {
                 &mut self.acc_th,
             )?;
             link_accelerations(
-                k,
-                l,
+                &self.dynamics.mats.k,
+                self.dynamics.l,
                 self.loads.p_ddot,
                 self.state.theta.as_slice(),
                 self.state.theta_dot.as_slice(),
@@ -279,7 +322,16 @@ impl SnakeMbs {
                 &mut self.acc_y,
             );
         }
+        Ok(())
+    }
 
+    /// Exact work of the held loads over the step just taken: joint `uᵀ(φⁿ⁺¹ − φⁿ)` and, with
+    /// external loads, `Σ fᵢ·(pᵢⁿ⁺¹ − pᵢⁿ) + τᵢ (θᵢⁿ⁺¹ − θᵢⁿ)` with the caller's `loads` (not the
+    /// corrected ones).
+    fn step_work(&mut self, loads: LinkLoads<'_>, has_ext: bool) -> StepWork {
+        let n = self.n_links();
+        let l = self.dynamics.l;
+        let k = &self.dynamics.mats.k;
         kinematics::joint_angles(self.state.theta.as_slice(), &mut self.phi1);
         let joint: f64 = (0..n - 1)
             .map(|i| self.u[i] * (self.phi1[i] - self.phi0[i]))
@@ -309,7 +361,7 @@ impl SnakeMbs {
                     + tau_in(i) * (self.state.theta[i] - self.backup.theta[i]);
             }
         }
-        Ok(StepWork { joint, external })
+        StepWork { joint, external }
     }
 
     /// Link CM positions (61) and angles: writes `x, y, angle` (each length N).
@@ -604,6 +656,47 @@ mod tests {
             }
             tol(dt_kin, w_joint + w_ext, 1e-8 * t_max, "ΔT vs work");
         }
+    }
+
+    #[test]
+    fn step_phases_inputs_and_work() {
+        let mut s = table_ii(3);
+        s.set_state(wiggly_state(3)).unwrap();
+        // Empty loads are zeros and count as "no external load"; any given slice counts.
+        assert!(!s
+            .take_inputs(1e-3, LinkLoads::NONE, &[0.1, 0.2], 1)
+            .unwrap());
+        assert_eq!((s.fx.clone(), s.u.clone()), (vec![0.0; 3], vec![0.1, 0.2]));
+        let tq = [1.0, 2.0, 3.0];
+        let only_torque = LinkLoads {
+            fx: &[],
+            fy: &[],
+            torque: &tq,
+        };
+        assert!(s.take_inputs(1e-3, only_torque, &[0.0; 2], 1).unwrap());
+        assert_eq!(s.tau, tq);
+        // Work of the step just taken: joint uᵀΔφ, external τᵀΔθ (no forces given).
+        let th0 = s.state().theta.clone();
+        let phi0 = s.joint_angles();
+        let w = s.step(1e-3, only_torque, &[0.1, 0.2], 1).unwrap();
+        let dphi = s.joint_angles() - phi0;
+        let dth = s.state().theta.clone() - th0;
+        assert!((w.joint - (0.1 * dphi[0] + 0.2 * dphi[1])).abs() < 1e-15);
+        assert!(
+            (w.external - tq.iter().zip(dth.iter()).map(|(t, d)| t * d).sum::<f64>()).abs() < 1e-15
+        );
+    }
+
+    /// A step whose integration fails is rolled back: state and time as before.
+    #[test]
+    fn a_diverging_step_is_rolled_back() {
+        let mut s = table_ii(3);
+        s.set_state(wiggly_state(3)).unwrap();
+        let before = s.state().clone();
+        let huge = [1e300; 2];
+        assert!(s.step(1.0, LinkLoads::NONE, &huge, 1).is_err());
+        assert_eq!(s.state(), &before);
+        assert_eq!(s.time(), 0.0);
     }
 
     #[test]
