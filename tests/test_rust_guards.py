@@ -125,7 +125,8 @@ class TestSizesBeforeAllocation:
 def _coupled(**kw):
     args = dict(
         nx=64, ny=32, lx=1.0, ly=0.5, nu=1e-4, n_links=3, a=0.03125, b=0.00625, c=0.01,
-        rho_s=1000.0, rho_f=1000.0, lambda_f=1e4, dt_max=1e-3, lcfl=0.1, p0=(0.5, 0.25), vx=0.05,
+        rho_s=1000.0, rho_f=1000.0, lambda_f=1e4, dt_max=1e-3, lcfl=0.1, vx=0.05,
+        p_cm=(0.5, 0.25), p_cm_dot=(0.05, 0.0), threshold=1e-8,  # the start and threshold of before
     )  # fmt: skip
     args.update(kw)
     return _core.CoupledSim(**args)

@@ -164,23 +164,33 @@ class CoupledSim:
         b: float,
         c: float,
         rho_s: float,
-        rho_f: float,
-        lambda_f: float,
-        dt_max: float,
-        lcfl: float,
-        origin: tuple[float, float] = ...,
-        vx: float = ...,
-        vy_amp: float = ...,
-        vy_freq: float = ...,
-        added_mass: float = ...,
-        added_inertia: float = ...,
-        added_mass_correction: bool = ...,
-        n_sub: int = ...,
-        threshold: float = ...,
-        obstacles: list[tuple[float, float, float]] = ...,
-        p0: tuple[float, float] = ...,
-        heading: float = ...,
-    ) -> None: ...
+        p_cm: npt.ArrayLike,
+        theta: npt.ArrayLike | None = None,
+        p_cm_dot: npt.ArrayLike | None = None,
+        theta_dot: npt.ArrayLike | None = None,
+        origin: tuple[float, float] = (0.0, 0.0),
+        rho_f: float = 1000.0,
+        lambda_f: float = 1e4,
+        dt_max: float = 1e-3,
+        lcfl: float = 0.1,
+        threshold: float = 1e-6,
+        taper_cells: int = 8,
+        eps_factor: float = 2.8284271247461903,
+        obstacles: list[tuple[float, float, float]] = [],
+        added_mass: float = 0.0,
+        added_inertia: float = 0.0,
+        added_mass_correction: bool = False,
+        vx: float = 0.0,
+        vy_amp: float = 0.0,
+        vy_freq: float = 0.0,
+        n_sub: int = 1,
+    ) -> None:
+        """Exactly what ``fsi::CoupledSim::new`` takes: the fluid (defaults: ``vpm_core::Params``'s;
+        ``obstacles`` fixed circles (x, y, r), bodies before the links), the snake with its initial
+        state (``theta``, ``p_cm_dot``, ``theta_dot`` default to zeros) and the current
+        ``U∞(t) = (vx, -vy_amp sin(vy_freq t))``."""
+    def free_stream(self, t: float) -> tuple[float, float]:
+        """The current's ``U∞(t) = (ux, uy)``, the fluid's free stream for a step starting at ``t``."""
     def set_state(
         self,
         p_cm: npt.ArrayLike,

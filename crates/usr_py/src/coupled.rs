@@ -1,6 +1,12 @@
 //! Bindings for `fsi::CoupledSim` as `usr_rs._core.CoupledSim`: conversion and GIL release only.
-//! The Python side (`usr_rs.hifi.coupled`) validates parameters first; anything that still goes
-//! wrong in Rust comes back as `ValueError` (bad input) or `RuntimeError` (a diverged step).
+//!
+//! The constructor takes exactly what `fsi::CoupledSim::new` takes, flattened: the fluid (grid,
+//! `vpm_core::Params`, fixed circular obstacles added before the links), the snake (links, added
+//! mass) with its initial state, and the current. What to build — a straight chain at the start
+//! moving with the current, which obstacles, which current — is decided in Python
+//! (`usr_rs.hifi.run.build_sim`, from a `TableII`), which validates the parameters first;
+//! anything that still goes wrong in Rust comes back as `ValueError` (bad input) or
+//! `RuntimeError` (a diverged step).
 
 use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
@@ -21,12 +27,20 @@ pub struct PyCoupledSim {
 
 #[pymethods]
 impl PyCoupledSim {
+    /// Fluid defaults are `vpm_core::Params::new`'s (the same as `FluidSolver`'s): free space,
+    /// `rho_f = 1000`, `lambda_f = 1e4`, `dt_max = 1e-3`, `lcfl = 0.1`, `threshold = 1e-6`,
+    /// `taper_cells = 8`, `eps_factor = 2√2`. `obstacles` are fixed circles `(x, y, r)`, fluid
+    /// bodies `0..len` (the links follow). The initial state: `p_cm` (2), `theta` (N, default 0),
+    /// `p_cm_dot` (2, default 0), `theta_dot` (N, default 0). The current `U∞(t) = (vx, −vy_amp
+    /// sin(vy_freq t))`; `n_sub` MBS sub-steps per fluid step.
     #[new]
-    #[pyo3(signature = (*, nx, ny, lx, ly, nu, n_links, a, b, c, rho_s, rho_f, lambda_f, dt_max,
-                        lcfl, origin = (0.0, 0.0), vx = 0.0, vy_amp = 0.0, vy_freq = 0.0,
-                        added_mass = 0.0, added_inertia = 0.0, added_mass_correction = false,
-                        n_sub = 1, threshold = 1e-8, obstacles = Vec::new(),
-                        p0 = (0.0, 0.0), heading = 0.0))]
+    #[pyo3(signature = (*, nx, ny, lx, ly, nu, n_links, a, b, c, rho_s, p_cm, theta = None,
+                        p_cm_dot = None, theta_dot = None, origin = (0.0, 0.0), rho_f = 1000.0,
+                        lambda_f = 1e4, dt_max = 1e-3, lcfl = 0.1, threshold = 1e-6,
+                        taper_cells = 8, eps_factor = 2.8284271247461903,
+                        obstacles = Vec::new(), added_mass = 0.0, added_inertia = 0.0,
+                        added_mass_correction = false, vx = 0.0, vy_amp = 0.0, vy_freq = 0.0,
+                        n_sub = 1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         nx: usize,
@@ -39,26 +53,51 @@ impl PyCoupledSim {
         b: f64,
         c: f64,
         rho_s: f64,
+        p_cm: ArrayIn<'_>,
+        theta: Option<ArrayIn<'_>>,
+        p_cm_dot: Option<ArrayIn<'_>>,
+        theta_dot: Option<ArrayIn<'_>>,
+        origin: (f64, f64),
         rho_f: f64,
         lambda_f: f64,
         dt_max: f64,
         lcfl: f64,
-        origin: (f64, f64),
-        vx: f64,
-        vy_amp: f64,
-        vy_freq: f64,
+        threshold: f64,
+        taper_cells: usize,
+        eps_factor: f64,
+        obstacles: Vec<(f64, f64, f64)>,
         added_mass: f64,
         added_inertia: f64,
         added_mass_correction: bool,
+        vx: f64,
+        vy_amp: f64,
+        vy_freq: f64,
         n_sub: usize,
-        threshold: f64,
-        obstacles: Vec<(f64, f64, f64)>,
-        p0: (f64, f64),
-        heading: f64,
     ) -> PyResult<Self> {
         // Sizes first (n_links <= MAX_LINKS, the fluid's memory estimate), before anything large
         // is allocated: both constructors refuse with a ValueError.
         let n_links = convert::link_count(n_links)?;
+        let zeros = |k: usize| vec![0.0; k];
+        let opt = |name, arr: &Option<ArrayIn<'_>>, k, what| match arr {
+            Some(v) => convert::vector(name, v, k, what),
+            None => Ok(zeros(k)),
+        };
+        let start = State {
+            p_cm: vec2(convert::vector("p_cm", &p_cm, 2, "x, y in m")?),
+            theta: DVector::from_vec(opt(
+                "theta",
+                &theta,
+                n_links,
+                "absolute link angles, N = n_links",
+            )?),
+            p_cm_dot: vec2(opt("p_cm_dot", &p_cm_dot, 2, "m/s")?),
+            theta_dot: DVector::from_vec(opt(
+                "theta_dot",
+                &theta_dot,
+                n_links,
+                "rad/s, N = n_links",
+            )?),
+        };
         let grid = Grid::new(nx, ny, lx, ly, origin).map_err(e)?;
         let mut p = Params::new(nu);
         p.rho_f = rho_f;
@@ -66,6 +105,8 @@ impl PyCoupledSim {
         p.dt_max = dt_max;
         p.lcfl = lcfl;
         p.threshold = threshold;
+        p.taper_cells = taper_cells;
+        p.eps_factor = eps_factor;
         let mut fluid = FluidSolver::new(grid, p).map_err(e)?;
         for (x, y, r) in obstacles {
             fluid.add_circle(x, y, r, (0.0, 0.0, 0.0)).map_err(e)?;
@@ -73,10 +114,6 @@ impl PyCoupledSim {
         let geom = LinkGeometry::new(a, b, c, rho_s).map_err(me)?;
         let added = AddedMass::new(added_mass, added_inertia, added_mass_correction).map_err(me)?;
         let mut snake = SnakeMbs::new(n_links, geom, added).map_err(me)?;
-        let mut start = snake.state().clone();
-        start.p_cm = Vector2::new(p0.0, p0.1);
-        start.theta.fill(heading);
-        start.p_cm_dot = Vector2::new(vx, 0.0);
         snake.set_state(start).map_err(me)?;
         let current = Current {
             vx,
@@ -86,6 +123,12 @@ impl PyCoupledSim {
         let mut inner = CoupledSim::new(fluid, snake, current).map_err(err)?;
         inner.set_substeps(n_sub).map_err(err)?;
         Ok(Self { inner })
+    }
+
+    /// The free stream `(ux, uy) = U∞(t)` of the current at time `t` (s): what the fluid is given
+    /// for a step starting at `t`.
+    fn free_stream(&self, t: f64) -> (f64, f64) {
+        self.inner.free_stream(t)
     }
 
     /// Set the MBS state (CM position/velocity, absolute link angles/rates); bodies follow.
@@ -102,9 +145,9 @@ impl PyCoupledSim {
         let th = convert::vector("theta", &theta, n, "absolute link angles, N = n_links")?;
         let thd = convert::vector("theta_dot", &theta_dot, n, "rad/s, N = n_links")?;
         let state = State {
-            p_cm: Vector2::new(p[0], p[1]),
+            p_cm: vec2(p),
             theta: DVector::from_vec(th),
-            p_cm_dot: Vector2::new(pd[0], pd[1]),
+            p_cm_dot: vec2(pd),
             theta_dot: DVector::from_vec(thd),
         };
         self.inner.snake_mut().set_state(state).map_err(me)?;
@@ -316,6 +359,11 @@ impl PyCoupledSim {
             "N·m per m, one per joint, N-1 = n_links-1",
         )
     }
+}
+
+/// A checked length-2 vector as a point/velocity.
+fn vec2(v: Vec<f64>) -> Vector2<f64> {
+    Vector2::new(v[0], v[1])
 }
 
 /// Register the coupled simulation class.

@@ -28,7 +28,7 @@ impl PyFluidSolver {
     #[new]
     #[pyo3(signature = (nx, ny, lx, ly, nu, *, origin = (0.0, 0.0), free_stream = (0.0, 0.0),
                         dt_max = 1e-3, lcfl = 0.1, lambda_f = 1e4, rho_f = 1000.0,
-                        threshold = 1e-6, taper_cells = 8, eps_factor = 2.0 * std::f64::consts::SQRT_2,
+                        threshold = 1e-6, taper_cells = 8, eps_factor = 2.8284271247461903,
                         periodic = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(

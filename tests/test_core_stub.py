@@ -1,0 +1,182 @@
+"""``python/usr_rs/_core.pyi`` restates every binding of the extension ``usr_rs._core``: checked here
+against the extension at runtime (names, parameter names and kinds, literal defaults) so the two
+cannot drift; and the coupled solver's current is the controller's current."""
+
+import ast
+import inspect
+import math
+from pathlib import Path
+
+import pytest
+import usr_rs
+from usr_rs import _core
+from usr_rs.current import SinusoidalCurrent
+from usr_rs.params.hifi import TableII
+
+STUB = Path(usr_rs.__file__).with_name("_core.pyi")
+
+
+def _stub() -> dict[str, ast.AST]:
+    tree = ast.parse(STUB.read_text(encoding="utf-8"))
+    out: dict[str, ast.AST] = {}
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            out[node.name] = node
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            out[node.target.id] = node
+    return out
+
+
+def _public(names) -> set[str]:
+    return {n for n in names if not n.startswith("_")}
+
+
+def _runtime_members(cls: type) -> set[str]:
+    return _public(vars(cls))
+
+
+def _stub_members(cls: ast.ClassDef) -> set[str]:
+    return _public(n.name for n in cls.body if isinstance(n, ast.FunctionDef))
+
+
+_KIND = {
+    "posonly": inspect.Parameter.POSITIONAL_ONLY,
+    "args": inspect.Parameter.POSITIONAL_OR_KEYWORD,
+    "kwonly": inspect.Parameter.KEYWORD_ONLY,
+}
+
+
+def _stub_params(fn: ast.FunctionDef, *, method: bool) -> list[tuple[str, object, object]]:
+    """(name, kind, default) of each parameter; default ``inspect.Parameter.empty`` when none and
+    ``...`` when the stub leaves it open."""
+    a = fn.args
+    pos = [*a.posonlyargs, *a.args]
+    pos_defaults = [inspect.Parameter.empty] * (len(pos) - len(a.defaults)) + list(a.defaults)
+    out = []
+    for i, (arg, d) in enumerate(zip(pos, pos_defaults, strict=True)):
+        kind = _KIND["posonly"] if i < len(a.posonlyargs) else _KIND["args"]
+        out.append((arg.arg, kind, d))
+    for arg, d in zip(a.kwonlyargs, a.kw_defaults, strict=True):
+        out.append((arg.arg, _KIND["kwonly"], inspect.Parameter.empty if d is None else d))
+    if method:
+        assert out and out[0][0] == "self", f"{fn.name}: first parameter must be self"
+        out = out[1:]
+    return out
+
+
+def _literal(node):
+    if node is inspect.Parameter.empty:
+        return node
+    try:
+        return ast.literal_eval(node)
+    except ValueError:
+        return ...
+
+
+def _runtime_params(sig: str) -> list[tuple[str, object, object]]:
+    """Parse pyo3's ``__text_signature__`` (``$self``/``$type`` dropped)."""
+    sig = sig.replace("$self, ", "").replace("$self", "").replace("$type, ", "")
+    fn = ast.parse(f"def f{sig}: ...").body[0]
+    return _stub_params(fn, method=False)
+
+
+def _compare(where: str, stub: list, runtime: list) -> None:
+    assert [(n, k) for n, k, _ in stub] == [(n, k) for n, k, _ in runtime], (
+        f"{where}: parameters differ\n stub    {[(n, str(k)) for n, k, _ in stub]}\n"
+        f" runtime {[(n, str(k)) for n, k, _ in runtime]}"
+    )
+    for (name, _, ds), (_, _, dr) in zip(stub, runtime, strict=True):
+        vs, vr = _literal(ds), _literal(dr)
+        assert (vs is inspect.Parameter.empty) == (vr is inspect.Parameter.empty), (
+            f"{where}({name}): a default in one of stub and extension only"
+        )
+        if vs is ... or vr is ...:
+            continue  # pyo3 prints '...' for a default it cannot show
+        if isinstance(vr, float) or isinstance(vs, float):
+            assert vs == vr or (vs != vs and vr != vr), f"{where}({name}): default {vs!r} vs {vr!r}"
+        else:
+            assert vs == vr, f"{where}({name}): default {vs!r} vs {vr!r}"
+
+
+def test_every_name_of_the_extension_is_in_the_stub_and_vice_versa():
+    stub = _stub()
+    runtime = _public(dir(_core)) | {"__version__"}
+    assert set(stub) == runtime, (
+        f"only in the extension: {sorted(runtime - set(stub))}, "
+        f"only in the stub: {sorted(set(stub) - runtime)}"
+    )
+    for name, node in stub.items():
+        obj = getattr(_core, name)
+        if isinstance(node, ast.ClassDef):
+            assert isinstance(obj, type), name
+            rt, st = _runtime_members(obj), _stub_members(node)
+            assert rt == st, f"{name}: only in the extension {sorted(rt - st)}, in the stub {sorted(st - rt)}"
+        elif isinstance(node, ast.FunctionDef):
+            assert callable(obj) and not isinstance(obj, type), name
+
+
+def test_properties_and_methods_are_declared_as_what_they_are():
+    for name, node in _stub().items():
+        if not isinstance(node, ast.ClassDef):
+            continue
+        cls = getattr(_core, name)
+        for fn in (n for n in node.body if isinstance(n, ast.FunctionDef) and not n.name.startswith("_")):
+            is_prop = any(isinstance(d, ast.Name) and d.id == "property" for d in fn.decorator_list)
+            if fn.name not in vars(cls):
+                continue  # a name in one side only is the first test's failure
+            rt_prop = inspect.isdatadescriptor(vars(cls)[fn.name])
+            where = "stub" if is_prop else "extension"
+            assert is_prop == rt_prop, f"{name}.{fn.name}: a property in the {where} only"
+
+
+def test_parameter_names_kinds_and_defaults_match():
+    checked = 0
+    for name, node in _stub().items():
+        obj = getattr(_core, name)
+        if isinstance(node, ast.FunctionDef):
+            _compare(name, _stub_params(node, method=False), _runtime_params(obj.__text_signature__))
+            checked += 1
+        elif isinstance(node, ast.ClassDef):
+            for fn in (n for n in node.body if isinstance(n, ast.FunctionDef)):
+                if fn.name == "__init__":
+                    sig = obj.__text_signature__  # pyo3 puts the #[new] signature on the class
+                elif fn.name.startswith("_") or fn.name not in vars(obj):
+                    continue  # a name in one side only is the first test's failure
+                elif inspect.isdatadescriptor(vars(obj)[fn.name]):
+                    continue
+                else:
+                    sig = vars(obj)[fn.name].__text_signature__
+                assert sig is not None, f"{name}.{fn.name} has no __text_signature__"
+                _compare(f"{name}.{fn.name}", _stub_params(fn, method=True), _runtime_params(sig))
+                checked += 1
+    assert checked > 50
+
+
+#: vpm_core::Params::new's defaults (crates/vpm_core/src/solver.rs, docs/fluid.md).
+VPM_DEFAULTS = {"rho_f": 1000.0, "lambda_f": 1e4, "dt_max": 1e-3, "lcfl": 0.1, "threshold": 1e-6,
+                "taper_cells": 8, "eps_factor": 2.0 * math.sqrt(2.0)}  # fmt: skip
+
+
+def test_the_fluid_numerics_default_to_vpm_cores_in_both_solvers():
+    """CoupledSim and FluidSolver default the fluid numerics to vpm_core::Params's values (the hi-fi
+    runs pass their own threshold, 1e-8, in build_sim)."""
+    for cls in (_core.CoupledSim, _core.FluidSolver):
+        sig = {n: _literal(d) for n, _, d in _runtime_params(cls.__text_signature__)}
+        assert {k: sig[k] for k in VPM_DEFAULTS} == VPM_DEFAULTS, cls.__name__
+
+
+def test_the_fluid_free_stream_is_the_controllers_current():
+    """build_sim gives the fluid the current the controller models: U∞(t) = (Vx, Vy(t)) of
+    SinusoidalCurrent(Vx, vy_amp, vy_freq) for the TableII defaults, to the bit (both sides compute
+    -A·sin(ωt) with the platform's sin)."""
+    from usr_rs.hifi.run import build_sim
+
+    p = TableII(nx=64, ny=32)  # the TableII current; a coarse grid, only the current is looked at
+    sim = build_sim(p)
+    cur = SinusoidalCurrent(p.Vx, p.vy_amp, p.vy_freq)
+    quarter = math.pi / p.vy_freq / 2
+    for t in (0.0, 0.37, 1.0, 2.5, quarter, 15.7, 62.8, 100.0):
+        ux, uy = sim.free_stream(t)
+        assert ux == cur.Vx == p.Vx, t
+        assert uy == float(cur.vy(t)[0]), t
+    assert sim.free_stream(quarter)[1] == pytest.approx(-p.vy_amp, rel=1e-15)
