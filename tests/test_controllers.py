@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy import signal
 from usr_rs.controllers import filters
-from usr_rs.controllers.gait import g2, gait, x_lambda
-from usr_rs.controllers.guidance import saturate
+from usr_rs.controllers.gait import g2, gait, phid_rate, velocity_gains, x_lambda, x_phi_tilde
+from usr_rs.controllers.guidance import guidance, point, position_point, saturate
 from usr_rs.ideal import ClosedLoop, SingularityError, simulate
 from usr_rs.model import matrices
 from usr_rs.params import TableI
@@ -50,6 +50,13 @@ def random_states(f: ClosedLoop, rng, B):
     X[2 * n + 9] = rng.normal(0, 0.05, B)  # φ̇0
     X[2 * n + 10 :] = rng.normal(0, 0.01, (3, B))  # filter
     return X
+
+
+def loop_at(mode, seed, t):
+    """A random batch (:func:`batch`) at random states (:func:`random_states`), same seed for both."""
+    rng = np.random.default_rng(seed)
+    f = batch(mode, rng)
+    return f, random_states(f, rng, f.B), t
 
 
 def batch(mode, rng, B=6, **kw):
@@ -99,9 +106,7 @@ def _close(a, b, rel=REL):
 
 @pytest.mark.parametrize("mode", ["exact", "lpf"])
 def test_velocity_closed_loop_is_eq20(mode):
-    rng = np.random.default_rng(11)
-    f = batch(mode, rng)
-    X, t = random_states(f, rng, f.B), 7.3
+    f, X, t = loop_at(mode, 11, 7.3)
     S, I = f.signals(X, t), independent_terms(f, X, t)
     _close(S["z1"], I["z1"], 1e-14)
     bp = f.bp
@@ -115,9 +120,7 @@ def test_velocity_closed_loop_is_eq20(mode):
 
 
 def test_attitude_closed_loop_is_eq31_exact_mode():
-    rng = np.random.default_rng(12)
-    f = batch("exact", rng)
-    X, t = random_states(f, rng, f.B), 3.1
+    f, X, t = loop_at("exact", 12, 3.1)
     S, I = f.signals(X, t), independent_terms(f, X, t)
     bp, n = f.bp, f.n
     r, rf = X[2 * n + 3], X[2 * n + 10]
@@ -142,9 +145,7 @@ def test_attitude_closed_loop_is_eq31_exact_mode():
 
 def test_attitude_closed_loop_lpf_mode():
     # lpf mode: (31b-c) exact; (31a) up to the filter error λ2 Vd (χ̂1 - χ1)
-    rng = np.random.default_rng(13)
-    f = batch("lpf", rng)
-    X, t = random_states(f, rng, f.B), 5.0
+    f, X, t = loop_at("lpf", 13, 5.0)
     S, I = f.signals(X, t), independent_terms(f, X, t)
     bp, n = f.bp, f.n
     W = bp.lambda2 * I["Vd"]
@@ -159,9 +160,7 @@ def test_attitude_closed_loop_lpf_mode():
 
 @pytest.mark.parametrize("mode", ["exact", "lpf"])
 def test_joint_errors_obey_eq14(mode):
-    rng = np.random.default_rng(14)
-    f = batch(mode, rng)
-    X, t = random_states(f, rng, f.B), 1.0
+    f, X, t = loop_at(mode, 14, 1.0)
     n, bp = f.n, f.bp
 
     def phit(X, t):
@@ -177,9 +176,7 @@ def test_joint_errors_obey_eq14(mode):
 
 @pytest.mark.parametrize("mode", ["exact", "lpf"])
 def test_guidance_reference_derivatives(mode):
-    rng = np.random.default_rng(15)
-    f = batch(mode, rng)
-    X, t = random_states(f, rng, f.B), 2.0
+    f, X, t = loop_at(mode, 15, 2.0)
     S = f.signals(X, t)
     _close(lie(_sig(f, "etad"), f, X, t), S["rd"])
     _close(lie(_sig(f, "rd"), f, X, t), S["drd"])
@@ -307,3 +304,73 @@ def test_singularity_during_the_run_is_caught():
     assert run.status[0] == 3 and 0.0 < run.fail_time[0] < 3.0
     g2p = run["g2_prime"][0]
     assert np.all(g2p >= 0.9 - 0.02)  # never integrated far beyond the guard
+
+
+def test_guidance_one_gain_is_both_gains_bit_for_bit():
+    rng = np.random.default_rng(21)
+    e = [rng.uniform(-2, 2, 7) for _ in range(6)]
+    a = guidance(*e, k=0.07, Vx=-0.08, vd_max=0.3, knee=0.5)
+    b = guidance(*e, kx=0.07, ky=0.07, Vx=-0.08, vd_max=0.3, knee=0.5)
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x, y)
+    with pytest.raises(TypeError, match="not both"):
+        guidance(*e, k=0.1, kx=0.1, ky=0.1, Vx=-0.08)
+    with pytest.raises(TypeError, match="needs a gain"):
+        guidance(*e, kx=0.1, Vx=-0.08)
+
+
+def test_guidance_separate_gains_formulas_and_derivatives():
+    # ux = -kx ex, uy = -ky ey, a = ux - Vx, rd = (a u̇y - uy u̇x)/(a² + uy²); derivatives along a
+    # smooth (ex, ey)(t) checked against central differences
+    kx, ky, Vx = 0.1, 0.25, -0.05
+
+    def traj(t):
+        ex = -1.5 + 0.3 * np.sin(0.7 * t)
+        ey = 0.4 * np.cos(0.5 * t)
+        return (ex, 0.21 * np.cos(0.7 * t), -0.147 * np.sin(0.7 * t), ey, -0.2 * np.sin(0.5 * t),
+                -0.1 * np.cos(0.5 * t))  # fmt: skip
+
+    t = np.linspace(0.0, 10.0, 9)
+    g = guidance(*traj(t), kx=kx, ky=ky, Vx=Vx)
+    ex, dex, _, ey, dey, _ = traj(t)
+    ux, uy = -kx * ex, -ky * ey
+    a = ux - Vx
+    np.testing.assert_allclose(g.a, a, rtol=1e-15)
+    np.testing.assert_allclose(g.b, uy, rtol=1e-15)
+    np.testing.assert_allclose(g.Vd, np.hypot(a, uy), rtol=1e-14)
+    np.testing.assert_allclose(g.etad, np.arctan2(uy, a), rtol=1e-14)
+    np.testing.assert_allclose(g.rd, (a * (-ky * dey) - uy * (-kx * dex)) / (a * a + uy * uy), rtol=1e-13)
+    h = 1e-5
+    gp, gm = guidance(*traj(t + h), kx=kx, ky=ky, Vx=Vx), guidance(*traj(t - h), kx=kx, ky=ky, Vx=Vx)
+    for val, der in (("etad", "rd"), ("rd", "drd"), ("Vd", "dVd"), ("dVd", "ddVd")):
+        fd = (getattr(gp, val) - getattr(gm, val)) / (2 * h)
+        np.testing.assert_allclose(getattr(g, der), fd, rtol=1e-6, atol=1e-9)
+
+
+def test_position_point_without_derivatives():
+    ex, dex, ddex, ey, dey, ddey = position_point(1.0, 2.0, 0.6, 0.8, eps=-0.5, xd=0.25, yd=-1.0)
+    assert (ex, ey) == (1.0 - 0.5 * 0.6 - 0.25, 2.0 - 0.5 * 0.8 + 1.0)
+    assert dex == dey == ddex == ddey == 0.0
+    assert point(1.0, 2.0, 0.6, 0.8, -0.5) == (1.0 - 0.5 * 0.6, 2.0 - 0.5 * 0.8)
+
+
+def test_velocity_gains_are_the_time_derivatives_of_x_lambda_and_x_phi_tilde():
+    p = TableI(n_links=8, delta_deg=60.0)  # Xλ depends on λ here (not for 9δ = 360°)
+    M = matrices(p.n_links)
+    j = np.arange(p.n_links - 1)[:, None]
+    cpNm = p.cp / (p.n_links * p.m)
+    lam0, dlam, phi00, dphi0 = np.array([0.3, 2.0]), np.array([1.1, -0.4]), np.array([0.01, -0.02]), 0.05
+
+    def at(t):
+        lam, phi0 = lam0 + dlam * t, phi00 + dphi0 * t
+        gt = gait(lam, phi0, j=j, alpha_gamma=p.alpha, delta=p.delta, phi0_max=p.phi0_max)
+        return gt, velocity_gains(gt, phid_rate(gt, dlam, dphi0), dlam, dphi0, M.B_bar, M.Bbar_e, cpNm)
+
+    gt, vg = at(0.0)
+    assert np.array_equal(vg.X_l, x_lambda(gt.phid, gt.phid_l, M.B_bar, cpNm))
+    assert np.array_equal(vg.X_t, x_phi_tilde(gt.phid, gt.g2p, M.Bbar_e, cpNm))
+    h = 1e-6
+    (_, vp), (_, vm) = at(h), at(-h)
+    np.testing.assert_allclose(vg.dX_l, (vp.X_l - vm.X_l) / (2 * h), rtol=1e-6)
+    # X̃̇φ at φ̈0 = 0: φ0 moves linearly here, so it is the full derivative
+    np.testing.assert_allclose(vg.dX_t, (vp.X_t - vm.X_t) / (2 * h), rtol=1e-6)

@@ -1,13 +1,19 @@
 """UPAS gain conditions: Table I verdicts, a gain set built to satisfy (36), and margins that change
 sign exactly at the analytic bounds (found by bisection on the parameter)."""
 
+import json
 import math
 
 import numpy as np
 import pytest
-from usr_rs.params import TableI, TableII
+from usr_rs.cli import main
+from usr_rs.ideal import ClosedLoop
+from usr_rs.params import TableI, TableII, TableIIWeakCurrent
+from usr_rs.params.wake import WakeParams
 from usr_rs.stability import check_gains
 from usr_rs.stability import conditions as C
+from usr_rs.stability.gait import gait_bounds_for
+from usr_rs.stability.inputs import loop_inputs, params_from_dict
 
 VM = 0.08  # |Vx|: Vd near the target
 
@@ -168,10 +174,6 @@ def test_bad_case_and_much_less():
 
 
 def test_cli_check_gains(capsys):
-    import json
-
-    from usr_rs.cli import main
-
     assert main(["check-gains", "--vm", "0.08", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     rows = {r["label"]: r for r in d["rows"]}
@@ -194,8 +196,6 @@ def test_34_and_113_cross_at_analytic_gain():
 
 
 def test_gait_bounds_closed_forms():
-    from usr_rs.stability.gait import gait_bounds_for
-
     gi = gait_bounds_for(TableI())
     assert gi.alpha_bar_max == pytest.approx(0.0, abs=1e-12)  # 9 joints × 40° = 360°: ēᵀα1 ≡ 0
     assert gi.x_lambda_sign == -1.0 and gi.x_lambda_min > 0  # Xλ < 0, bounded away from 0 (docs/ideal.md)
@@ -221,9 +221,6 @@ def test_position_point_geometry_row():
 
 def test_documented_hifi_cases_keep_the_geometry_gain_measured_stable():
     # the 100 s runs held with ky|ε|/|Vx| ≤ 0.4; 0.85 (ε = −0.85 m, ky = 0.05) went unstable
-    from usr_rs.params import TableIIWeakCurrent
-    from usr_rs.params.wake import WakeParams
-
     for p in (TableIIWeakCurrent(), TableIIWeakCurrent(Vx=-0.1, ky=0.2), WakeParams().hifi()):
         margin, detail = C.guidance_geometry_margin(p)
         assert margin == pytest.approx(0.6), detail
@@ -233,3 +230,27 @@ def test_documented_hifi_cases_keep_the_geometry_gain_measured_stable():
     assert C.guidance_geometry_margin(TableIIWeakCurrent(epsilon_pp=None, ky=0.05))[0] == pytest.approx(
         0.15, abs=0.01
     )
+
+
+def test_loop_inputs_map_both_tables_to_one_set_of_names():
+    i1 = loop_inputs(TableI(k=0.07, K1=3.0))
+    assert not i1.hifi and (i1.kx, i1.ky, i1.K_heading) == (0.07, 0.07, 3.0) and i1.a(6.0) == 9.0
+    assert (i1.alpha, i1.phi0_max, i1.delta) == (TableI().alpha, TableI().phi0_max, TableI().delta)
+    i2 = loop_inputs(TableIIWeakCurrent(kx=0.1, ky=0.3))  # a subclass is still Table II
+    assert i2.hifi and (i2.kx, i2.ky, i2.K_heading) == (0.1, 0.3, TableIIWeakCurrent().K_theta)
+    assert i2.alpha == pytest.approx(math.radians(40.0)) and i2.phi0_max == pytest.approx(math.radians(20.0))
+    assert check_gains(TableI()).model == i1.model and check_gains(TableII()).model == i2.model
+    with pytest.raises(TypeError, match="TableI or a TableII"):
+        loop_inputs(object())
+    assert isinstance(params_from_dict(TableII().to_dict()), TableII)
+    assert isinstance(params_from_dict({**TableI().to_dict(), "unknown": 1}), TableI)
+
+
+def test_initial_guidance_is_the_controllers_guidance():
+    # Vd(0), ηd(0) from the same functions the simulator uses: equal to its recorded t = 0 values
+    p = TableI(vd_max=None, eta0_deg=10.0, y0=-0.7)
+    g = C.initial_guidance(p)
+    loop = ClosedLoop(p)
+    s = loop.signals(loop.initial_state(), 0.0)
+    for key, sig in (("ex", "ex"), ("ey", "ey"), ("a", "a"), ("Vd", "Vd"), ("eta_d", "etad"), ("Psi", "Psi")):
+        assert g[key] == pytest.approx(float(s[sig][0]), rel=1e-14, abs=1e-15), key

@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip("usr_rs.ideal")
 pytest.importorskip("usr_rs.scenarios.paper_ideal")
 
-from usr_rs import ideal  # noqa: E402
+from usr_rs import ideal, scenarios  # noqa: E402
 from usr_rs.params import TableI  # noqa: E402
 from usr_rs.stability import check_gains, lyapunov, time_outside_ball  # noqa: E402
 from usr_rs.sweep import run_sweep  # noqa: E402
@@ -58,8 +58,6 @@ def test_paper_ideal_sweep_batched_equals_per_point(tmp_path):
 
 
 def test_report_uses_the_case_gain():
-    from usr_rs import scenarios
-
     res = scenarios.run_scenario("paper-ideal", duration=2.0, k_cases=(0.05, 0.2))
     rep = check_gains(TableI(), trajectory=res, case=1, tail=1.0)
     exp = float(np.min(-0.2 * res["ex"][1] - TableI().Vx))

@@ -1,10 +1,13 @@
 """Region-of-attraction sampling: classification (with a fake simulator obeying the IdealRun contract)
 and a short real run of the batched ideal-case simulator."""
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import usr_rs.ideal
+from usr_rs.cli import main
 from usr_rs.params import TableI
 from usr_rs.stability import roa
 
@@ -31,8 +34,6 @@ def fake_simulate(p, *, initial_states, t_end, record_dt, check_start, record):
 
 
 def test_classification_with_fake_simulator(monkeypatch, tmp_path):
-    import usr_rs.ideal
-
     monkeypatch.setattr(usr_rs.ideal, "simulate", fake_simulate)
     st = roa.sample(TableI(), n=12, duration=30.0, tail=5.0, radius=0.5, backend="serial", chunks=3, seed=1)
     exp = np.array([("converged", "singular", "left", "singular")[i % 4] for i in range(12)])
@@ -58,8 +59,6 @@ def test_classification_with_fake_simulator(monkeypatch, tmp_path):
     ],
 )
 def test_bad_inputs(kw, match, monkeypatch):
-    import usr_rs.ideal
-
     monkeypatch.setattr(usr_rs.ideal, "simulate", fake_simulate)
     args = dict(n=4, duration=10.0, tail=5.0, backend="serial")
     args.update(kw)
@@ -78,11 +77,6 @@ def test_real_simulator_short():
 
 
 def test_cli_roa(monkeypatch, tmp_path, capsys):
-    import json
-
-    import usr_rs.ideal
-    from usr_rs.cli import main
-
     monkeypatch.setattr(usr_rs.ideal, "simulate", fake_simulate)
     args = [
         "roa",

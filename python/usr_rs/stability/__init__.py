@@ -2,9 +2,11 @@
 
 - :mod:`usr_rs.stability.conditions` -- gain conditions (33)-(48), (112)-(120): :func:`check_gains`
 - :mod:`usr_rs.stability.lyapunov`   -- V1..V5 of the proofs along a trajectory: :func:`lyapunov`
-- :mod:`usr_rs.stability.bounds`     -- lim sup over tail windows, time outside a ball, (23), (47)
+- :mod:`usr_rs.stability.bounds`     -- lim sup over tail windows (from :mod:`usr_rs.trajectory`), time
+  outside a ball, (23), (47)
 - :mod:`usr_rs.stability.roa`        -- Monte-Carlo region of attraction: :func:`usr_rs.stability.roa.sample`
 - :mod:`usr_rs.stability.gait`       -- gait coefficients Xλ, X̃φ, ᾱ bounded over the gait phase
+- :mod:`usr_rs.stability.inputs`     -- what the conditions read from a TableI or a TableII, one set of names
 - :mod:`usr_rs.stability.cli`        -- ``usr-rs check-gains`` and ``usr-rs roa``
 """
 

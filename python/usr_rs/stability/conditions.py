@@ -331,6 +331,13 @@ def _psi0_y0(params, tr):
     return psi0, src, ys
 
 
+def _bound_row(label, name, pred, obs, detail, meaning) -> Condition:
+    """(23) / (47): an observed lim sup against the predicted practical bound (margin pred − obs)."""
+    return _row(
+        label, name, pred - obs, f"observed {obs:.3g} vs predicted {pred:.3g} {detail}", meaning, "trajectory"
+    )
+
+
 def _level_set_row(label, name, ysq, kR, psi0, meaning) -> Condition:
     """(33b) / (112b): Σy²(0) < 2KR(2 − Ψ(0)), i.e. V(0) < 2KR — the start keeps Ψ < 2."""
     rhs = 2 * kR * (2 - psi0)
@@ -461,14 +468,13 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
         )
         obs = _b.ultimate_bound(t, np.hypot(tr["z1"], tr["z2"]), w)
         rep.rows.append(
-            _row(
+            _bound_row(
                 "(23)",
                 "lim sup |x1| ≤ g1,m/(ct/m+Kλ1) + (Xφ,m/Xλ,m)uφ,m/Kλ2",
-                pred - obs,
-                f"observed {obs:.3g} vs predicted {pred:.3g} (last {w:g} s; g1,m = 0 as φ̃ → 0, "
-                f"Xφ,m/Xλ,m = {gb.ratio:.3g}, uφ,m = {uphi_m:.3g})",
+                pred,
+                obs,
+                f"(last {w:g} s; g1,m = 0 as φ̃ → 0, Xφ,m/Xλ,m = {gb.ratio:.3g}, uφ,m = {uphi_m:.3g})",
                 "practical bound of the velocity-loop errors (Prop. 3)",
-                "trajectory",
             )
         )
     else:
@@ -593,14 +599,14 @@ def _rows_trajectory(rep, p, tr, gb, tail) -> None:
         pred = _b.sway_bound_47(v_alpha=p.vy_amp * p.vy_freq, x_m=x_m, r_m=r_m, cn=p.cn, m=p.m)
         obs = _b.ultimate_bound(t, tr["vbar_n"], w)
         rep.rows.append(
-            _row(
+            _bound_row(
                 "(47)",
                 "lim sup |v̄n| ≤ (|Vα| + 2|XM||rM|)/Y",
-                pred - obs,
-                f"observed {obs:.3g} vs predicted {pred:.3g} m/s (last {w:g} s; Vα = sup|V̇y| = "
-                f"{p.vy_amp * p.vy_freq:.3g}, XM = {x_m:.3g}, rM = {r_m:.3g})",
+                pred,
+                obs,
+                f"m/s (last {w:g} s; Vα = sup|V̇y| = {p.vy_amp * p.vy_freq:.3g}, XM = {x_m:.3g}, "
+                f"rM = {r_m:.3g})",
                 "sway velocity is ultimately bounded (Prop. 6)",
-                "trajectory",
             )
         )
     else:
