@@ -11,6 +11,8 @@ fastest closed-loop gain of the attitude loop (K1 = 2 1/s) and 50 times the curr
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 
@@ -37,3 +39,47 @@ def step_response(t, omega: float):
     """Unit-step response of the ζ = 1 filter: 1 - e^{-ωt}(1 + ωt + (ωt)²/2)."""
     s = omega * np.asarray(t, dtype=float)
     return 1.0 - np.exp(-s) * (1.0 + s + 0.5 * s * s)
+
+
+@dataclass
+class ReferenceFilter3:
+    """The filter H(s) above as a discrete-time system for a sampled loop (the hi-fi study, Sec. VI-C:
+    the LPFs on ĝ2, on r̂d (Sec. VII-A) and on the measurements, docs/hifi.md item 4).
+
+    The state ``x`` = (y, ẏ, ÿ) is advanced *exactly* for an input held over the step (zero-order
+    hold): x ← e^{A dt} x + ∫₀^dt e^{As} ds B u, from one 4×4 matrix exponential per step length
+    (cached). Stable for any step, with no discretisation error of the linear dynamics.
+    """
+
+    omega: float
+    zeta: float = 1.0
+    x: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the filter (:func:`state_space`), B as a vector."""
+        a, b, _, _ = state_space(self.omega, self.zeta)
+        return a, b[:, 0]
+
+    def reset(self, y0: float) -> None:
+        """At rest at ``y0``: (y, ẏ, ÿ) = (y0, 0, 0)."""
+        self.x = np.array([y0, 0.0, 0.0])
+
+    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(A_d, B_d) of the exact zero-order-hold step of length ``dt``."""
+        key = round(dt, 15)
+        if key not in self._cache:
+            from scipy.linalg import expm  # only the sampled (hi-fi) loops need scipy here
+
+            a, b = self.matrices()
+            m = np.zeros((4, 4))
+            m[:3, :3] = a * dt
+            m[:3, 3] = b * dt
+            e = expm(m)
+            self._cache[key] = (e[:3, :3], e[:3, 3])
+        return self._cache[key]
+
+    def step(self, u: float, dt: float) -> None:
+        """Advance the state by ``dt`` with the input ``u`` held."""
+        ad, bd = self.discrete(dt)
+        self.x = ad @ self.x + bd * u

@@ -18,10 +18,13 @@ Saturation (for far targets): Vd = σ(ρ) with ρ the raw √(...) and
 
 σ is C² (σ' = 1, σ'' = 0 at the knee), increasing, bounded by vd_max, and the identity near the
 target (ρ ≈ |Vx|), so unlike vd_max·tanh(ρ/vd_max) it leaves no steady-state position bias.
+The high-fidelity study still uses vd_max·tanh(ρ/vd_max) (:func:`saturate_tanh`, with the scalar
+:func:`guidance_scalar` its controller calls once per control period).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -89,6 +92,24 @@ class Guidance(NamedTuple):
     drd: np.ndarray  # η̈d
 
 
+def _rates(ex, dex, ddex, ey, dey, ddey, kx, ky, Vx):
+    """(a, ȧ, ä, b, ḃ, b̈) of (24): a = ux - Vx, b = uy and their time derivatives."""
+    a, b = approach(ex, ey, kx=kx, ky=ky, Vx=Vx)
+    return a, -kx * dex, -kx * ddex, b, -ky * dey, -ky * ddey
+
+
+def _derivatives(a, da, dda, b, db, ddb, rho):
+    """ρ̇, ρ̈, rd = η̇d, ṙd = η̈d of (24) given ρ = √(a² + b²) (the one place these are written)."""
+    q = a * a + b * b
+    adb = a * da + b * db
+    drho = adb / rho
+    ddrho = (da * da + db * db + a * dda + b * ddb - drho * drho) / rho
+    num = a * db - b * da  # q η̇d
+    rd = num / q
+    drd = (a * ddb - b * dda - 2.0 * rd * adb) / q
+    return drho, ddrho, rd, drd
+
+
 def guidance(
     ex, dex, ddex, ey, dey, ddey, *, k=None, kx=None, ky=None, Vx, vd_max=None, knee=0.5
 ) -> Guidance:
@@ -96,16 +117,35 @@ def guidance(
 
     Gains: ``k`` for both axes (the ideal case), or ``kx`` and ``ky`` separately (Table II)."""
     kx, ky = gains(k, kx, ky)
-    a, b = approach(ex, ey, kx=kx, ky=ky, Vx=Vx)
-    da, dda = -kx * dex, -kx * ddex
-    db, ddb = -ky * dey, -ky * ddey
-    q = a * a + b * b
-    rho = np.sqrt(q)
-    adb = a * da + b * db
-    drho = adb / rho
-    ddrho = (da * da + db * db + a * dda + b * ddb - drho * drho) / rho
-    num = a * db - b * da  # q η̇d
-    rd = num / q
-    drd = (a * ddb - b * dda - 2.0 * rd * adb) / q
+    a, da, dda, b, db, ddb = _rates(ex, dex, ddex, ey, dey, ddey, kx, ky, Vx)
+    rho = np.sqrt(a * a + b * b)
+    drho, ddrho, rd, drd = _derivatives(a, da, dda, b, db, ddb, rho)
     Vd, dVd, ddVd = saturate(rho, drho, ddrho, vd_max, knee)
     return Guidance(a, b, rho, Vd, dVd, ddVd, np.arctan2(b, a), rd, drd)
+
+
+def saturate_tanh(rho, drho, ddrho, vd_max):
+    """Vd = vd_max·tanh(ρ/vd_max) and its first two time derivatives (floats; ``vd_max=None``: identity).
+
+    The smooth saturation the high-fidelity study uses (Sec. VI-C, App. D; docs/hifi.md): unlike
+    :func:`saturate` it is below ρ everywhere, so it biases the regulated position near the target."""
+    if vd_max is None:
+        return rho, drho, ddrho
+    th = math.tanh(rho / vd_max)
+    s1 = 1.0 - th * th  # σ'(ρ)
+    return vd_max * th, s1 * drho, s1 * ddrho - 2.0 * th * s1 / vd_max * drho * drho
+
+
+def guidance_scalar(ex, dex, ddex, ey, dey, ddey, *, k=None, kx=None, ky=None, Vx, vd_max=None) -> Guidance:
+    """:func:`guidance` for one case in Python floats (the hi-fi controller, called once per control
+    period), with the hi-fi saturation :func:`saturate_tanh`.
+
+    The formulas are those of :func:`guidance` (shared :func:`_derivatives`); ρ = ``math.hypot`` and
+    ηd = ``math.atan2`` (libm, not numpy's vectorised kernels, whose last bits may differ).
+    Needs a = ux - Vx > 0 or uy ≠ 0 (ρ > 0); check :func:`approach` first."""
+    kx, ky = gains(k, kx, ky)
+    a, da, dda, b, db, ddb = _rates(ex, dex, ddex, ey, dey, ddey, kx, ky, Vx)
+    rho = math.hypot(a, b)
+    drho, ddrho, rd, drd = _derivatives(a, da, dda, b, db, ddb, rho)
+    Vd, dVd, ddVd = saturate_tanh(rho, drho, ddrho, vd_max)
+    return Guidance(a, b, rho, Vd, dVd, ddVd, math.atan2(b, a), rd, drd)

@@ -28,6 +28,13 @@ class Velocity(NamedTuple):
     ulam: np.ndarray
 
 
+def psi1(*, sum_phi, vn, r, ce, se, Vx, Vy, dVy, dVd, cpNm):
+    """ψ1 of (17), ψ1 = 2cp/(Nm)(ēᵀφ)vn + r(Vx sin η - Vy cos η) - V̇y sin η - V̇d; ``sum_phi`` = ēᵀφ.
+
+    The ideal law (:func:`velocity_control`) and the hi-fi one (:mod:`.velocity_adjusted`) both use it."""
+    return 2.0 * cpNm * sum_phi * vn + r * (Vx * se - Vy * ce) - dVy * se - dVd
+
+
 def velocity_control(
     *,
     vt,
@@ -62,15 +69,15 @@ def velocity_control(
     z1 = vt - Vd
     dz1 = dvt - dVd
     cur = Vx * se - Vy * ce
-    psi1 = 2.0 * cpNm * sum_phi * vn + r * cur - dVy * se - dVd
+    psi = psi1(sum_phi=sum_phi, vn=vn, r=r, ce=ce, se=se, Vx=Vx, Vy=Vy, dVy=dVy, dVd=dVd, cpNm=cpNm)
     dcur = (Vx * ce + Vy * se) * r - dVy * ce
     dpsi1 = (
         2.0 * cpNm * (sum_vphi * vn + sum_phi * dvn) + dr * cur + r * dcur - ddVy * se - dVy * ce * r - ddVd
     )
-    zs = -ct_m * Vd + psi1 + k_lambda1 * z1
+    zs = -ct_m * Vd + psi + k_lambda1 * z1
     dzs = -ct_m * dVd + dpsi1 + k_lambda1 * dz1
     zeta1 = (zs - X_t * dphi0) / X_l
     dzeta1 = (dzs - dX_t * dphi0 - zeta1 * dX_l) / X_l  # at φ̈0 = 0
     z2 = dlam - zeta1
     ulam = dzeta1 - k_lambda2 * z2 + X_l * z1
-    return Velocity(z1, z2, zeta1, psi1, ulam)
+    return Velocity(z1, z2, zeta1, psi, ulam)
