@@ -235,3 +235,13 @@ def test_hifi_bad_action_and_configuration() -> None:
         env.unwrapped.step(np.array([np.nan, 0.0], np.float32))
     with pytest.raises(ValueError, match="action_repeat"):
         HifiEnvConfig(action_repeat=0)
+
+
+def test_hifi_env_observes_the_controllers_current() -> None:
+    from usr_rs.hifi.controller import current
+
+    env = _hifi_env(duration=0.1)
+    obs, _ = env.reset(seed=0)
+    u = env.unwrapped
+    assert u.ctl.current == current(u.params)
+    assert obs[9] == np.float32(u.params.Vx) and obs[10] == np.float32(u.ctl.current.vy(0.0)[0])

@@ -456,3 +456,25 @@ def test_scenario_names_and_the_as_printed_warning(caplog):
         res = scenarios.get("paper-hifi-weak-current").fn(TableIIWeakCurrent(**fast))
     assert res.scenario == "paper-hifi" and not caplog.records
     assert not any("top speed" in w for w in res.warnings)
+
+
+def test_run_hifi_records_are_the_rows_of_the_shared_control_loop():
+    from usr_rs.hifi.controller import AdjustedController
+    from usr_rs.hifi.loop import RECORDS, ControlLoop
+    from usr_rs.hifi.run import build_sim
+
+    p = TableII(**COARSE, duration=0.05)
+    run = run_hifi(p).arrays
+    loop = ControlLoop(build_sim(p), AdjustedController(p), p.control_dt)
+    rows = [loop.period(k).row() for k in range(5)]
+    for name in RECORDS:
+        assert np.array_equal(np.array([r[name] for r in rows]).reshape(run[name].shape), run[name]), name
+
+
+def test_hifi_metrics_live_in_hifi_metrics_and_stay_importable_from_the_scenario():
+    import usr_rs.hifi.metrics as hm
+    import usr_rs.scenarios.paper_hifi as ph
+
+    for name in ("hifi_metrics", "hifi_energy_metrics", "synced_joint_signals", "period_energy_arrays",
+                 "STATION_RADIUS"):  # fmt: skip
+        assert getattr(ph, name) is getattr(hm, name), name

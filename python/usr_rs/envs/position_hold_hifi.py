@@ -33,6 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from usr_rs.hifi.controller import AdjustedController, ControllerError, Measurement
+from usr_rs.hifi.loop import STOP_ERRORS, ControlLoop, measure
 from usr_rs.hifi.run import build_sim
 from usr_rs.params.base import Params, param
 from usr_rs.params.hifi import TableII, TableIIWeakCurrent
@@ -81,21 +82,22 @@ class PositionHoldHifiEnv(gym.Env):
         self.observation_space = spaces.Box(self._obs_lo, self._obs_hi, dtype=np.float32)
         self.sim = None
         self.ctl: AdjustedController | None = None
+        self._loop: ControlLoop | None = None
         self._signals: dict[str, float] = {}
         self._status = "ok"
         self._power = (0.0, 0.0)  # mean P, P⁺ over the last step [W/m]
 
     # ---- helpers --------------------------------------------------------------------------------
     def _measurement(self) -> Measurement:
-        p_cm, th, p_dot, th_dot = self.sim.state()
-        return Measurement(self.sim.t, p_cm, p_dot, th, th_dot, np.diff(th), np.diff(th_dot))
+        return measure(self.sim)
 
     def _observe(self) -> np.ndarray:
         s = self._signals
         t = self.sim.t
-        vy = -self.params.vy_amp * math.sin(self.params.vy_freq * t)
+        cur = self.ctl.current
+        vy = cur.vy(t)[0]
         o = np.array([s["ex"], s["ey"], math.cos(s["eta"]), math.sin(s["eta"]), s["vt"], s["vn"], s["r"],
-                         s["lambda_dot"], s["g2"], self.params.Vx, vy], dtype=np.float32)  # fmt: skip
+                         s["lambda_dot"], s["g2"], cur.Vx, vy], dtype=np.float32)  # fmt: skip
         return np.clip(o, self._obs_lo, self._obs_hi)
 
     def _info(self) -> dict[str, Any]:
@@ -123,6 +125,7 @@ class PositionHoldHifiEnv(gym.Env):
         p = self.params.replace(y0=self.params.y0 + dy, eta0_deg=eta)
         self.sim = build_sim(p)
         self.ctl = AdjustedController(p)
+        self._loop = ControlLoop(self.sim, self.ctl, p.control_dt, loads=False)
         self._status = "ok"
         self._power = (0.0, 0.0)
         self._signals = self.ctl.peek(self._measurement())
@@ -139,19 +142,16 @@ class PositionHoldHifiEnv(gym.Env):
         reward, terminated = 0.0, False
         work = work_pos = elapsed = 0.0
         for _ in range(c.action_repeat):
-            m = self._measurement()
+            t0 = self.sim.t
             try:
-                refs = self.ctl.references(m, dt, command=command)
-                s = self.ctl.signals
-                self.sim.set_joint_reference(*refs)
-                k = round(self.sim.t / dt)
-                self.sim.advance_pd((k + 1) * dt)
-            except (ControllerError, RuntimeError, ValueError) as e:
-                self._status = f"stopped at t = {m.t:.3f} s: {e}"
+                period = self._loop.period(command=command)
+            except STOP_ERRORS as e:
+                self._status = f"stopped at t = {t0:.3f} s: {e}"
                 terminated = True
                 break
-            u = self.sim.last_torques()
-            phi_dot = np.diff(self.sim.state()[3])
+            s, u = period.signals, period.u
+            # P⁺ from the torques and rates at the end of the period
+            phi_dot = np.diff(period.theta_dot)
             p_pos = float(np.sum(np.maximum(u * phi_dot, 0.0)))
             reward -= (c.w_e * (s["ex"] ** 2 + s["ey"] ** 2) + c.w_p * p_pos) * dt
             work, work_pos, elapsed = work + float(u @ phi_dot) * dt, work_pos + p_pos * dt, elapsed + dt

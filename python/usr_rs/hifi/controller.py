@@ -1,73 +1,61 @@
 """Implementation-adjusted controllers for the high-fidelity study (Sec. VI-C, App. D).
 
-Differences from the ideal-case stack (DESIGN.md §4):
+Differences from the ideal-case stack (Sec. III-V, :mod:`usr_rs.controllers`; docs/hifi.md):
 
 (i)   no cancellation of the drag terms (ct, cn) in the joint, velocity and attitude laws;
-(ii)  integral action in the velocity loop: ζ1* = ψ1 + Kλ1 z1 + Ki ∫z1;
+(ii)  integral action in the velocity loop: ζ1* = ψ1 + Kλ1 z1 + Ki ∫z1
+      (:mod:`usr_rs.controllers.velocity_adjusted`);
 (iii) the turning offset is commanded directly, g2 := uθ with (109)
-      uθ = (λ1 r̂d − Kθ r̃ + r̂̇d − KR eR)/(λ2 Vd),  r̃ = r − r̂d;
+      uθ = (λ1 r̂d − Kθ r̃ + r̂̇d − KR eR)/(λ2 Vd),  r̃ = r − r̂d
+      (:mod:`usr_rs.controllers.attitude_adjusted`);
 (iv)  a third-order low-pass filter gives ĝ2 and its first two derivatives for the joint references,
-      and (as in Sec. VII-A) a second one gives r̂d and r̂̇d from the measured rd;
-(v)   Vd saturated smoothly for far targets: Vd ← Vmax·tanh(Vd/Vmax).
+      and (as in Sec. VII-A) a second one gives r̂d and r̂̇d from the measured rd
+      (:class:`usr_rs.controllers.filters.ReferenceFilter3`);
+(v)   Vd saturated smoothly for far targets: Vd ← Vmax·tanh(Vd/Vmax)
+      (:func:`usr_rs.controllers.guidance.saturate_tanh`).
 
 Heading is the mean link angle (62); velocities are relative to the current, as in (10).
 The controller's own states (λ, λ̇, ∫z1, filter states) are advanced once per control call with
 exact discretisations of their linear parts, so the very stiff λ̇ loop of Table II (Kλ2 = 2000 1/s)
-stays stable at any control period.
+stays stable at any control period. :class:`AdjustedController` only composes these laws.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from usr_rs._core import snake_matrices
-from usr_rs.controllers import gait
-from usr_rs.controllers.filters import state_space
+from usr_rs.controllers import gait, joint
+from usr_rs.controllers.attitude_adjusted import heading_error, turning_command
+from usr_rs.controllers.filters import ReferenceFilter3
+from usr_rs.controllers.guidance import approach, guidance_scalar, position_point
+from usr_rs.controllers.velocity_adjusted import (
+    advance_integral,
+    advance_phase,
+    lam_dot_target,
+    velocity_adjusted,
+)
+from usr_rs.current import Current, SinusoidalCurrent
 from usr_rs.params.hifi import TableII
+
+__all__ = ["AdjustedController", "ControllerError", "Measurement", "ReferenceFilter3", "current"]
 
 
 class ControllerError(RuntimeError):
     """The controller met a singular point (Vd → 0, |Xλ| → 0) or produced a non-finite torque."""
 
 
-@dataclass
-class ReferenceFilter3:
-    """Third-order reference model ω³/((s+ω)(s²+2ζωs+ω²)) (ζ = 1) in state-space form.
+def current(p: TableII) -> SinusoidalCurrent:
+    """The current U∞(t) = (Vx, −A sin ωt) of ``p`` (Table II: ``Vx``, ``vy_amp``, ``vy_freq``), the
+    one object the controller (and the observation of the Gym env) evaluates."""
+    return SinusoidalCurrent(p.Vx, p.vy_amp, p.vy_freq)
 
-    The state (y, ẏ, ÿ) is advanced exactly (zero-order hold on the input) with a cached
-    matrix exponential, so the filter is stable for any step.
-    """
 
-    omega: float
-    zeta: float = 1.0
-    x: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    _cache: dict = field(default_factory=dict, repr=False)
-
-    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, B) of the filter, from :func:`usr_rs.controllers.filters.state_space`."""
-        a, b, _, _ = state_space(self.omega, self.zeta)
-        return a, b[:, 0]
-
-    def reset(self, y0: float) -> None:
-        self.x = np.array([y0, 0.0, 0.0])
-
-    def step(self, u: float, dt: float) -> None:
-        key = round(dt, 15)
-        if key not in self._cache:
-            from scipy.linalg import expm
-
-            a, b = self.matrices()
-            m = np.zeros((4, 4))
-            m[:3, :3] = a * dt
-            m[:3, 3] = b * dt
-            e = expm(m)
-            self._cache[key] = (e[:3, :3], e[:3, 3])
-        ad, bd = self._cache[key]
-        self.x = ad @ self.x + bd * u
+_current_of = current  # (the controller's keyword ``current`` shadows the function)
 
 
 @dataclass
@@ -93,9 +81,11 @@ class AdjustedController:
     Call :meth:`references` once per control period with a :class:`Measurement`; it returns the
     joint references (φd, φ̇d, φ̈d) for the joint law (13), which runs inside the Rust coupled loop
     at every fluid step (``CoupledSim.set_joint_pd``), and records the signals in :attr:`signals`.
+    ``current`` is the current U∞(t) the velocity loop compensates (default :func:`current` of ``p``,
+    the one the fluid of :func:`usr_rs.hifi.run.build_sim` is driven with).
     """
 
-    def __init__(self, p: TableII, *, vy=None, vy_dot=None):
+    def __init__(self, p: TableII, *, current: Current | None = None):
         self.p = p
         n = p.n_links
         mats = dict(snake_matrices(n))
@@ -107,8 +97,7 @@ class AdjustedController:
         self.g2_max = math.radians(p.phi0_max_deg)
         self.idx = np.arange(n - 1)
         self.eps = p.epsilon
-        self.vy = vy or (lambda t: -p.vy_amp * math.sin(p.vy_freq * t))
-        self.vy_dot = vy_dot or (lambda t: -p.vy_amp * p.vy_freq * math.cos(p.vy_freq * t))
+        self.current = current if current is not None else _current_of(p)
         self.lam = 0.0
         self.lam_dot = 0.0
         self.integral = 0.0
@@ -153,20 +142,12 @@ class AdjustedController:
             f.x = np.array(s[4 + 3 * i : 7 + 3 * i])
 
     # ---- references ---------------------------------------------------------------------------
-    def _gait(self, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """α sin(λ + (i-1)δ) and its first two λ-derivatives (eq. 12), via controllers.gait."""
-        # the turning offset here is ĝ2 from the LPF, not g2(φ0): take only the sinusoid (φ0 = 0)
+    def _gait(self, lam: float, g2: float) -> gait.GaitTerms:
+        """Gait (12) at phase λ with the turning offset commanded directly: φd = α sin(λ + (i-1)δ) + ĝ2
+        (columns (n, 1)); g2' = 1, g2'' = 0 since ĝ2 is not a saturation of a state φ0 here."""
         t = gait.gait(np.array([lam]), np.zeros(1), j=self.idx[:, None], alpha_gamma=self.alpha,
                       delta=self.delta, phi0_max=1.0)  # fmt: skip
-        return t.a1[:, 0], t.phid_l[:, 0], -t.a1[:, 0]
-
-    def _vd_sat(self, vd: float) -> tuple[float, float]:
-        """Smooth saturation of Vd and its slope."""
-        vmax = self.p.vd_max
-        if vmax is None:
-            return vd, 1.0
-        th = math.tanh(vd / vmax)
-        return vmax * th, 1.0 - th * th
+        return t._replace(phid=t.a1 + g2, g2=g2, g2p=1.0, g2pp=0.0)
 
     def references(
         self, m: Measurement, dt: float, command: tuple[float, float] | None = None
@@ -187,83 +168,75 @@ class AdjustedController:
                 f.reset(v)
         pdx, pdy, r, eta = (f.x[0] for f in self.meas_filters)
         self._raw = raw
-        p_dot = np.array([pdx, pdy])
-        vx, vy = p.Vx, self.vy(m.t)
-        vy_dot = self.vy_dot(m.t)
+        vx = self.current.Vx
+        vy, vy_dot, _ = self.current.vy(m.t)
         c, s = math.cos(eta), math.sin(eta)
-        rel = p_dot - np.array([vx, vy])
+        # velocities relative to the current, in the body frame (10)
+        rel = np.array([pdx, pdy]) - np.array([vx, vy])
         vt = rel[0] * c + rel[1] * s
         vn = -rel[0] * s + rel[1] * c
         # position point (44) and guidance (24)
-        ex = m.p[0] + self.eps * c - p.xd
-        ey = m.p[1] + self.eps * s - p.yd
-        ex_dot = p_dot[0] - self.eps * s * r
-        ey_dot = p_dot[1] + self.eps * c * r
-        ux, uy = -p.kx * ex, -p.ky * ey
-        ux_dot, uy_dot = -p.kx * ex_dot, -p.ky * ey_dot
-        ax = ux - vx
+        ex, ex_dot, _, ey, ey_dot, _ = position_point(m.p[0], m.p[1], c, s, r, 0.0, pdx, pdy,
+                                                      eps=self.eps, xd=p.xd, yd=p.yd)  # fmt: skip
+        ax, _ = approach(ex, ey, kx=p.kx, ky=p.ky, Vx=vx)
         if ax <= 0.0:
             raise ControllerError(
                 f"ux - Vx = {ax:.3g} <= 0 at t = {m.t:.3f} s: the guidance law needs the robot to approach "
-                "against the current (DESIGN.md §3)"
+                "against the current (guidance law (24); docs/hifi.md item 9)"
             )
-        vd_raw = math.hypot(ax, uy)
-        vd_raw_dot = (ax * ux_dot + uy * uy_dot) / vd_raw
-        vd, slope = self._vd_sat(vd_raw)
-        vd_dot = slope * vd_raw_dot
+        g = guidance_scalar(ex, ex_dot, 0.0, ey, ey_dot, 0.0, kx=p.kx, ky=p.ky, Vx=vx, vd_max=p.vd_max)
+        vd, vd_dot = g.Vd, g.dVd
         if vd < 1e-6:
             raise ControllerError(f"Vd = {vd:.3g} m/s -> 0 at t = {m.t:.3f} s (singular attitude law)")
-        eta_d = math.atan2(uy, ax)
-        rd = (ax * uy_dot - uy * ux_dot) / (ax * ax + uy * uy)
+        eta_d, rd = g.etad, g.rd
         first = not self._initialised
         if first:
             self.rd_filter.reset(rd)
             self._initialised = True
         rd_hat, rd_hat_dot = self.rd_filter.x[0], self.rd_filter.x[1]
-        e_R = math.sin(eta - eta_d)
+        e_R = heading_error(eta, eta_d)
         # (109): turning offset commanded directly
-        u_theta = p.turn_gain * (
-            (p.lambda1 * rd_hat - p.K_theta * (r - rd_hat) + rd_hat_dot - p.k_R * e_R) / (p.lambda2 * vd)
-        )
-        g2_cmd = self.g2_max * math.tanh(u_theta / self.g2_max)
+        g2_cmd = turning_command(r=r, rd_hat=rd_hat, drd_hat=rd_hat_dot, eR=e_R, Vd=vd, lambda1=p.lambda1,
+                                 lambda2=p.lambda2, K_theta=p.K_theta, k_R=p.k_R, g2_max=self.g2_max,
+                                 turn_gain=p.turn_gain).g2  # fmt: skip
         if command is not None:
             g2_cmd = float(np.clip(command[1], -self.g2_max, self.g2_max))
         if first:
             self.g2_filter.reset(g2_cmd)
         g2, g2_dot, g2_ddot = self.g2_filter.x
         # velocity loop with integral action, no ct cancellation
-        a_l, da_l, dda_l = self._gait(self.lam)
-        phi_d = a_l + g2
+        terms = self._gait(self.lam, g2)
         k_p = p.cp / (n * p.m)
-        x_lam = float(gait.x_lambda(phi_d[:, None], da_l[:, None], self.B_bar, k_p)[0])
+        x_lam = float(gait.x_lambda(terms.phid, terms.phid_l, self.B_bar, k_p)[0])
         # X̃φ multiplies ĝ̇2 directly here (g2 is commanded), so g2' = 1
-        x_phi = float(gait.x_phi_tilde(phi_d[:, None], 1.0, self.B_bar_e, k_p)[0])
+        x_phi = float(gait.x_phi_tilde(terms.phid, 1.0, self.B_bar_e, k_p)[0])
         if abs(x_lam) < 1e-9:
             raise ControllerError(f"|Xλ| = {abs(x_lam):.3g} -> 0 at t = {m.t:.3f} s")
-        z1 = vt - vd
-        psi1 = 2 * k_p * float(self.e @ m.phi) * vn + r * (vx * s - vy * c) - vy_dot * s - vd_dot
-        zeta1 = (psi1 + p.k_lambda1 * z1 + p.k_i * self.integral - x_phi * g2_dot) / x_lam
-        # joint references (12) and joint law (13) without the cn/cp cancellation
+        sum_phi = float(self.e @ m.phi)
+        vel = velocity_adjusted(vt=vt, vn=vn, r=r, ce=c, se=s, sum_phi=sum_phi, Vd=vd, dVd=vd_dot, Vx=vx,
+                                Vy=vy, dVy=vy_dot, X_l=x_lam, X_t=x_phi, dg2=g2_dot, integral=self.integral,
+                                k_lambda1=p.k_lambda1, k_i=p.k_i, cpNm=k_p)  # fmt: skip
+        z1, zeta1 = vel.z1, vel.zeta1
         z2 = self.lam_dot - zeta1
         # λ̈ = uλ = -Kλ2 z2 + Xλ z1 (19) without ζ̇1 (unavailable here), written as a first-order
         # lag towards the clamped target so that the feedforward φ̈d matches the λ actually used.
-        lam_target = self._lam_target(zeta1, x_lam, z1)
+        lam_target = lam_dot_target(zeta1, x_lam, z1, k_lambda2=p.k_lambda2, lam_dot_max=p.lam_dot_max)
         if command is not None:
             lam_target = float(np.clip(command[0], 0.0, p.lam_dot_max))
         # λ̇ reaches the target within 1/Kλ2 = 0.5 ms, far inside the control period: the references
         # handed to the in-loop joint law (extrapolated to second order over the period) use the
-        # settled λ̇; extrapolating the initial impulse uλ over 10 ms would drive φd far off the gait.
+        # settled λ̇ (λ̈ = 0); extrapolating the initial impulse uλ over 10 ms would drive φd far off
+        # the gait. Joint references (12); the joint law (13) without the cn/cp cancellation is Rust's.
         lam_dot_ref = lam_target
-        phi_d_dot = da_l * lam_dot_ref + g2_dot
-        phi_d_ddot = dda_l * lam_dot_ref**2 + g2_ddot
-        refs = (phi_d, phi_d_dot, phi_d_ddot)
+        phi_d_dot, phi_d_ddot = joint.reference_derivatives(terms, lam_dot_ref, g2_dot, 0.0, g2_ddot)
+        refs = (terms.phid[:, 0], phi_d_dot[:, 0], phi_d_ddot[:, 0])
         if not all(np.all(np.isfinite(r)) for r in refs):
             raise ControllerError(f"non-finite joint reference at t = {m.t:.3f} s")
         self.signals = {
-            "eta": eta, "r": r, "vt": vt, "vn": vn, "ex": ex, "ey": ey, "Vd": vd, "Vd_raw": vd_raw,
+            "eta": eta, "r": r, "vt": vt, "vn": vn, "ex": ex, "ey": ey, "Vd": vd, "Vd_raw": g.rho,
             "eta_d": eta_d, "rd": rd, "rd_hat": rd_hat, "eR": e_R, "g2": g2, "g2_cmd": g2_cmd,
             "z1": z1, "z2": z2, "lambda_dot": self.lam_dot, "X_lambda": x_lam, "zeta1": zeta1,
-            "psi1": psi1, "lam_target": lam_target,
+            "psi1": vel.psi1, "lam_target": lam_target,
             "eta_raw": raw[3], "r_raw": raw[2],
         }  # fmt: skip
         self._advance(dt, lam_target, z1, g2_cmd, rd)
@@ -276,25 +249,11 @@ class AdjustedController:
         probe.references(m, 0.0)
         return probe.signals
 
-    def _lam_target(self, zeta1: float, x_lam: float, z1: float) -> float:
-        """Equilibrium of λ̈ = -Kλ2(λ̇ - ζ1) + Xλ z1, clamped to the physical range [0, λ̇max].
-
-        The clamp is a departure from the paper: with Table II's gains a centimetre-per-second
-        velocity error otherwise commands a gait of several hertz.
-        """
-        return float(np.clip(zeta1 + x_lam * z1 / self.p.k_lambda2, 0.0, self.p.lam_dot_max))
-
     def _advance(self, dt: float, target: float, z1: float, g2_cmd: float, rd: float) -> None:
-        """Advance λ, λ̇ (exact for λ̈ = Kλ2(target - λ̇)), ∫z1 and the two filters."""
-        k2 = self.p.k_lambda2
-        decay = math.exp(-k2 * dt)
-        lam_dot_new = target + (self.lam_dot - target) * decay
-        # exact integral of λ̇ over the step
-        self.lam += target * dt + (self.lam_dot - target) * (1.0 - decay) / k2
-        self.lam_dot = lam_dot_new
-        # Anti-windup: integrate only while the frequency command is not clamped.
-        if 0.0 < target < self.p.lam_dot_max:
-            self.integral = float(np.clip(self.integral + z1 * dt, -100.0, 100.0))
+        """Advance λ, λ̇ (exact for λ̈ = Kλ2(target - λ̇)), ∫z1 (anti-windup) and the filters."""
+        p = self.p
+        self.lam, self.lam_dot = advance_phase(self.lam, self.lam_dot, target, dt, k_lambda2=p.k_lambda2)
+        self.integral = advance_integral(self.integral, z1, dt, target, lam_dot_max=p.lam_dot_max)
         self.g2_filter.step(g2_cmd, dt)
         self.rd_filter.step(rd, dt)
         for f, v in zip(self.meas_filters, self._raw, strict=True):

@@ -1,9 +1,10 @@
 """The high-fidelity closed loop: the Rust coupled solver (Algorithm 1) driven by the adjusted
 controllers (Sec. VI-C), with recording, checkpoints, field dumps and progress.
 
-Per control period ``control_dt`` Python is called once: it reads the MBS state, runs the outer
-loops (:class:`~usr_rs.hifi.controller.AdjustedController`) and hands joint references to the
-in-loop joint law (13), which Rust evaluates at every MBS sub-step of every fluid step. The joint
+Per control period ``control_dt`` Python is called once (:class:`~usr_rs.hifi.loop.ControlLoop`, the
+same period the Gym env runs): it reads the MBS state, runs the outer loops
+(:class:`~usr_rs.hifi.controller.AdjustedController`) and hands joint references to the in-loop
+joint law (13), which Rust evaluates at every MBS sub-step of every fluid step. The joint
 work of each period is the difference of Rust's exact work counter (``period_work``), so the recorded
 ``power`` (= ``period_work / period_dt``) integrates to the counter exactly, whatever the torques do
 inside the period (saturation switching included).
@@ -41,23 +42,12 @@ from typing import Any
 import numpy as np
 
 from usr_rs._core import CoupledSim
-from usr_rs.hifi.controller import AdjustedController, ControllerError, Measurement
+from usr_rs.hifi.controller import AdjustedController
+from usr_rs.hifi.loop import RECORDS, SIGNALS, STOP_ERRORS, ControlLoop  # noqa: F401 (SIGNALS re-exported)
 from usr_rs.io.vtk import write_vti
 from usr_rs.params.hifi import TableII
 from usr_rs.progress import sim_progress
 from usr_rs.results import atomic_savez
-
-#: Signals recorded once per control period (besides t and the arrays below).
-SIGNALS = ("px", "py", "ex", "ey", "eta", "vt", "vn", "Vd", "r", "rd", "rd_hat", "eR", "g2", "lambda_dot",
-           "eta_raw", "r_raw")  # fmt: skip
-
-#: Everything recorded per control period k (one row each): ``t`` is the period's start t_k; ``phi``
-#: the joint angles at t_k; ``u`` the torques of the period's last MBS sub-step; ``period_work`` the
-#: exact joint work over [t_k, t_k+1] (Rust's counter), ``period_dt`` = t_k+1 - t_k, ``power`` their
-#: ratio (the period's mean joint power); ``dphi`` = φ(t_k+1) - φ(t_k); ``loads`` the link loads and
-#: ``obstacle_forces`` the obstacles' forces at t_k+1.
-RECORDS = ("t", *SIGNALS, "phi", "u", "power", "period_work", "period_dt", "dphi", "loads",
-           "obstacle_forces")  # fmt: skip
 
 #: Version of the checkpoint layout; a checkpoint of another version is refused.
 CHECKPOINT_FORMAT = 2
@@ -488,39 +478,22 @@ def run_hifi(
                 "wall_time_s": prior_wall + time.perf_counter() - w0}  # fmt: skip
 
     work_done = sim.total_work()[0]
+    loop = ControlLoop(sim, ctl, p.control_dt, n_obstacles=n_obst)
     with sim_progress(t_end, enabled=progress, desc=desc, t0=sim.t) as bar:
         for k in range(k0, n_ctrl):
             t = sim.t
-            p_cm, th, p_dot, th_dot = sim.state()
-            phi, phi_dot = np.diff(th), np.diff(th_dot)
-            work0 = sim.total_work()[0]
             try:
-                refs = ctl.references(Measurement(t, p_cm, p_dot, th, th_dot, phi, phi_dot), p.control_dt)
-                sim.set_joint_reference(*refs)
-                sim.advance_pd((k + 1) * p.control_dt)
-            except (ControllerError, RuntimeError, ValueError) as e:
+                period = loop.period(k)
+            except STOP_ERRORS as e:
                 hint = stop_hint(str(e), p)
                 status = f"stopped at t = {t:.3f} s: {e}" + (f"; likely cause: {hint}" if hint else "")
                 warnings.append(status)
                 break
-            s = ctl.signals
-            rec["t"].append(t)
-            s = {**s, "px": p_cm[0], "py": p_cm[1]}
-            for name in SIGNALS:
-                rec[name].append(s[name])
-            rec["phi"].append(phi)
-            rec["u"].append(sim.last_torques())
+            for name, v in period.row().items():
+                rec[name].append(v)
             # the exact joint work of the period (the counter integrates every MBS sub-step)
-            work_done = sim.total_work()[0]
-            work, dt_k = work_done - work0, sim.t - t
-            rec["period_work"].append(work)
-            rec["period_dt"].append(dt_k)
-            rec["power"].append(work / dt_k)
-            rec["dphi"].append(np.diff(sim.state()[1]) - phi)
-            rec["loads"].append(sim.loads().sum(axis=1))
-            rec["obstacle_forces"].append(
-                np.array([sim.body_force(j) for j in range(n_obst)]).reshape(n_obst, 3)
-            )
+            work_done = period.work_total
+            p_cm = period.m.p
             bar.update(sim.t - bar.n)
             bar.set_postfix(steps_per_s=f"{(sim.steps - steps0) / max(time.perf_counter() - w0, 1e-9):.0f}",
                             x=f"{p_cm[0]:.3f}", y=f"{p_cm[1]:.3f}")  # fmt: skip

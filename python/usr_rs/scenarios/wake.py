@@ -20,7 +20,7 @@ symmetry), and compared with the same reference.
 Metrics (over the last ``tail_fraction`` of each run, whatever its length): ``position_error_*`` the
 RMS of ‖e‖, the error of the controlled position point (44); ``cm_error_*`` the RMS distance of the
 CM from the station point; ``mean_joint_power_*`` the mean of P = Σ uᵢ φ̇ᵢ (synced samples,
-:func:`usr_rs.scenarios.paper_hifi.synced_joint_signals`) and ``mean_joint_power_exact_*`` Rust's
+:func:`usr_rs.hifi.metrics.synced_joint_signals`) and ``mean_joint_power_exact_*`` Rust's
 joint-work counter over the whole run; ``*_difference`` = wake - free (either sign). A run that
 stops (a link leaves the domain, the guidance law loses ux - Vx > 0) is reported with its status
 and the time it lasted, and the comparison is then over unequal windows (a warning says so).
@@ -39,11 +39,11 @@ from typing import Any
 import numpy as np
 
 from usr_rs import energy as en
+from usr_rs.hifi.metrics import synced_joint_signals
 from usr_rs.params.wake import RE_SHEDDING_ONSET, WakeParams
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 from usr_rs.scenarios.cylinder import shedding_metrics
-from usr_rs.scenarios.paper_hifi import synced_joint_signals
 
 #: Signals of each coupled run kept in result.npz (the free-stream run's with prefix ``free_``).
 KEPT = ("t", "px", "py", "eta", "ex", "ey", "vt", "Vd", "r", "rd", "phi", "u", "power")
