@@ -62,11 +62,11 @@ class CylinderParams(Params):
                 f"length·d_over_h × width·d_over_h = {nx}×{ny} cells exceeds the solver's limit "
                 "(16384 per axis, 2^27 cells): reduce length, width or d_over_h"
             )
-        if self.duration / min(self.dt_max, self.lcfl * self.d / self.u) > 1e7:
+        dt_min = min(self.dt_max, self.lcfl * self.d / self.u)
+        if not self.duration <= 1e7 * dt_min:
             raise ValueError(
                 f"duration = {self.duration:g} s needs more than 1e7 steps of at most "
-                f"min(dt_max, lcfl·d/u) = {min(self.dt_max, self.lcfl * self.d / self.u):g} s: "
-                "shorten duration or raise dt_max"
+                f"min(dt_max, lcfl·d/u) = {dt_min:g} s: shorten duration, raise dt_max or d"
             )
 
     @property
