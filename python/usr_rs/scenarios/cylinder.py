@@ -56,10 +56,10 @@ class CylinderParams(Params):
             raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
         if self.window_start >= self.duration and not self.impulsive:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
-        nx, ny = self.grid
-        if nx > 16384 or ny > 16384 or nx * ny > 2**27:
+        nx, ny = self.length * self.d_over_h, self.width * self.d_over_h
+        if not (nx <= 16384 and ny <= 16384 and nx * ny <= 2**27):
             raise ValueError(
-                f"length·d_over_h × width·d_over_h = {nx}×{ny} cells exceeds the solver's limit "
+                f"length·d_over_h × width·d_over_h = {nx:.6g}×{ny:.6g} cells exceeds the solver's limit "
                 "(16384 per axis, 2^27 cells): reduce length, width or d_over_h"
             )
         dt_min = min(self.dt_max, self.lcfl * self.d / self.u)
