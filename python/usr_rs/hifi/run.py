@@ -72,16 +72,33 @@ class HifiRun:
 
 
 def build_sim(p: TableII, *, obstacles: tuple[tuple[float, float, float], ...] = ()) -> CoupledSim:
-    """The coupled solver for ``p``, swimmer straight at (x0, y0) moving with the current."""
+    """The coupled solver for ``p``, swimmer straight at (x0, y0) moving with the current.
+
+    Everything the Rust constructor is given is decided here: the fluid (grid, numerics, the fixed
+    circular ``obstacles`` (x, y, r), fluid bodies 0..len-1 before the links), the snake and its
+    initial state — a straight chain, CM at (x0, y0), every link at the heading eta0, moving with
+    the current's constant part Vx (Vy(0) = 0) — and the current ``SinusoidalCurrent(Vx, vy_amp,
+    vy_freq)``, the same numbers the controller's current model uses.
+    """
+    from usr_rs.current import SinusoidalCurrent  # TODO: to the module imports (kept local for now)
+
     n = p.n_links
-    b = p.b
+    current = SinusoidalCurrent(p.Vx, p.vy_amp, p.vy_freq)
+    # Particle threshold of every hi-fi run so far (the former CoupledSim default), not vpm_core's
+    # default 1e-6: keeping it keeps the results bit for bit (docs/fluid.md: circulation is
+    # conserved for either).
+    threshold = 1e-8
     sim = CoupledSim(
-        nx=p.nx, ny=p.ny, lx=p.lx, ly=p.ly, nu=p.nu, n_links=n, a=p.a, b=b, c=p.c,
-        rho_s=p.rho_s, rho_f=p.rho_f, lambda_f=p.lambda_f, dt_max=p.dt_max, lcfl=p.lcfl,
-        vx=p.Vx, vy_amp=p.vy_amp, vy_freq=p.vy_freq,
+        nx=p.nx, ny=p.ny, lx=p.lx, ly=p.ly, nu=p.nu,
+        rho_f=p.rho_f, lambda_f=p.lambda_f, dt_max=p.dt_max, lcfl=p.lcfl, threshold=threshold,
+        obstacles=list(obstacles),
+        n_links=n, a=p.a, b=p.b, c=p.c, rho_s=p.rho_s,
         added_mass=p.added_mass, added_inertia=p.added_mass * p.half_length**2 / 3.0,
-        added_mass_correction=p.added_mass > 0.0, n_sub=p.n_sub, obstacles=list(obstacles),
-        p0=(p.x0, p.y0), heading=math.radians(p.eta0_deg),
+        added_mass_correction=p.added_mass > 0.0,
+        p_cm=np.array([p.x0, p.y0]), theta=np.full(n, math.radians(p.eta0_deg)),
+        p_cm_dot=np.array([current.Vx, 0.0]), theta_dot=np.zeros(n),
+        vx=current.Vx, vy_amp=current.amplitude, vy_freq=current.omega,
+        n_sub=p.n_sub,
     )  # fmt: skip
     sim.set_joint_pd(p.joint_scale, p.k_phi1, p.k_phi2, p.u_max)
     return sim
