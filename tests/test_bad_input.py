@@ -1,6 +1,7 @@
 """Property-based bad-input suite (hypothesis) over the public parameter API and the ideal run plan.
 
-For every field of TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams and ToyParams:
+For every field of TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams and ToyParams
+(and, for the JSON and ``--set`` properties, of each part in ``usr_rs.params.parts`` on its own):
 
 - invalid values (wrong types, NaN/inf, NumPy scalars out of range, huge ints, strings, None, bools,
   lists and arrays for scalars, bad tuple items and lengths) raise ``TypeError`` (wrong type) or
@@ -28,14 +29,20 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from usr_rs.ideal import simulate
-from usr_rs.params import TableI, TableII, TableIIWeakCurrent
+from usr_rs.params import TableI, TableII, TableIIWeakCurrent, parts
 from usr_rs.params.base import INT_MAX, _class_specs, _Spec
 from usr_rs.params.ideal import MAX_STEPS
 from usr_rs.params.wake import WakeParams
 from usr_rs.scenarios.cylinder import CylinderParams
 from usr_rs.sweep.toy import ToyParams
 
-CLASSES = (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams, ToyParams)
+#: The parts the classes are composed of, each a parameter class of its own (LinkChain, only an int,
+#: is in SwimmerGeometry and ModelCoefficients).
+PARTS = (
+    parts.SwimmerGeometry, parts.ModelCoefficients, parts.Gait, parts.HifiGains, parts.CurrentParams,
+    parts.Target, parts.Domain, parts.FluidNumerics, parts.CouplingNumerics,
+)  # fmt: skip
+CLASSES = (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams, ToyParams, *PARTS)
 
 COUNTS: collections.Counter[str] = collections.Counter()
 

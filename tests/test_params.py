@@ -1,5 +1,6 @@
 """Parameter validation, JSON round-trip and CLI overrides."""
 
+import dataclasses
 import math
 
 import pytest
@@ -238,3 +239,111 @@ def test_cylinder_grid_and_step_plans_are_refused_before_allocation():
     with pytest.raises(ValueError, match="1e7 steps"):
         CylinderParams(duration=1e9, window_start=1.0)
     assert CylinderParams().grid == (640, 160)
+
+
+# ---- parameters from parts (usr_rs.params.parts) --------------------------------------------------
+
+
+def _composed():
+    from usr_rs.params import TableII, TableIIWeakCurrent
+    from usr_rs.params.wake import WakeParams
+    from usr_rs.scenarios.cylinder import CylinderParams
+
+    return (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams)
+
+
+def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
+    import inspect
+    import re
+    from pathlib import Path
+
+    from usr_rs.fluid import FluidSolver
+    from usr_rs.params.parts import FluidNumerics
+
+    src = (Path(__file__).parents[1] / "crates/vpm_core/src/solver.rs").read_text()
+    body = re.search(r"pub struct Params \{(.*?)\n\}", src, re.S).group(1)
+    rust = re.findall(r"pub (\w+):", body)
+    names = [f.name for f in dataclasses.fields(FluidNumerics)]
+    # ν is derived by each scenario, the boundary is not a user parameter
+    assert names == [n for n in rust if n not in ("nu", "boundary")]
+    # the defaults are vpm_core::Params::new's, which FluidSolver repeats
+    sig = inspect.signature(FluidSolver).parameters
+    for f in dataclasses.fields(FluidNumerics):
+        assert getattr(FluidNumerics(), f.name) == sig[f.name].default, f.name
+
+
+def test_shared_fields_are_declared_once_in_their_part():
+    from usr_rs.params import parts
+
+    owners = {}
+    for part in (parts.LinkChain, parts.SwimmerGeometry, parts.ModelCoefficients, parts.Gait, parts.HifiGains,
+                 parts.CurrentParams, parts.Target, parts.Domain, parts.FluidNumerics,
+                 parts.CouplingNumerics):  # fmt: skip
+        for f in dataclasses.fields(part):
+            owners.setdefault(f.name, part)
+    for cls in _composed():
+        for f in dataclasses.fields(cls):
+            part = owners.get(f.name)
+            if part is None or not issubclass(cls, part):
+                continue
+            pf = part.__dataclass_fields__[f.name]
+            # an inherited field keeps its part's range: a class restates only default, unit or doc
+            keep = ("gt", "ge", "lt", "le", "choices", "integer", "min_len", "max_len")
+            if not (cls.__name__ == "WakeParams" and f.name == "Vx"):  # the wake needs a current toward -x
+                assert {k: f.metadata[k] for k in keep} == {k: pf.metadata[k] for k in keep}, (cls, f.name)
+
+
+def test_composed_classes_keep_flat_names_and_new_fluid_numerics():
+    from usr_rs.params import TableII, TableIIWeakCurrent
+    from usr_rs.params.parts import CouplingNumerics, FluidNumerics, SwimmerGeometry
+    from usr_rs.params.wake import WakeParams
+    from usr_rs.scenarios.cylinder import CylinderParams
+
+    assert issubclass(TableII, (SwimmerGeometry, FluidNumerics, CouplingNumerics))
+    assert (
+        TableII(ky=0.3).ky == 0.3
+        and TableII().with_overrides(["eps_factor=1", "taper_cells=4"]).taper_cells == 4
+    )
+    # the numbers production runs use today (build_sim's threshold, vpm_core's taper and ε)
+    for cls in (TableII, TableIIWeakCurrent, WakeParams):
+        p = cls()
+        assert (p.threshold, p.taper_cells, p.eps_factor) == (1e-8, 8, 2.8284271247461903)
+        assert (p.lcfl, p.dt_max, p.lambda_f, p.rho_f) == (0.1, 0.001, 1e4, 997.0)
+        d = p.to_dict()
+        for k in ("threshold", "taper_cells", "eps_factor"):  # JSON written before the fields existed
+            del d[k]
+        assert cls.from_dict(d) == p and cls.from_json(p.to_json()) == p
+    c = CylinderParams()
+    assert (c.threshold, c.taper_cells, c.eps_factor, c.dt_max, c.rho_f) == (1e-6, 8, 1.0, 0.02, 1000.0)
+    assert WakeParams().hifi().eps_factor == WakeParams().eps_factor
+
+
+def test_parts_validate_on_their_own_and_in_the_composed_classes():
+    from usr_rs.params import TableII
+    from usr_rs.params.parts import Domain, ModelCoefficients
+    from usr_rs.scenarios.cylinder import CylinderParams
+
+    with pytest.raises(ValueError, match="^grid cells must be square"):
+        Domain(nx=100)
+    with pytest.raises(ValueError, match="^n_links, cp, m, lambda2 must give a finite"):
+        ModelCoefficients(m=1e-200, lambda2=1e-200)
+    with pytest.raises(ValueError, match="^n_links, cp, m, lambda2 must give a finite"):
+        TableI(m=1e-200, lambda2=1e-200)
+    with pytest.raises(ValueError, match="^grid cells must be square"):
+        TableII(ny=100)
+    with pytest.raises(ValueError, match=r"^taper_cells must be <= min\(nx, ny\)/4 = 64"):
+        TableII(taper_cells=65)
+    assert TableII(taper_cells=64).taper_cells == 64
+    with pytest.raises(ValueError, match=r"^taper_cells must be <= min\(nx, ny\)/4 = 40"):
+        CylinderParams(taper_cells=41)
+
+
+def test_override_restates_only_what_changes():
+    from usr_rs.params.base import override
+    from usr_rs.params.parts import FluidNumerics
+
+    f = override(FluidNumerics, "dt_max", 0.5, doc="other")
+    assert f.default == 0.5 and f.metadata["doc"] == "other" and f.metadata["unit"] == "s"
+    assert f.metadata["gt"] == 0.0
+    with pytest.raises(TypeError, match="unknown metadata"):
+        override(FluidNumerics, "dt_max", 0.5, docs="typo")

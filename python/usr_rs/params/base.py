@@ -87,6 +87,22 @@ def param(
     return field(default=default, metadata=meta)
 
 
+def override(owner: type, name: str, default: Any, **changes: Any) -> Any:
+    """The field ``name`` of the parameter class ``owner`` with another default, for a class that
+    inherits it: unit, description and range are ``owner``'s unless ``changes`` (any keyword of
+    :func:`param`: ``doc``, ``unit``, ``gt``, ...) replace them, so that they are declared once::
+
+        dt_max: float = override(FluidNumerics, "dt_max", 0.02, doc="largest time step")
+
+    The annotation is restated (it may widen the type, e.g. to ``float | None``)."""
+    meta = dict(owner.__dataclass_fields__[name].metadata)
+    unknown = sorted(set(changes) - set(meta))
+    if unknown:
+        raise TypeError(f"override({owner.__name__}, {name!r}): unknown metadata {', '.join(unknown)}")
+    meta.update(changes)
+    return param(default, meta.pop("unit"), meta.pop("doc"), **meta)
+
+
 def _copy(x: Any) -> Any:
     return json.loads(json.dumps(x)) if isinstance(x, (list, dict)) else x
 

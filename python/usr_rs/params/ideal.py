@@ -9,10 +9,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from usr_rs.params.base import Params, param
+from usr_rs.params.base import override, param
+from usr_rs.params.parts import MAX_LINKS as MAX_LINKS  # largest N: dense N×N matrices
+from usr_rs.params.parts import CurrentParams, ModelCoefficients, Target
 
-#: Largest number of links (the model and its controllers build dense N×N matrices).
-MAX_LINKS = 1000
 #: Largest batch of guidance gains ``k_cases`` run together.
 MAX_CASES = 100
 #: Largest number of RK4 steps of one run (``duration / dt``): 10⁷ steps are ~10 h of wall time.
@@ -44,20 +44,23 @@ def check_plan(t_end: float, dt: float, record_dt: float, t_name: str = "t_end")
         )
 
 
+# The parts are named last to first: a dataclass lists the fields of its last base first. Table II's
+# Gait is not shared: α and φ0,max are lengths here (prismatic joints), angles there (alpha_deg).
 @dataclass(frozen=True)
-class TableI(Params):
-    """Ideal-case parameters, defaults from Table I of the paper (docs/ideal.md)."""
+class TableI(Target, CurrentParams, ModelCoefficients):
+    """Ideal-case parameters, defaults from Table I of the paper (docs/ideal.md).
 
-    # --- robot model (eq. 10) ---
-    n_links: int = param(
-        10, "", "number of links N (at most 1000: the model builds dense N×N matrices)", ge=2, le=MAX_LINKS
+    Parts, in the order of the fields: :class:`~usr_rs.params.parts.ModelCoefficients`,
+    ``CurrentParams``, ``Target`` (with Table I's defaults), then the fields below."""
+
+    # --- robot model (eq. 10): the coefficients are Table II's but N and the link mass ---
+    n_links: int = override(
+        ModelCoefficients,
+        "n_links",
+        10,
+        doc="number of links N (at most 1000: the model builds dense N×N matrices)",
     )
-    m: float = param(1.56, "kg", "link mass", gt=0.0)
-    ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
-    cn: float = param(17.3, "kg/s", "normal drag coefficient", gt=0.0)
-    cp: float = param(35.7, "kg/s", "propulsion coefficient", gt=0.0)
-    lambda1: float = param(6.0, "1/s", "yaw damping coefficient λ1", gt=0.0)
-    lambda2: float = param(120.0, "1/(m s)", "yaw propulsion coefficient λ2", gt=0.0)
+    m: float = override(ModelCoefficients, "m", 1.56, doc="link mass")
     # --- gait (12) ---
     alpha: float = param(0.07, "m", "gait amplitude α (prismatic joints)", gt=0.0)
     gamma1: float = param(1.0, "", "joint amplitude scaling γ1(i) (uniform)", gt=0.0)
@@ -102,15 +105,16 @@ class TableI(Params):
         lt=1,
     )
     # --- current V = (Vx, Vy(t)) ---
-    Vx: float = param(-0.08, "m/s", "constant current along x")
-    vy_amp: float = param(0.02, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
-    vy_freq: float = param(0.2, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
+    Vx: float = override(CurrentParams, "Vx", -0.08)
+    vy_amp: float = override(CurrentParams, "vy_amp", 0.02)
+    vy_freq: float = override(CurrentParams, "vy_freq", 0.2)
     # --- target and initial condition (the paper gives none; documented choice) ---
-    xd: float = param(0.0, "m", "target x")
-    yd: float = param(0.0, "m", "target y")
-    x0: float = param(-2.34, "m", "initial x of the CM (2.34 m behind the target, against the current)")
-    y0: float = param(1.0, "m", "initial y of the CM")
-    eta0_deg: float = param(0.0, "deg", "initial heading", gt=-180.0, lt=180.0)
+    xd: float = override(Target, "xd", 0.0, doc="target x")
+    yd: float = override(Target, "yd", 0.0, doc="target y")
+    x0: float = override(
+        Target, "x0", -2.34, doc="initial x of the CM (2.34 m behind the target, against the current)"
+    )
+    y0: float = override(Target, "y0", 1.0)
     # --- reference derivatives and integration ---
     derivatives: str = param(
         "exact",
@@ -141,13 +145,9 @@ class TableI(Params):
     )
 
     def validate(self) -> None:
+        super().validate()  # ModelCoefficients: a finite ε
         if self.vd_max is not None and self.vd_max <= self.vd_min:
             raise ValueError(f"vd_max must be > vd_min = {self.vd_min:g}, got {self.vd_max!r}")
-        if not math.isfinite(self.epsilon):
-            raise ValueError(
-                f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {self.cp!r}, "
-                f"m = {self.m!r}, lambda2 = {self.lambda2!r}"
-            )
         check_plan(self.duration, self.dt, self.record_dt, "duration")
         ratio = self.record_dt / self.dt
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
@@ -170,13 +170,6 @@ class TableI(Params):
         return math.radians(self.delta_deg)
 
     @property
-    def eta0(self) -> float:
-        """Initial heading in radians."""
-        return math.radians(self.eta0_deg)
-
-    @property
     def epsilon(self) -> float:
         """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
-        n = self.n_links
-        den = n * self.m * self.lambda2
-        return -2.0 * (n - 1) * self.cp / den if den > 0.0 else -math.inf
+        return self.model_epsilon

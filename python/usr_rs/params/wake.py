@@ -31,8 +31,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from usr_rs.params.base import param
-from usr_rs.params.hifi import MAX_CELLS_AXIS, MAX_FLUID_STEPS, TableII
+from usr_rs.params.base import override, param
+from usr_rs.params.hifi import MAX_FLUID_STEPS, TableII
+from usr_rs.params.parts import CurrentParams, HifiGains, Target
 
 #: Shedding onset of a circular cylinder (Re_D ≈ 47, Provansal et al. 1987).
 RE_SHEDDING_ONSET = 47.0
@@ -43,27 +44,38 @@ class WakeParams(TableII):
     """Table II swimmer holding station in a cylinder wake (and the free-stream companion run)."""
 
     # --- Table II fields with other defaults (see the module docstring) ---
-    Vx: float = param(-0.05, "m/s", "constant current along x (< 0: flows toward -x)", lt=0.0)
-    vy_amp: float = param(0.0, "m/s", "amplitude A of Vy(t) = -A sin(ω t) (0: no cross current)", ge=0.0)
-    kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
-    ky: float = param(0.1, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
-    Re: float = param(250.0, "", "Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)", gt=0.0)
-    # 512×256: the coupling needs ≥ ~3 cells across a link (docs/coupling.md); 256×128 is unstable.
-    nx: int = param(512, "", f"grid cells along x (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
-    ny: int = param(256, "", f"grid cells along y (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
-    k_R: float = param(5.0, "1/s²", "attitude gain KR (Table II's 200 saturates the turning offset)", gt=0.0)
-    K_theta: float = param(5.0, "1/s", "heading-rate gain Kθ of (109) (Table II: 100)", gt=0.0)
-    epsilon_pp: float | None = param(
-        -0.2, "m", "position-point offset ε of (44) (None: the model value −0.853 m)", lt=0.0
+    # (nx×ny stays Table II's 512×256: the coupling needs ≥ ~3 cells across a link, docs/coupling.md;
+    # 256×128 is unstable. kx stays Table II's 0.1 1/s.)
+    Vx: float = override(
+        CurrentParams, "Vx", -0.05, doc="constant current along x (< 0: flows toward -x)", lt=0.0
     )
-    duration: float = param(
-        60.0, "s", "simulated time of each coupled run (at least 3 control periods: metrics)", gt=0.0
+    vy_amp: float = override(
+        CurrentParams, "vy_amp", 0.0, doc="amplitude A of Vy(t) = -A sin(ω t) (0: no cross current)"
+    )
+    ky: float = override(HifiGains, "ky", 0.1)
+    Re: float = override(TableII, "Re", 250.0, doc="Table II's Re = Vm·2a/ν (250: ν = 4e-5 m²/s)")
+    k_R: float = override(
+        HifiGains, "k_R", 5.0, doc="attitude gain KR (Table II's 200 saturates the turning offset)"
+    )
+    K_theta: float = override(HifiGains, "K_theta", 5.0, doc="heading-rate gain Kθ of (109) (Table II: 100)")
+    epsilon_pp: float | None = override(
+        HifiGains, "epsilon_pp", -0.2, doc="position-point offset ε of (44) (None: the model value −0.853 m)"
+    )
+    duration: float = override(
+        TableII,
+        "duration",
+        60.0,
+        doc="simulated time of each coupled run (at least 3 control periods: metrics)",
     )
     # --- derived from the geometry below: must stay None ---
-    xd: float | None = param(None, "m", "derived: x_station + ε (do not set; use distance_D)")
-    yd: float | None = param(None, "m", "derived: y_cyl (do not set; use y_cyl)")
-    x0: float | None = param(None, "m", "derived: x_station - start_dx (do not set; use start_dx)")
-    y0: float | None = param(None, "m", "derived: y_cyl + start_dy (do not set; use start_dy)")
+    xd: float | None = override(Target, "xd", None, doc="derived: x_station + ε (do not set; use distance_D)")
+    yd: float | None = override(Target, "yd", None, doc="derived: y_cyl (do not set; use y_cyl)")
+    x0: float | None = override(
+        Target, "x0", None, doc="derived: x_station - start_dx (do not set; use start_dx)"
+    )
+    y0: float | None = override(
+        Target, "y0", None, doc="derived: y_cyl + start_dy (do not set; use start_dy)"
+    )
     # --- cylinder and station ---
     D: float = param(0.125, "m", "cylinder diameter (default ≈ robot length / 5.3)", gt=0.0)
     distance_D: float = param(4.0, "D", "robot's head at station behind the cylinder centre", gt=0.0)
@@ -96,11 +108,6 @@ class WakeParams(TableII):
 
     # ---- derived geometry --------------------------------------------------------------------
     @property
-    def robot_length(self) -> float:
-        """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
-        return self.n_links * 2.0 * self.half_length
-
-    @property
     def x_station(self) -> float:
         """x of the station point (the CM when the head is distance_D·D behind the cylinder) [m]."""
         return self.x_cyl - self.distance_D * self.D - self.robot_length / 2
@@ -125,7 +132,9 @@ class WakeParams(TableII):
                 hint = {"xd": "distance_D", "yd": "y_cyl", "x0": "start_dx", "y0": "start_dy"}[k]
                 raise ValueError(f"{k} is derived from the wake geometry and must stay None; set {hint}")
         R, L, c = self.D / 2, self.robot_length, self.clearance_D * self.D
-        margin = 8 * self.h + 2 * self.b  # the vorticity taper at the open boundaries plus a link
+        margin = (
+            self.taper_cells * self.h + 2 * self.b
+        )  # the vorticity taper at the open boundaries plus a link
         if not (margin + R <= self.x_cyl <= self.lx - margin - R):
             raise ValueError(
                 f"x_cyl must keep the cylinder (D = {self.D:g} m) inside the domain [0, {self.lx:g}] m "

@@ -22,15 +22,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from usr_rs.fluid import FluidSolver
-from usr_rs.params.base import Params, param
+from usr_rs.params.base import override, param
+from usr_rs.params.parts import MAX_CELLS, MAX_CELLS_AXIS, FluidNumerics
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
 
 @dataclass(frozen=True)
-class CylinderParams(Params):
-    """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain)."""
+class CylinderParams(FluidNumerics):
+    """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain).
 
+    The solver numerics are :class:`~usr_rs.params.parts.FluidNumerics` (vpm_core's defaults) but
+    those below."""
+
+    # the step bound of the validation runs (docs/fluid.md, Validation) since the scenario was added;
+    # vpm_core's 1e-3 s is the coupled swimmer's
+    dt_max: float = override(FluidNumerics, "dt_max", 0.02, doc="largest time step")
+    # ε = h: 2√2 h biases Cd by +10 % at D/h = 32 (docs/fluid.md, Mollification width for validation)
+    eps_factor: float = override(
+        FluidNumerics, "eps_factor", 1.0, doc="mollification width ε/h (ε = h is validated, docs/fluid.md)"
+    )
+    rho_f: float = override(FluidNumerics, "rho_f", 1000.0, unit="kg/m³", doc="fluid density")
     re: float = param(100.0, "", "Reynolds number u d / ν", gt=0.0, le=2000.0)
     d: float = param(0.1, "m", "cylinder diameter", gt=0.0)
     u: float = param(0.1, "m/s", "free-stream speed (along +x)", gt=0.0)
@@ -41,13 +53,6 @@ class CylinderParams(Params):
     duration: float = param(60.0, "s", "simulated time", gt=0.0)
     window_start: float = param(30.0, "s", "start of the converged averaging window", ge=0.0)
     kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
-    dt_max: float = param(0.02, "s", "largest time step", gt=0.0)
-    lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
-    lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
-    eps_factor: float = param(
-        1.0, "", "mollification width ε/h (ε = h is validated, docs/fluid.md)", ge=0.5, le=8.0
-    )
-    rho_f: float = param(1000.0, "kg/m³", "fluid density", gt=0.0)
     impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
     snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
 
@@ -57,11 +62,13 @@ class CylinderParams(Params):
         if self.window_start >= self.duration and not self.impulsive:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
         nx, ny = self.length * self.d_over_h, self.width * self.d_over_h
-        if not (nx <= 16384 and ny <= 16384 and nx * ny <= 2**27):
+        if not (nx <= MAX_CELLS_AXIS and ny <= MAX_CELLS_AXIS and nx * ny <= MAX_CELLS):
             raise ValueError(
                 f"length·d_over_h × width·d_over_h = {nx:.6g}×{ny:.6g} cells exceeds the solver's limit "
-                "(16384 per axis, 2^27 cells): reduce length, width or d_over_h"
+                f"({MAX_CELLS_AXIS} per axis, 2^27 cells): reduce length, width or d_over_h"
             )
+        nx, ny = self.grid
+        self.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
         dt_min = min(self.dt_max, self.lcfl * self.d / self.u)
         if not self.duration <= 1e7 * dt_min:
             raise ValueError(

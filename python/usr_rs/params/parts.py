@@ -1,0 +1,251 @@
+"""Parts of the parameter sets: small frozen dataclasses that each declare their fields once.
+
+The scenario parameter classes (:class:`~usr_rs.params.hifi.TableII`,
+:class:`~usr_rs.params.wake.WakeParams`, :class:`~usr_rs.scenarios.cylinder.CylinderParams`,
+:class:`~usr_rs.params.ideal.TableI`) inherit from several parts. Multiple inheritance of frozen
+dataclasses keeps one flat set of field names (``TableII(ky=0.2)``, ``--set ky=0.2`` and the JSON
+files are unchanged); a class that wants another default for an inherited field restates only the
+default with :func:`~usr_rs.params.base.override`.
+
+Field order: a dataclass lists the fields of its *last* base first, so the composed classes name
+their parts last-to-first to list them first-to-last. Each part's cross-field checks are in its
+``validate``, which calls ``super().validate()`` first: the checks of all parts then run in the
+order of the fields, before those of the composed class.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from usr_rs.params.base import Params, param
+
+#: Largest number of links (the MBS builds dense N×N matrices).
+MAX_LINKS = 1000
+#: Largest number of grid cells along one axis, and in the grid (~1 GB per float64 field).
+MAX_CELLS_AXIS = 16384
+MAX_CELLS = 2**27
+
+
+@dataclass(frozen=True)
+class LinkChain(Params):
+    """The number of links, shared by the swimmer's geometry and the model's coefficients."""
+
+    n_links: int = param(
+        8, "", "number of links N (at most 1000: the MBS builds dense N×N matrices)", ge=2, le=MAX_LINKS
+    )
+
+
+@dataclass(frozen=True)
+class SwimmerGeometry(LinkChain):
+    """The multibody swimmer: N elliptic links with joints c beyond each tip."""
+
+    a: float = param(0.03125, "m", "ellipse semi-major axis a", gt=0.0)
+    b_ratio: float = param(0.2, "", "semi-minor axis as a fraction of a (b = b_ratio·a)", gt=0.0, le=1.0)
+    c: float = param(0.01, "m", "distance from the ellipse tip to the joint", ge=0.0)
+    rho_s: float = param(997.0, "kg/m²", "solid density (per unit depth)", gt=0.0)
+
+    @property
+    def b(self) -> float:
+        """Semi-minor axis b = b_ratio·a [m]."""
+        return self.b_ratio * self.a
+
+    @property
+    def half_length(self) -> float:
+        """Half link length l = a + c [m] (joints sit c beyond each tip)."""
+        return self.a + self.c
+
+    @property
+    def robot_length(self) -> float:
+        """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
+        return self.n_links * 2.0 * self.half_length
+
+
+@dataclass(frozen=True)
+class ModelCoefficients(LinkChain):
+    """Coefficients of the control-oriented model (eq. 10) of N links; Table II's values (the
+    controllers')."""
+
+    m: float = param(0.61, "kg", "link mass used by the controllers", gt=0.0)
+    ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
+    cn: float = param(17.3, "kg/s", "normal drag coefficient", gt=0.0)
+    cp: float = param(35.7, "kg/s", "propulsion coefficient", gt=0.0)
+    lambda1: float = param(6.0, "1/s", "yaw damping coefficient λ1", gt=0.0)
+    lambda2: float = param(120.0, "1/(m s)", "yaw propulsion coefficient λ2", gt=0.0)
+
+    @property
+    def model_epsilon(self) -> float:
+        """Position-point offset ε = -2(N-1)cp/(N m λ2) of eq. (44)."""
+        n = self.n_links
+        den = n * self.m * self.lambda2
+        return -2.0 * (n - 1) * self.cp / den if den > 0.0 else -math.inf
+
+    def validate(self) -> None:
+        super().validate()
+        if not math.isfinite(self.model_epsilon):
+            raise ValueError(
+                f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {self.cp!r}, "
+                f"m = {self.m!r}, lambda2 = {self.lambda2!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Gait(Params):
+    """Lateral-undulation gait of revolute joints (α and φ0,max are angles)."""
+
+    alpha_deg: float = param(40.0, "deg", "gait amplitude α (revolute joints)", gt=0.0, lt=90.0)
+    gamma1: float = param(1.0, "", "joint amplitude scaling γ1(i)", gt=0.0)
+    delta_deg: float = param(60.0, "deg", "phase shift δ between joints", gt=0.0, lt=180.0)
+    phi0_max_deg: float = param(20.0, "deg", "turning offset bound φ0,max", gt=0.0, lt=90.0)
+
+
+@dataclass(frozen=True)
+class HifiGains(Params):
+    """Gains and filters of the high-fidelity controllers (Table II, App. D)."""
+
+    # Table II prints Kφ1 = Kφ2 = 2 with the joint law scaled by m = 0.61 kg. In the multibody model
+    # the link inertias are ~1e-3 kg·m²/m, so that law has a 1 rad/s slow joint pole and cannot
+    # track a 1 Hz gait (measured joint error > 1 rad). Re-tuned (ω_n = 50 rad/s, ζ = 1) with the
+    # law scaled by a joint inertia; set joint_scale=0.61, k_phi1=2, k_phi2=2 for the printed law.
+    k_phi1: float = param(100.0, "1/s", "joint gain Kφ,1 (Table II prints 2; see comment)", gt=0.0)
+    k_phi2: float = param(2500.0, "1/s²", "joint gain Kφ,2 (Table II prints 2; see comment)", gt=0.0)
+    joint_scale: float = param(
+        0.005, "kg·m²/m", "scale of the joint law u = s (DDᵀ)⁻¹ ū in place of m (Table II: m)", gt=0.0
+    )
+    u_max: float = param(100.0, "N·m/m", "joint torque saturation", gt=0.0)
+    k_lambda1: float = param(1000.0, "1/s", "velocity gain Kλ,1", gt=0.0)
+    k_lambda2: float = param(2000.0, "1/s", "velocity gain Kλ,2", gt=0.0)
+    k_i: float = param(200.0, "1/s²", "velocity-loop integral gain (VI-C (ii); not printed)", ge=0.0)
+    k_R: float = param(200.0, "1/s²", "attitude gain KR", gt=0.0)
+    K_theta: float = param(100.0, "1/s", "heading-rate gain Kθ of (109) (Table II's 'K1')", gt=0.0)
+    turn_gain: float = param(
+        1.0,
+        "",
+        "scale of the turning command (109); the MBS turns ~10x slower per radian than λ2 implies",
+        gt=0.0,
+    )
+    kx: float = param(0.1, "1/s", "guidance gain along x: ux = -kx ex", gt=0.0)
+    ky: float = param(0.2, "1/s", "guidance gain along y: uy = -ky ey", gt=0.0)
+    vd_max: float | None = param(0.16, "m/s", "saturation of Vd for far targets (None: off)", gt=0.0)
+    epsilon_pp: float | None = param(
+        None,
+        "m",
+        "position-point offset ε of (44) used by the guidance (None: the model value −2(N−1)cp/(Nmλ2))",
+        lt=0.0,
+    )
+    lam_dot_max: float = param(
+        4.0 * math.pi, "rad/s", "upper bound of the gait frequency λ̇ (physical actuator limit)", gt=0.0
+    )
+    meas_omega: float = param(
+        3.0,
+        "rad/s",
+        "bandwidth of the third-order LPFs on the measured CM velocity and mean link rate",
+        gt=0.0,
+    )
+    lpf_omega: float = param(
+        10.0, "rad/s", "bandwidth of the third-order LPF giving ĝ2 and derivatives", gt=0.0
+    )
+
+
+@dataclass(frozen=True)
+class CurrentParams(Params):
+    """The current V = (Vx, Vy(t)), Vy(t) = -A sin(ω t) (``usr_rs.current.SinusoidalCurrent``)."""
+
+    Vx: float = param(-0.5, "m/s", "constant current along x")
+    vy_amp: float = param(0.01, "m/s", "amplitude A of Vy(t) = -A sin(ω t)", ge=0.0)
+    vy_freq: float = param(0.1, "rad/s", "angular frequency ω of Vy(t)", ge=0.0)
+
+
+@dataclass(frozen=True)
+class Target(Params):
+    """Target of the position control and the start of the CM."""
+
+    # The target is for the position point (44), |ε| = 0.85 m behind the CM for Table II: a target
+    # xd = 1.0 would put the CM at 1.85 m and the head outside the 2 m domain (docs/hifi.md, item 6).
+    xd: float = param(0.3, "m", "target x of the position point (44) (not printed in the paper)")
+    yd: float = param(0.5, "m", "target y (not printed in the paper)")
+    x0: float = param(0.50, "m", "initial x of the CM")
+    y0: float = param(0.525, "m", "initial y of the CM")
+    eta0_deg: float = param(0.0, "deg", "initial heading", gt=-180.0, lt=180.0)
+
+    @property
+    def eta0(self) -> float:
+        """Initial heading in radians."""
+        return math.radians(self.eta0_deg)
+
+
+@dataclass(frozen=True)
+class Domain(Params):
+    """The fluid's rectangular grid of square cells."""
+
+    nx: int = param(512, "", f"grid cells along x (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
+    ny: int = param(256, "", f"grid cells along y (16 to {MAX_CELLS_AXIS})", ge=16, le=MAX_CELLS_AXIS)
+    lx: float = param(2.0, "m", "domain length along x", gt=0.0)
+    ly: float = param(1.0, "m", "domain length along y", gt=0.0)
+
+    @property
+    def h(self) -> float:
+        """Grid spacing [m] (square cells are required)."""
+        return self.lx / self.nx
+
+    def validate(self) -> None:
+        super().validate()
+        if not math.isclose(self.lx / self.nx, self.ly / self.ny, rel_tol=1e-9):
+            raise ValueError(
+                "grid cells must be square: "
+                f"lx/nx = {self.lx / self.nx:g} m but ly/ny = {self.ly / self.ny:g} m"
+            )
+        if self.nx * self.ny > MAX_CELLS:
+            raise ValueError(
+                f"nx·ny must be <= {MAX_CELLS} cells (~1 GB per field), got nx = {self.nx}, ny = {self.ny}"
+            )
+
+
+@dataclass(frozen=True)
+class FluidNumerics(Params):
+    """Numerics of the VPM solver, field for field ``vpm_core::Params`` but ν (derived by each
+    scenario) and the boundary; the defaults are ``vpm_core::Params::new``'s (and
+    ``usr_rs.fluid.FluidSolver``'s)."""
+
+    lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
+    dt_max: float = param(0.001, "s", "maximal time step Δt_max", gt=0.0)
+    lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
+    rho_f: float = param(1000.0, "kg/m²", "fluid density (per unit depth)", gt=0.0)
+    threshold: float = param(
+        1e-6,
+        "",
+        "particles are created where |ω| > threshold·max|ω| (weaker vorticity stays)",
+        ge=0.0,
+        lt=1.0,
+    )
+    taper_cells: int = param(
+        8, "", "width of the vorticity taper at the open boundaries (at most min(nx, ny)/4)", ge=0,
+        le=MAX_CELLS_AXIS // 4,
+    )  # fmt: skip
+    eps_factor: float = param(
+        2.0 * math.sqrt(2.0), "", "mollification width ε/h of the bodies' characteristic function", ge=0.5,
+        le=8.0,
+    )  # fmt: skip
+
+    def check_taper(self, nx: int, ny: int) -> None:
+        """Refuse a taper wider than a quarter of the grid of ``nx × ny`` cells (as vpm_core does)."""
+        if self.taper_cells > min(nx, ny) // 4:
+            raise ValueError(
+                f"taper_cells must be <= min(nx, ny)/4 = {min(nx, ny) // 4} for the {nx}×{ny} grid, "
+                f"got {self.taper_cells!r}"
+            )
+
+
+@dataclass(frozen=True)
+class CouplingNumerics(Params):
+    """The partitioned fluid–multibody coupling and the control period."""
+
+    added_mass: float = param(
+        2.0, "kg/m", "added-mass estimate per link for the partitioned-coupling correction", ge=0.0
+    )
+    n_sub: int = param(
+        10, "", "MBS sub-steps per fluid step (joint loop closed per sub-step; at most 1000)", ge=1, le=1000
+    )
+    control_dt: float = param(
+        0.01, "s", "control period of the outer (Python) loops (at most duration/2, at least dt_max)", gt=0.0
+    )
