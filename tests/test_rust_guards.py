@@ -49,7 +49,7 @@ def _cylinder(t_end: float, *, old_rule: bool = False, callable_stream: bool = F
 
 
 class TestSliverFinalStep:
-    T_END = 300.001 * 5e-3  # 300 steps and a 5 µs remainder
+    T_END = 1300.001 * 5e-3  # 1300 steps and a 5 µs remainder
 
     def test_last_force_sample_is_continuous_with_the_ones_before(self):
         _, old = _cylinder(self.T_END, old_rule=True)
@@ -58,15 +58,18 @@ class TestSliverFinalStep:
         spike = abs(old[-1] - old[-2])
         assert spike > 10 * abs(old[-2])  # the former rule: Cd ≈ 40 on a 5 µs step
         assert abs(cd[-1] - cd[-2]) < 1e-3 * spike
-        # The whole landing (the last ten steps are evened out) stays within 10 % of the drag.
-        ref = cd[-13]
-        assert np.max(np.abs(cd[-12:] - ref)) < 0.1 * ref, cd[-14:]
+        # Continuity over the whole landing (the last 1000 steps are evened out): no step-to-step
+        # change of Cd there is much larger than the largest of the 100 regular steps before it,
+        # and none exceeds 0.2 % of the drag (the former 10-step evening: 7.5 %).
+        jumps = np.abs(np.diff(cd))
+        landing, regular = jumps[-1001:].max(), jumps[-1100:-1001].max()
+        assert landing <= 2.0 * regular and landing < 2e-3 * cd[-1002], (landing, regular)
 
     def test_advance_with_a_callable_free_stream_uses_the_same_rust_rule(self):
         a, _ = _cylinder(0.0)
         b, _ = _cylinder(0.0, callable_stream=True)
         na, nb = a.advance(self.T_END), b.advance(self.T_END)
-        assert na == nb == 301
+        assert na == nb == 1301
         assert a.t == b.t == pytest.approx(self.T_END, abs=1e-12)
         assert a.last_dt == b.last_dt and a.last_dt > 0.5 * 5e-3
         np.testing.assert_array_equal(a.vorticity, b.vorticity)

@@ -53,7 +53,7 @@ pub fn reached(t: f64, t_end: f64) -> bool {
 }
 
 /// Window (in adaptive steps) before a target time in which [`next_dt_to`] evens out the steps.
-pub const LANDING_STEPS: f64 = 10.0;
+pub const LANDING_STEPS: f64 = 1000.0;
 
 /// The step that lands on a target time without leaving a sliver: `Some(Δt)` to use instead of
 /// the adaptive `dt_auto`, `None` to take `dt_auto`, given `remaining = t_end − t > 0`.
@@ -69,9 +69,11 @@ pub const LANDING_STEPS: f64 = 10.0;
 /// about the momentum that leaked into the body during the previous step divided by this
 /// step: with a Brinkman factor `λfΔt ≫ 1` the force scales with `Δt_prev/Δt`. A sliver of
 /// 1e-3 Δt ended every force history with Cd ≈ 20× its value; halving the last two steps
-/// still gives a +60 % bump (ratio 2). Spreading the cut over up to ten steps bounds the
-/// ratio by 10/9 (drag within ≈ 8 %, see the cylinder test below) at the cost of at most one
-/// extra step per target. Every returned step is at most `dt_auto`, so it keeps every
+/// still gives a +60 % bump (ratio 2), and spreading the cut over ten steps a +7.5 % bump
+/// (ratio up to 10/9, measured on `cylinder-re100`), a hundred steps +0.8 %. Spreading it over
+/// up to a thousand steps bounds the ratio by 1000/999 (≈ 0.1 %, the size of the adaptive
+/// step's own step-to-step change), at the cost of at most one extra step per target; a run
+/// shorter than that is stepped evenly from the start. Every returned step is at most `dt_auto`, so it keeps every
 /// stability limit of the adaptive step.
 pub fn next_dt_to(dt_auto: f64, remaining: f64) -> Option<f64> {
     if dt_auto >= remaining {
@@ -1087,7 +1089,8 @@ mod target_tests {
         assert_eq!(next_dt_to(1.0, 1.0), Some(1.0));
         assert_eq!(next_dt_to(1.0, 1.5), Some(0.75));
         assert_eq!(next_dt_to(1.0, 9.5), Some(0.95));
-        assert_eq!(next_dt_to(1.0, 10.0), None);
+        assert_eq!(next_dt_to(1.0, 10.0), Some(1.0));
+        assert_eq!(next_dt_to(1.0, 999.5), Some(0.9995));
         assert_eq!(next_dt_to(1.0, 1e3), None);
         // Landing on t_end from anywhere: each step ≤ dt_auto and ≥ half of it (or of t_end),
         // never below 9/10 of the step before (no sliver), at most one step more than needed.
@@ -1144,24 +1147,33 @@ mod target_tests {
 
     #[test]
     fn cylinder_force_history_ending_between_steps_has_no_final_spike() {
-        // t_end is 300.001 steps of 5e-3 s: the former rule ended with a 5e-6 s sliver.
-        let t_end = 300.001 * 5e-3;
+        // t_end is 1300.001 steps of 5e-3 s: the former rule ended with a 5e-6 s sliver.
+        let t_end = 1300.001 * 5e-3;
         let (cd_old, _) = cylinder(t_end, true);
         let (cd, fp) = cylinder(t_end, false);
         let n = cd.len();
-        assert_eq!(n, 301);
-        let cd_ref = cd[n - 13]; // last regular step before the landing window
-        let bump = cd[n - 12..]
+        assert_eq!(n, 1301);
+        // Continuity: no step-to-step change of Cd inside the landing window (the last 1000
+        // steps) is much larger than the largest one of the 100 regular steps before it.
+        let jumps: Vec<f64> = cd.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let m = jumps.len();
+        let regular = jumps[m - 1100..m - 1001]
             .iter()
-            .map(|c| (c - cd_ref).abs())
+            .copied()
             .fold(0.0, f64::max);
+        let landing = jumps[m - 1001..].iter().copied().fold(0.0, f64::max);
         let spike = (cd_old[cd_old.len() - 1] - cd_old[cd_old.len() - 2]).abs();
-        let last = (cd[n - 1] - cd[n - 2]).abs();
-        let fp_max = fp[n - 12..].iter().map(|f| f.abs()).fold(0.0, f64::max);
-        println!("Cd {cd_ref:.4}: old final jump {spike:.3e}, landing bump {bump:.3e}, last jump {last:.3e}, max |F_proj| {fp_max:.3e}");
+        let last = jumps[m - 1];
+        let fp_max = fp[n - 1001..].iter().map(|f| f.abs()).fold(0.0, f64::max);
+        let cd_ref = cd[n - 1002];
+        println!("Cd {cd_ref:.4}: old final jump {spike:.3e}, largest jump regular {regular:.3e} / landing {landing:.3e}, last {last:.3e}, max |F_proj| {fp_max:.3e}");
         assert!(spike > 10.0 * cd_ref, "the former rule spiked: {spike}");
         assert!(last < 1e-3 * spike && last < 0.01 * cd_ref, "{last}");
-        assert!(bump < 0.1 * cd_ref, "landing bump {bump} vs Cd {cd_ref}");
+        // ≈ 0.1 % of Cd: the order of the flow's own step-to-step change (the 10-step rule: 7.5 %)
+        assert!(
+            landing <= 2.0 * regular && landing < 2e-3 * cd_ref,
+            "landing jump {landing} vs regular {regular}"
+        );
         // Projection force (eq. 52, F = ΔP/Δt): stays two orders below the drag (q = 0.5 N/m).
         assert!(fp_max < 0.05 * 0.5 * cd_ref, "{fp_max}");
     }

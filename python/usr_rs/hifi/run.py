@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from usr_rs._core import CoupledSim
+from usr_rs.current import SinusoidalCurrent
 from usr_rs.hifi.controller import AdjustedController
 from usr_rs.hifi.loop import RECORDS, SIGNALS, STOP_ERRORS, ControlLoop  # noqa: F401 (SIGNALS re-exported)
 from usr_rs.io.vtk import write_vti
@@ -80,17 +81,12 @@ def build_sim(p: TableII, *, obstacles: tuple[tuple[float, float, float], ...] =
     the current's constant part Vx (Vy(0) = 0) — and the current ``SinusoidalCurrent(Vx, vy_amp,
     vy_freq)``, the same numbers the controller's current model uses.
     """
-    from usr_rs.current import SinusoidalCurrent  # TODO: to the module imports (kept local for now)
-
     n = p.n_links
     current = SinusoidalCurrent(p.Vx, p.vy_amp, p.vy_freq)
-    # Particle threshold of every hi-fi run so far (the former CoupledSim default), not vpm_core's
-    # default 1e-6: keeping it keeps the results bit for bit (docs/fluid.md: circulation is
-    # conserved for either).
-    threshold = 1e-8
     sim = CoupledSim(
         nx=p.nx, ny=p.ny, lx=p.lx, ly=p.ly, nu=p.nu,
-        rho_f=p.rho_f, lambda_f=p.lambda_f, dt_max=p.dt_max, lcfl=p.lcfl, threshold=threshold,
+        rho_f=p.rho_f, lambda_f=p.lambda_f, dt_max=p.dt_max, lcfl=p.lcfl, threshold=p.threshold,
+        taper_cells=p.taper_cells, eps_factor=p.eps_factor,
         obstacles=list(obstacles),
         n_links=n, a=p.a, b=p.b, c=p.c, rho_s=p.rho_s,
         added_mass=p.added_mass, added_inertia=p.added_mass * p.half_length**2 / 3.0,
