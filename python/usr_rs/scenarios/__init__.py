@@ -69,6 +69,7 @@ class Scenario:
 
 _REGISTRY: dict[str, Scenario] = {}
 
+
 def register(
     name: str,
     params_cls: type[Params],
