@@ -31,6 +31,17 @@ from usr_rs.params.parts import (
 __all__ = ["MAX_CELLS", "MAX_CELLS_AXIS", "MAX_FLUID_STEPS", "MAX_FRAMES", "MAX_LINKS", "TableII",
            "TableIIWeakCurrent"]  # fmt: skip
 
+
+def check_step_cap(duration_name: str, duration: float, dt_name: str, dt: float) -> None:
+    """``ValueError`` unless ``duration`` needs at most :data:`MAX_FLUID_STEPS` fluid steps of ``dt``."""
+    steps = duration / dt
+    if steps > MAX_FLUID_STEPS * (1.0 + 1e-9):
+        raise ValueError(
+            f"{duration_name} must be <= {MAX_FLUID_STEPS * dt:g} s ({MAX_FLUID_STEPS:.0e} fluid steps "
+            f"of {dt_name} = {dt:g} s, the step cap), got {duration!r} ({steps:.3g} steps)"
+        )
+
+
 #: Largest number of fluid steps of one run (``duration / dt_max``; ~10⁶ steps are ~1.5 h at 512×256).
 MAX_FLUID_STEPS = 10**7
 #: Largest number of animation frames of one run.
@@ -115,13 +126,7 @@ class TableII(
                 f"dt_max must be <= control_dt = {self.control_dt:g} s (each control period is at least one "
                 f"fluid step), got {self.dt_max!r}"
             )
-        steps = self.duration / self.dt_max
-        if steps > MAX_FLUID_STEPS * tol:
-            raise ValueError(
-                f"duration must be <= {MAX_FLUID_STEPS * self.dt_max:g} s ({MAX_FLUID_STEPS:.0e} fluid "
-                f"steps of dt_max = {self.dt_max:g} s, the step cap), got {self.duration!r} "
-                f"({steps:.3g} steps)"
-            )
+        check_step_cap("duration", self.duration, "dt_max", self.dt_max)
         if self.animation_every is not None:
             if not self.control_dt / tol <= self.animation_every <= self.duration * tol:
                 raise ValueError(

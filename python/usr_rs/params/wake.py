@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from usr_rs.params.base import override, param
-from usr_rs.params.hifi import MAX_FLUID_STEPS, TableII
+from usr_rs.params.hifi import MAX_FLUID_STEPS, TableII, check_step_cap
 from usr_rs.params.parts import CurrentParams, HifiGains, Target
 
 #: Shedding onset of a circular cylinder (Re_D ≈ 47, Provansal et al. 1987).
@@ -195,9 +195,4 @@ class WakeParams(TableII):
                 f"fluid_dt_max must be <= fluid_duration = {self.fluid_duration:g} s, "
                 f"got {self.fluid_dt_max!r}"
             )
-        steps = self.fluid_duration / self.fluid_dt_max
-        if steps > MAX_FLUID_STEPS * tol:
-            raise ValueError(
-                f"fluid_duration must be <= {MAX_FLUID_STEPS * self.fluid_dt_max:g} s ({MAX_FLUID_STEPS:.0e} "
-                f"steps of fluid_dt_max = {self.fluid_dt_max:g} s, the step cap), got {self.fluid_duration!r}"
-            )
+        check_step_cap("fluid_duration", self.fluid_duration, "fluid_dt_max", self.fluid_dt_max)
