@@ -7,9 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::time::Duration;
-use vpm_core::advect::advect_remesh;
-use vpm_core::fixtures::developed_wake;
-use vpm_core::{Boundary, Grid, PoissonSolver};
+use vpm_core::fixtures::{advect_remesh_step, developed_wake};
+use vpm_core::{Grid, PoissonSolver};
 
 const SIZES: [(usize, usize); 4] = [(256, 128), (512, 256), (1024, 512), (2048, 1024)];
 
@@ -34,19 +33,7 @@ fn bench(c: &mut Criterion) {
         let mut out = g.zeros();
         let cut = 1e-8 * w.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         group.bench_function(BenchmarkId::new("advect_remesh", &id), |b| {
-            b.iter(|| {
-                advect_remesh(
-                    &g,
-                    Boundary::FreeSpace,
-                    &w,
-                    &u,
-                    &v,
-                    0.3,
-                    1e-3,
-                    cut,
-                    &mut out,
-                )
-            })
+            b.iter(|| advect_remesh_step(&g, &w, &u, &v, cut, &mut out))
         });
         group.bench_function(BenchmarkId::new("step", &id), |b| {
             b.iter(|| s.step(Some(1e-3)).unwrap())

@@ -1,8 +1,7 @@
 //! Parallel scaling of advect+remesh and Poisson: one vs two rayon threads, interleaved.
 use std::time::Instant;
-use vpm_core::advect::advect_remesh;
-use vpm_core::fixtures::vortex_street;
-use vpm_core::{Boundary, Grid, PoissonSolver};
+use vpm_core::fixtures::{advect_remesh_step, vortex_street};
+use vpm_core::{Grid, PoissonSolver};
 
 fn main() {
     let a: Vec<usize> = std::env::args()
@@ -29,17 +28,7 @@ fn main() {
             let mut ext = vec![0.0; ps.ext_len()];
             let t = Instant::now();
             for _ in 0..20 {
-                advect_remesh(
-                    &g,
-                    Boundary::FreeSpace,
-                    &w,
-                    &u,
-                    &v,
-                    0.3,
-                    1e-3,
-                    cut,
-                    &mut out,
-                );
+                advect_remesh_step(&g, &w, &u, &v, cut, &mut out);
             }
             let ta = t.elapsed().as_secs_f64() * 50.0;
             let t = Instant::now();

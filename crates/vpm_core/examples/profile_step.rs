@@ -1,8 +1,7 @@
 //! Time the phases of one step at a given size: `profile_step NX NY STEPS`.
 use std::time::Instant;
-use vpm_core::advect::advect_remesh;
 use vpm_core::diffuse::diffuse;
-use vpm_core::fixtures::developed_wake;
+use vpm_core::fixtures::{advect_remesh_step, developed_wake};
 use vpm_core::velocity::{grad_norm_inf, velocity_from_streamfunction};
 use vpm_core::{Boundary, PoissonSolver};
 
@@ -66,17 +65,7 @@ fn main() {
         std::hint::black_box(grad_norm_inf(&g, &u, &v));
     });
     time("advect", &mut || {
-        advect_remesh(
-            &g,
-            Boundary::FreeSpace,
-            &w,
-            &u,
-            &v,
-            0.3,
-            1e-3,
-            1e-8 * s.omega_max(),
-            &mut out,
-        )
+        advect_remesh_step(&g, &w, &u, &v, 1e-8 * s.omega_max(), &mut out)
     });
     time("diffuse", &mut || {
         diffuse(&g, Boundary::FreeSpace, &w, 1.6e-4, 1e-3, &mut out)

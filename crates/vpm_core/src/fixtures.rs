@@ -6,7 +6,8 @@
 //! alternating Gaussian vortices (σ = 4 cm, peak 5 1/s) from x = 0.6 to 1.9 m, so that ~30 % of
 //! the nodes carry particles, as in a developed wake.
 
-use crate::{FluidSolver, Grid, Params};
+use crate::advect::advect_remesh;
+use crate::{Boundary, FluidSolver, Grid, Params};
 
 /// Kinematic viscosity of the fixture [m²/s] (Re = 100 for D = 0.1 m at 0.16 m/s).
 pub const NU: f64 = 1.6e-4;
@@ -40,4 +41,10 @@ pub fn developed_wake(nx: usize, ny: usize) -> FluidSolver {
         s.step(Some(1e-3)).expect("fixture warm-up");
     }
     s
+}
+
+/// The advect + remesh call the benchmarks and examples time on the fixture: free space, the
+/// CFL bound `umax` = 0.3 m/s and Δt = 1 ms, with the particle cut-off `cut` of the caller.
+pub fn advect_remesh_step(g: &Grid, w: &[f64], u: &[f64], v: &[f64], cut: f64, out: &mut [f64]) {
+    advect_remesh(g, Boundary::FreeSpace, w, u, v, 0.3, 1e-3, cut, out)
 }
