@@ -248,11 +248,46 @@ impl Body {
         let p = &self.pose;
         (p.vx - p.omega * (y - p.y), p.vy + p.omega * (x - p.x))
     }
+
+    /// Calls `f(χ, n, x, y)` for every cell of the box with `χ > 0`, row by row (the order in
+    /// which the χ-weighted sums over the body are taken): `n` is the cell's index in the grid
+    /// field and `(x, y)` its centre.
+    #[inline]
+    pub fn for_each_covered_cell(&self, grid: &Grid, mut f: impl FnMut(f64, usize, f64, f64)) {
+        let c = self.cells;
+        let w = c.width();
+        for j in c.j0..c.j1 {
+            let y = grid.y(j);
+            for i in c.i0..c.i1 {
+                let x = self.chi[(j - c.j0) * w + (i - c.i0)];
+                if x > 0.0 {
+                    f(x, j * grid.nx + i, grid.x(i), y);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Body `index`: a circle of radius `r` at rest at `(x, y)`, angle 0.
+    fn circle_at_rest(
+        g: &Grid,
+        x: f64,
+        y: f64,
+        r: f64,
+        eps: f64,
+        index: usize,
+    ) -> Result<Body, VpmError> {
+        let pose = Pose {
+            x,
+            y,
+            ..Default::default()
+        };
+        Body::new(Shape::Circle { r }, pose, g, eps, index)
+    }
 
     #[test]
     fn chi_is_one_inside_zero_outside_half_on_surface() {
@@ -269,18 +304,7 @@ mod tests {
         for &n in &[64usize, 128] {
             let g = Grid::new(n, n, 1.0, 1.0, (0.0, 0.0)).unwrap();
             let eps = 2.0 * 2f64.sqrt() * g.h;
-            let mut b = Body::new(
-                Shape::Circle { r: 0.2 },
-                Pose {
-                    x: 0.5,
-                    y: 0.5,
-                    ..Default::default()
-                },
-                &g,
-                eps,
-                0,
-            )
-            .unwrap();
+            let mut b = circle_at_rest(&g, 0.5, 0.5, 0.2, eps, 0).unwrap();
             b.rasterise(&g, eps, 0).unwrap();
             let area: f64 = b.chi.iter().sum::<f64>() * g.h * g.h;
             let exact = std::f64::consts::PI * 0.04;
@@ -359,19 +383,7 @@ mod tests {
     #[test]
     fn body_outside_domain_is_an_error() {
         let g = Grid::new(32, 32, 1.0, 1.0, (0.0, 0.0)).unwrap();
-        let e = Body::new(
-            Shape::Circle { r: 0.1 },
-            Pose {
-                x: 0.05,
-                y: 0.5,
-                ..Default::default()
-            },
-            &g,
-            0.09,
-            3,
-        )
-        .err()
-        .unwrap();
+        let e = circle_at_rest(&g, 0.05, 0.5, 0.1, 0.09, 3).err().unwrap();
         assert!(e.to_string().contains("body 3"), "{e}");
     }
 }

@@ -23,45 +23,26 @@ pub fn penalization_force(
     lambda_f: f64,
     rho_f: f64,
 ) -> [f64; 3] {
-    let c = body.cells;
-    let w = c.width();
     let (mut fx, mut fy, mut m) = (0.0, 0.0, 0.0);
-    for j in c.j0..c.j1 {
-        let y = grid.y(j);
-        for i in c.i0..c.i1 {
-            let x = body.chi[(j - c.j0) * w + (i - c.i0)];
-            if x > 0.0 {
-                let n = j * grid.nx + i;
-                let xi = grid.x(i);
-                let (usx, usy) = body.velocity_at(xi, y);
-                let (ax, ay) = (x * (u[n] - usx), x * (v[n] - usy));
-                fx += ax;
-                fy += ay;
-                m += (xi - body.pose.x) * ay - (y - body.pose.y) * ax;
-            }
-        }
-    }
+    body.for_each_covered_cell(grid, |x, n, xi, y| {
+        let (usx, usy) = body.velocity_at(xi, y);
+        let (ax, ay) = (x * (u[n] - usx), x * (v[n] - usy));
+        fx += ax;
+        fy += ay;
+        m += (xi - body.pose.x) * ay - (y - body.pose.y) * ax;
+    });
     let s = lambda_f * rho_f * grid.h * grid.h;
     [fx * s, fy * s, m * s]
 }
 
 /// Eq. (52a–b) momenta for one body: `[Px, Py, I about the origin]` of the fluid inside `χ_k`.
 pub fn projection_momentum(grid: &Grid, body: &Body, u: &[f64], v: &[f64], rho_f: f64) -> [f64; 3] {
-    let c = body.cells;
-    let w = c.width();
     let (mut px, mut py, mut l) = (0.0, 0.0, 0.0);
-    for j in c.j0..c.j1 {
-        let y = grid.y(j);
-        for i in c.i0..c.i1 {
-            let x = body.chi[(j - c.j0) * w + (i - c.i0)];
-            if x > 0.0 {
-                let n = j * grid.nx + i;
-                px += x * u[n];
-                py += x * v[n];
-                l += x * (grid.x(i) * v[n] - y * u[n]);
-            }
-        }
-    }
+    body.for_each_covered_cell(grid, |x, n, xi, y| {
+        px += x * u[n];
+        py += x * v[n];
+        l += x * (xi * v[n] - y * u[n]);
+    });
     let s = rho_f * grid.h * grid.h;
     [px * s, py * s, l * s]
 }

@@ -44,21 +44,12 @@ pub fn compose(
         }
     }
     for b in bodies {
-        let c = b.cells;
-        let w = c.width();
-        for j in c.j0..c.j1 {
-            let y = grid.y(j);
-            for i in c.i0..c.i1 {
-                let x = b.chi[(j - c.j0) * w + (i - c.i0)];
-                if x > 0.0 {
-                    let (vx, vy) = b.velocity_at(grid.x(i), y);
-                    let n = j * nx + i;
-                    chi[n] += x;
-                    usx[n] += x * vx;
-                    usy[n] += x * vy;
-                }
-            }
-        }
+        b.for_each_covered_cell(grid, |x, n, xi, y| {
+            let (vx, vy) = b.velocity_at(xi, y);
+            chi[n] += x;
+            usx[n] += x * vx;
+            usy[n] += x * vy;
+        });
     }
     let new = union_box(bodies);
     if let Some(c) = new {
