@@ -58,6 +58,7 @@ pub fn diffuse(grid: &Grid, boundary: Boundary, omega: &[f64], nu: f64, dt: f64,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{assert_second_order, errors_on_refinements};
     use std::f64::consts::PI;
 
     /// Lamb–Oseen: ω(r, t) = Γ/(4πνt) exp(−r²/(4νt)). Diffuse from t0 to t1 and compare.
@@ -88,13 +89,8 @@ mod tests {
 
     #[test]
     fn lamb_oseen_second_order() {
-        let e: Vec<f64> = [32, 64, 128].iter().map(|&n| lamb_oseen_err(n)).collect();
-        let o1 = (e[0] / e[1]).log2();
-        let o2 = (e[1] / e[2]).log2();
+        let e = errors_on_refinements(lamb_oseen_err);
         assert!(e[2] < 2e-3, "{e:?}");
-        assert!(
-            (1.8..=2.2).contains(&o1) && (1.8..=2.2).contains(&o2),
-            "orders {o1} {o2}, errors {e:?}"
-        );
+        assert_second_order(&e);
     }
 }

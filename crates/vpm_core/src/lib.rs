@@ -33,6 +33,8 @@ pub mod poisson;
 pub mod remesh;
 pub mod solver;
 pub mod taper;
+#[cfg(test)]
+mod test_support;
 pub mod velocity;
 
 pub use body::{Pose, SdfFn, Shape};

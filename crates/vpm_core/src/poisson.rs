@@ -77,6 +77,16 @@ pub struct PoissonSolver {
     scratch: Vec<Scratch>,
 }
 
+/// Displacement, in cells, of index `p` on a padded periodic axis of `padded` cells over `n`
+/// grid cells: `p` for `p ≤ n`, the wrapped-around `p − padded` beyond.
+fn padded_displacement(p: usize, n: usize, padded: usize) -> f64 {
+    if p <= n {
+        p as f64
+    } else {
+        p as f64 - padded as f64
+    }
+}
+
 impl PoissonSolver {
     /// Free-space (Hockney–Eastwood) solver for `grid`.
     pub fn free_space(grid: Grid) -> Self {
@@ -88,17 +98,9 @@ impl PoissonSolver {
             (1.0 - 2.0 * (h / std::f64::consts::PI.sqrt()).ln()) / (4.0 * std::f64::consts::PI);
         let mut g = vec![0.0; px * py];
         for q in 0..py {
-            let dy = if q <= ny {
-                q as f64
-            } else {
-                q as f64 - py as f64
-            } * h;
+            let dy = padded_displacement(q, ny, py) * h;
             for p in 0..px {
-                let dx = if p <= nx {
-                    p as f64
-                } else {
-                    p as f64 - px as f64
-                } * h;
+                let dx = padded_displacement(p, nx, px) * h;
                 let r = (dx * dx + dy * dy).sqrt();
                 g[q * px + p] = if p == 0 && q == 0 {
                     g0
@@ -337,6 +339,7 @@ pub fn ext_index(nx: usize, i: isize, j: isize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{assert_second_order, errors_on_refinements};
     use std::f64::consts::PI;
 
     /// Gaussian vortex ω = Γ/(πσ²) exp(−r²/σ²): u_θ = Γ/(2πr)(1 − exp(−r²/σ²)) and
@@ -390,14 +393,9 @@ mod tests {
     fn free_space_gaussian_second_order() {
         // The exact ψ includes no additive constant: the free-space convolution must match it
         // absolutely (this checks G(0) and the normalisation, not just gradients).
-        let e: Vec<f64> = [32, 64, 128].iter().map(|&n| max_err_free(n)).collect();
-        let o1 = (e[0] / e[1]).log2();
-        let o2 = (e[1] / e[2]).log2();
+        let e = errors_on_refinements(max_err_free);
         assert!(e[2] < 2e-4, "errors {e:?}");
-        assert!(
-            (1.8..=2.2).contains(&o1) && (1.8..=2.2).contains(&o2),
-            "orders {o1} {o2}, errors {e:?}"
-        );
+        assert_second_order(&e);
     }
 
     #[test]

@@ -557,17 +557,7 @@ impl FluidSolver {
         r: f64,
         vel: (f64, f64, f64),
     ) -> Result<usize, VpmError> {
-        self.add_body(
-            Shape::Circle { r },
-            Pose {
-                x,
-                y,
-                angle: 0.0,
-                vx: vel.0,
-                vy: vel.1,
-                omega: vel.2,
-            },
-        )
+        self.add_body(Shape::Circle { r }, moving_pose(x, y, 0.0, vel))
     }
 
     /// Ellipse with semi-axes `a`, `b` at `(x, y)`, angle `angle` (rad), rigid velocity.
@@ -581,17 +571,7 @@ impl FluidSolver {
         angle: f64,
         vel: (f64, f64, f64),
     ) -> Result<usize, VpmError> {
-        self.add_body(
-            Shape::Ellipse { a, b },
-            Pose {
-                x,
-                y,
-                angle,
-                vx: vel.0,
-                vy: vel.1,
-                omega: vel.2,
-            },
-        )
+        self.add_body(Shape::Ellipse { a, b }, moving_pose(x, y, angle, vel))
     }
 
     /// Move body `k` and set its rigid velocity (cheap: marks the bodies for re-rasterisation at
@@ -887,6 +867,18 @@ impl FluidSolver {
     /// Direct access to the workspace (diagnostics, tests).
     pub fn workspace(&self) -> &Workspace {
         &self.ws
+    }
+}
+
+/// The pose at `(x, y)`, angle `angle` (rad), with rigid velocity `vel = (vx, vy, omega)`.
+fn moving_pose(x: f64, y: f64, angle: f64, vel: (f64, f64, f64)) -> Pose {
+    Pose {
+        x,
+        y,
+        angle,
+        vx: vel.0,
+        vy: vel.1,
+        omega: vel.2,
     }
 }
 

@@ -65,6 +65,7 @@ pub fn grad_norm_inf(grid: &Grid, u: &[f64], v: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::poisson::PoissonSolver;
+    use crate::test_support::{assert_second_order, errors_on_refinements};
     use std::f64::consts::PI;
 
     fn vel_err(n: usize) -> f64 {
@@ -92,13 +93,8 @@ mod tests {
 
     #[test]
     fn gaussian_vortex_velocity_second_order() {
-        let e: Vec<f64> = [32, 64, 128].iter().map(|&n| vel_err(n)).collect();
-        let o1 = (e[0] / e[1]).log2();
-        let o2 = (e[1] / e[2]).log2();
-        assert!(
-            (1.8..=2.2).contains(&o1) && (1.8..=2.2).contains(&o2),
-            "orders {o1} {o2}, errors {e:?}"
-        );
+        let e = errors_on_refinements(vel_err);
+        assert_second_order(&e);
     }
 
     #[test]

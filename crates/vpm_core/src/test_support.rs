@@ -1,0 +1,18 @@
+//! Helpers shared by the unit tests of several modules.
+
+/// Errors of `err(n)` on the 32², 64² and 128² refinements, coarse to fine.
+pub fn errors_on_refinements(err: impl Fn(usize) -> f64) -> Vec<f64> {
+    [32, 64, 128].iter().map(|&n| err(n)).collect()
+}
+
+/// Both observed orders `log2(e[k] / e[k+1])` of three errors on halving grids lie in
+/// [1.8, 2.2].
+#[track_caller]
+pub fn assert_second_order(e: &[f64]) {
+    let o1 = (e[0] / e[1]).log2();
+    let o2 = (e[1] / e[2]).log2();
+    assert!(
+        (1.8..=2.2).contains(&o1) && (1.8..=2.2).contains(&o2),
+        "orders {o1} {o2}, errors {e:?}"
+    );
+}
