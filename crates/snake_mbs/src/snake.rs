@@ -241,18 +241,9 @@ impl SnakeMbs {
     /// link CM positions `pᵢⁿ` (61). Uses the applied loads only (before the added-mass
     /// correction).
     fn record_start(&mut self, has_ext: bool) {
-        let l = self.dynamics.l;
-        let k = &self.dynamics.mats.k;
         kinematics::joint_angles(self.state.theta.as_slice(), &mut self.phi0);
         if has_ext {
-            link_positions(
-                k,
-                l,
-                self.state.p_cm,
-                self.state.theta.as_slice(),
-                &mut self.x0,
-                &mut self.y0,
-            );
+            link_cm_positions(&self.dynamics, &self.state, &mut self.x0, &mut self.y0);
         }
     }
 
@@ -330,22 +321,13 @@ impl SnakeMbs {
     /// corrected ones).
     fn step_work(&mut self, loads: LinkLoads<'_>, has_ext: bool) -> StepWork {
         let n = self.n_links();
-        let l = self.dynamics.l;
-        let k = &self.dynamics.mats.k;
         kinematics::joint_angles(self.state.theta.as_slice(), &mut self.phi1);
         let joint: f64 = (0..n - 1)
             .map(|i| self.u[i] * (self.phi1[i] - self.phi0[i]))
             .sum();
         let mut external = 0.0;
         if has_ext {
-            link_positions(
-                k,
-                l,
-                self.state.p_cm,
-                self.state.theta.as_slice(),
-                &mut self.x1,
-                &mut self.y1,
-            );
+            link_cm_positions(&self.dynamics, &self.state, &mut self.x1, &mut self.y1);
             // self.tau holds the corrected torques when correction is on: use the caller's.
             let tau_in = |i: usize| {
                 if loads.torque.is_empty() {
@@ -366,16 +348,8 @@ impl SnakeMbs {
 
     /// Link CM positions (61) and angles: writes `x, y, angle` (each length N).
     pub fn link_poses_into(&self, x: &mut [f64], y: &mut [f64], angle: &mut [f64]) {
-        let s = &self.state;
-        link_positions(
-            &self.dynamics.mats.k,
-            self.dynamics.l,
-            s.p_cm,
-            s.theta.as_slice(),
-            x,
-            y,
-        );
-        angle.copy_from_slice(s.theta.as_slice());
+        link_cm_positions(&self.dynamics, &self.state, x, y);
+        angle.copy_from_slice(self.state.theta.as_slice());
     }
 
     /// Link poses as rigid transforms (body frame: x along the link, origin at the CM), for
@@ -471,6 +445,18 @@ impl SnakeMbs {
             self.joint_velocities().as_slice(),
         ))
     }
+}
+
+/// Link CM positions (61) of `state`, into `x`, `y` (each length N).
+fn link_cm_positions(dynamics: &Dynamics, state: &State, x: &mut [f64], y: &mut [f64]) {
+    link_positions(
+        &dynamics.mats.k,
+        dynamics.l,
+        state.p_cm,
+        state.theta.as_slice(),
+        x,
+        y,
+    );
 }
 
 fn copy_or_zero(name: &'static str, src: &[f64], dst: &mut [f64]) -> Result<(), MbsError> {
