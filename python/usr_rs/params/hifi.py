@@ -32,6 +32,13 @@ __all__ = ["MAX_CELLS", "MAX_CELLS_AXIS", "MAX_FLUID_STEPS", "MAX_FRAMES", "MAX_
            "TableIIWeakCurrent"]  # fmt: skip
 
 
+def check_at_most(name: str, value: float, limit_name: str, limit: float, why: str = "") -> None:
+    """``ValueError`` "<name> must be <= <limit_name> = <limit> s<why>, got <value>" unless
+    ``value <= limit`` (to a relative 1e-9, the run plans' tolerance)."""
+    if value > limit * (1.0 + 1e-9):
+        raise ValueError(f"{name} must be <= {limit_name} = {limit:g} s{why}, got {value!r}")
+
+
 def check_step_cap(duration_name: str, duration: float, dt_name: str, dt: float) -> None:
     """``ValueError`` unless ``duration`` needs at most :data:`MAX_FLUID_STEPS` fluid steps of ``dt``."""
     steps = duration / dt
@@ -121,11 +128,8 @@ class TableII(
                 f"control_dt must be <= duration/2 = {self.duration / 2:g} s (the metrics need at least two "
                 f"control periods; duration = {self.duration:g} s), got {self.control_dt!r}"
             )
-        if self.dt_max > self.control_dt * tol:
-            raise ValueError(
-                f"dt_max must be <= control_dt = {self.control_dt:g} s (each control period is at least one "
-                f"fluid step), got {self.dt_max!r}"
-            )
+        why = " (each control period is at least one fluid step)"
+        check_at_most("dt_max", self.dt_max, "control_dt", self.control_dt, why)
         check_step_cap("duration", self.duration, "dt_max", self.dt_max)
         if self.animation_every is not None:
             if not self.control_dt / tol <= self.animation_every <= self.duration * tol:

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 from usr_rs.params.base import override, param
-from usr_rs.params.hifi import MAX_FLUID_STEPS, TableII, check_step_cap
+from usr_rs.params.hifi import MAX_FLUID_STEPS, TableII, check_at_most, check_step_cap
 from usr_rs.params.parts import CurrentParams, HifiGains, Target
 
 #: Shedding onset of a circular cylinder (Re_D ≈ 47, Provansal et al. 1987).
@@ -190,9 +190,5 @@ class WakeParams(TableII):
                 f"duration must be >= 3 control periods = {3 * self.control_dt:g} s (control_dt = "
                 f"{self.control_dt:g} s; the run metrics need 3 samples), got {self.duration!r}"
             )
-        if self.fluid_dt_max > self.fluid_duration * tol:
-            raise ValueError(
-                f"fluid_dt_max must be <= fluid_duration = {self.fluid_duration:g} s, "
-                f"got {self.fluid_dt_max!r}"
-            )
+        check_at_most("fluid_dt_max", self.fluid_dt_max, "fluid_duration", self.fluid_duration)
         check_step_cap("fluid_duration", self.fluid_duration, "fluid_dt_max", self.fluid_dt_max)
