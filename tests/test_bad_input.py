@@ -237,20 +237,18 @@ def _out_of_range_float(m):
         HUGE,
     ]
     if lo is not None:
-        below = st.floats(max_value=lo, allow_nan=False, allow_infinity=False).filter(
-            lambda v: not _in_bounds(v, m)
-        )
-        s += [below, below.map(np.float64), below.filter(lambda v: abs(v) < 2**31 and v.is_integer()).map(
-            lambda v: np.int32(int(v))
-        )]  # fmt: skip
+        s += _outside(m, st.floats(max_value=lo, allow_nan=False, allow_infinity=False), 2**31, np.int32)
     if hi is not None:
-        above = st.floats(min_value=hi, allow_nan=False, allow_infinity=False).filter(
-            lambda v: not _in_bounds(v, m)
-        )
-        s += [above, above.map(np.float64), above.filter(lambda v: abs(v) < 2**62 and v.is_integer()).map(
-            lambda v: np.int64(int(v))
-        )]  # fmt: skip
+        s += _outside(m, st.floats(min_value=hi, allow_nan=False, allow_infinity=False), 2**62, np.int64)
     return st.one_of(*s)
+
+
+def _outside(m, floats, int_bound, int_type):
+    """Out-of-bounds values of ``m`` drawn from ``floats``: as floats, np.float64 and (the whole
+    ones below ``int_bound`` in magnitude) as ``int_type``."""
+    out = floats.filter(lambda v: not _in_bounds(v, m))
+    whole = out.filter(lambda v: abs(v) < int_bound and v.is_integer()).map(lambda v: int_type(int(v)))
+    return [out, out.map(np.float64), whole]
 
 
 def _out_of_range_int(m):
