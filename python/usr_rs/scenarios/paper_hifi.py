@@ -102,23 +102,27 @@ def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, re
                   figures=figs, warnings=warnings)  # fmt: skip
 
 
-@_register(
+def _scenario(name: str, params_cls: type[TableII], description: str, doc: str):
+    """Register the hi-fi scenario ``name``: :func:`_run` under that name (``doc`` its docstring)."""
+
+    def scenario(params: TableII, *, progress: bool = False, out_dir: Path | None = None,
+                 resume: bool = False) -> Result:  # fmt: skip
+        return _run(name, params, progress=progress, out_dir=out_dir, resume=resume)
+
+    scenario.__name__ = scenario.__qualname__ = name.replace("-", "_")
+    scenario.__doc__ = doc
+    return _register(name, params_cls, description)(scenario)
+
+
+paper_hifi = _scenario(
     "paper-hifi",
     TableIIWeakCurrent,
     "Figs. 7-8 reproduced: -0.05 m/s current, controller tuned to the coupled model (docs/hifi.md)",
+    "The reproducible Fig. 8 case (see the module docstring).",
 )
-def paper_hifi(params: TableIIWeakCurrent, *, progress: bool = False, out_dir: Path | None = None,
-               resume: bool = False) -> Result:  # fmt: skip
-    """The reproducible Fig. 8 case (see the module docstring)."""
-    return _run("paper-hifi", params, progress=progress, out_dir=out_dir, resume=resume)
-
-
-@_register(
+paper_hifi_as_printed = _scenario(
     "paper-hifi-as-printed",
     TableII,
     "Table II as printed: -0.5 m/s current, faster than the swimmer (warned; runs as far as it can)",
+    "Table II literally (see the module docstring).",
 )
-def paper_hifi_as_printed(params: TableII, *, progress: bool = False, out_dir: Path | None = None,
-                          resume: bool = False) -> Result:  # fmt: skip
-    """Table II literally (see the module docstring)."""
-    return _run("paper-hifi-as-printed", params, progress=progress, out_dir=out_dir, resume=resume)
