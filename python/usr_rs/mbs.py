@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from usr_rs import _core
+from usr_rs._forward import forwarded
 
 Array = npt.NDArray[np.float64]
 
@@ -97,30 +98,15 @@ class SnakeMBS:
         return cls(p.n_links, p.a, p.b, p.c, p.rho_s, **kwargs)
 
     # --- parameters -------------------------------------------------------------------------
-    @property
-    def n_links(self) -> int:
-        """Number of links N."""
-        return self._core.n_links
+    n_links = forwarded("_core.n_links", "Number of links N.")
 
-    @property
-    def mass(self) -> float:
-        """Link mass used in the equations (link + added) [kg]."""
-        return self._core.mass
+    mass = forwarded("_core.mass", "Link mass used in the equations (link + added) [kg].")
 
-    @property
-    def inertia(self) -> float:
-        """Link inertia used in the equations (link + added) [kg·m²]."""
-        return self._core.inertia
+    inertia = forwarded("_core.inertia", "Link inertia used in the equations (link + added) [kg·m²].")
 
-    @property
-    def half_length(self) -> float:
-        """Half link length ``l = a + c`` [m]."""
-        return self._core.half_length
+    half_length = forwarded("_core.half_length", "Half link length ``l = a + c`` [m].")
 
-    @property
-    def time(self) -> float:
-        """Simulated time since construction or the last :meth:`set_state` [s]."""
-        return self._core.time
+    time = forwarded("_core.time", "Simulated time since construction or the last :meth:`set_state` [s].")
 
     # --- state ------------------------------------------------------------------------------
     def set_state(
