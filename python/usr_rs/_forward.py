@@ -1,5 +1,5 @@
-"""Read-only properties and argument-free methods of the typed wrappers (:mod:`usr_rs.fluid`,
-:mod:`usr_rs.mbs`) that return an attribute or a call of the wrapped Rust object unchanged."""
+"""Read-only properties of the typed wrappers (:mod:`usr_rs.fluid`, :mod:`usr_rs.mbs`) that return
+an attribute of the wrapped Rust object unchanged."""
 
 from __future__ import annotations
 
@@ -10,15 +10,3 @@ from typing import Any
 def forwarded(path: str, doc: str) -> Any:
     """A read-only property returning ``self.<path>`` (a dotted path, e.g. ``"_core.mass"``)."""
     return property(attrgetter(path), doc=doc)
-
-
-def forwarded_call(path: str, doc: str) -> Any:
-    """A method without arguments returning ``self.<path>()`` (named after the last part of ``path``)."""
-    get = attrgetter(path)
-
-    def method(self: Any) -> Any:
-        return get(self)()
-
-    method.__name__ = method.__qualname__ = path.rpartition(".")[2]
-    method.__doc__ = doc
-    return method

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from usr_rs import _core
-from usr_rs._forward import forwarded, forwarded_call
+from usr_rs._forward import forwarded
 
 Array = npt.NDArray[np.float64]
 
@@ -126,25 +126,30 @@ class SnakeMBS:
         """``{"p_cm": (2,), "theta": (N,), "p_cm_dot": (2,), "theta_dot": (N,)}`` (copies)."""
         return self._core.state
 
-    generalized_coordinates = forwarded_call(
-        "_core.generalized_coordinates",
-        "Paper's ``q = [p_x, p_y, θ_1, φ_1 … φ_{N-1}]`` and ``q̇`` (eqs. 59-61).",
-    )
+    def generalized_coordinates(self) -> tuple[Array, Array]:
+        """Paper's ``q = [p_x, p_y, θ_1, φ_1 … φ_{N-1}]`` and ``q̇`` (eqs. 59-61)."""
+        return self._core.generalized_coordinates()
 
     # --- kinematics -------------------------------------------------------------------------
-    link_poses = forwarded_call(
-        "_core.link_poses", "(N, 3): link CM ``x, y`` [m] (eq. 61) and link angle [rad]."
-    )
+    def link_poses(self) -> Array:
+        """(N, 3): link CM ``x, y`` [m] (eq. 61) and link angle [rad]."""
+        return self._core.link_poses()
 
-    link_velocities = forwarded_call(
-        "_core.link_velocities", "(N, 3): link CM ``vx, vy`` [m/s] and angular velocity ``ω`` [rad/s]."
-    )
+    def link_velocities(self) -> Array:
+        """(N, 3): link CM ``vx, vy`` [m/s] and angular velocity ``ω`` [rad/s]."""
+        return self._core.link_velocities()
 
-    joint_angles = forwarded_call("_core.joint_angles", "(N-1,): ``φ_i = θ_{i+1} − θ_i`` [rad].")
+    def joint_angles(self) -> Array:
+        """(N-1,): ``φ_i = θ_{i+1} − θ_i`` [rad]."""
+        return self._core.joint_angles()
 
-    joint_velocities = forwarded_call("_core.joint_velocities", "(N-1,): ``φ̇_i`` [rad/s].")
+    def joint_velocities(self) -> Array:
+        """(N-1,): ``φ̇_i`` [rad/s]."""
+        return self._core.joint_velocities()
 
-    heading = forwarded_call("_core.heading", "Mean link angle θ̄ (eq. 62) [rad], not wrapped.")
+    def heading(self) -> float:
+        """Mean link angle θ̄ (eq. 62) [rad], not wrapped."""
+        return self._core.heading()
 
     # --- dynamics ---------------------------------------------------------------------------
     def step(
@@ -173,15 +178,17 @@ class SnakeMBS:
         return StepWork(joint, external)
 
     # --- energy -----------------------------------------------------------------------------
-    kinetic_energy = forwarded_call(
-        "_core.kinetic_energy", "``T = ½ Σ (m |v_i|² + J θ̇_i²)`` [J per unit depth] (integrated inertias)."
-    )
+    def kinetic_energy(self) -> float:
+        """``T = ½ Σ (m |v_i|² + J θ̇_i²)`` [J per unit depth] (integrated inertias)."""
+        return self._core.kinetic_energy()
 
-    linear_momentum = forwarded_call("_core.linear_momentum", "(2,): ``Σ m v_i``.")
+    def linear_momentum(self) -> Array:
+        """(2,): ``Σ m v_i``."""
+        return self._core.linear_momentum()
 
-    angular_momentum = forwarded_call(
-        "_core.angular_momentum", "Angular momentum about the CM, ``Σ m (p_i − p_cm) × v_i + J θ̇_i``."
-    )
+    def angular_momentum(self) -> float:
+        """Angular momentum about the CM, ``Σ m (p_i − p_cm) × v_i + J θ̇_i``."""
+        return self._core.angular_momentum()
 
     def joint_power(self, joint_torques: npt.ArrayLike) -> float:
         """Instantaneous joint power ``u · φ̇`` [W per unit depth]."""
