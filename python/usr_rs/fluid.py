@@ -24,7 +24,6 @@ from collections.abc import Callable
 import numpy as np
 
 from usr_rs import _core
-from usr_rs._forward import forwarded
 
 FreeStream = tuple[float, float] | Callable[[float], tuple[float, float]]
 
@@ -123,7 +122,10 @@ class FluidSolver:
         self.rho_f = rho_f
 
     # --- geometry -------------------------------------------------------------------------
-    h = forwarded("_s.h", "Cell size (m).")
+    @property
+    def h(self) -> float:
+        """Cell size (m)."""
+        return self._s.h
 
     @property
     def x(self) -> np.ndarray:
@@ -194,7 +196,10 @@ class FluidSolver:
         is re-rasterised at the next step). ``ValueError`` if it would leave the domain."""
         self._s.set_pose(int(k), float(x), float(y), float(angle), float(vx), float(vy), float(omega))
 
-    n_bodies = forwarded("_s.n_bodies", "Number of bodies.")
+    @property
+    def n_bodies(self) -> int:
+        """Number of bodies."""
+        return self._s.n_bodies
 
     # --- time stepping --------------------------------------------------------------------
     def _stream_at(self, t: float) -> tuple[float, float]:
@@ -245,11 +250,20 @@ class FluidSolver:
                 return n
             n += 1
 
-    t = forwarded("_s.t", "Simulation time (s).")
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+        return self._s.t
 
-    steps = forwarded("_s.steps", "Number of steps taken.")
+    @property
+    def steps(self) -> int:
+        """Number of steps taken."""
+        return self._s.steps
 
-    last_dt = forwarded("_s.last_dt", "Δt of the last step (s).")
+    @property
+    def last_dt(self) -> float:
+        """Δt of the last step (s)."""
+        return self._s.last_dt
 
     # --- fields and forces ----------------------------------------------------------------
     @property

@@ -21,7 +21,6 @@ import numpy as np
 import numpy.typing as npt
 
 from usr_rs import _core
-from usr_rs._forward import forwarded
 
 Array = npt.NDArray[np.float64]
 
@@ -98,15 +97,30 @@ class SnakeMBS:
         return cls(p.n_links, p.a, p.b, p.c, p.rho_s, **kwargs)
 
     # --- parameters -------------------------------------------------------------------------
-    n_links = forwarded("_core.n_links", "Number of links N.")
+    @property
+    def n_links(self) -> int:
+        """Number of links N."""
+        return self._core.n_links
 
-    mass = forwarded("_core.mass", "Link mass used in the equations (link + added) [kg].")
+    @property
+    def mass(self) -> float:
+        """Link mass used in the equations (link + added) [kg]."""
+        return self._core.mass
 
-    inertia = forwarded("_core.inertia", "Link inertia used in the equations (link + added) [kg·m²].")
+    @property
+    def inertia(self) -> float:
+        """Link inertia used in the equations (link + added) [kg·m²]."""
+        return self._core.inertia
 
-    half_length = forwarded("_core.half_length", "Half link length ``l = a + c`` [m].")
+    @property
+    def half_length(self) -> float:
+        """Half link length ``l = a + c`` [m]."""
+        return self._core.half_length
 
-    time = forwarded("_core.time", "Simulated time since construction or the last :meth:`set_state` [s].")
+    @property
+    def time(self) -> float:
+        """Simulated time since construction or the last :meth:`set_state` [s]."""
+        return self._core.time
 
     # --- state ------------------------------------------------------------------------------
     def set_state(
