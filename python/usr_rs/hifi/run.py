@@ -48,7 +48,7 @@ from usr_rs.hifi.loop import RECORDS, SIGNALS, STOP_ERRORS, ControlLoop  # noqa:
 from usr_rs.io.vtk import write_vti
 from usr_rs.params.hifi import TableII
 from usr_rs.progress import sim_progress
-from usr_rs.results import atomic_savez
+from usr_rs.results import atomic_savez, remove_stale_temporaries
 
 #: Version of the checkpoint layout; a checkpoint of another version is refused.
 CHECKPOINT_FORMAT = 2
@@ -201,22 +201,6 @@ def stop_hint(message: str, p: TableII) -> str | None:
 
 # ------------------------------------------------------------------------------------------------
 # checkpoints
-
-
-def _remove_stale_temporaries(out: Path) -> None:
-    """Delete the temporaries of atomic writes that a killed run left in ``out`` (and its subfolders
-    ``frames``, ``fields``); uses :func:`usr_rs.results.remove_stale_temporaries` when present."""
-    from usr_rs import results
-
-    fn = getattr(results, "remove_stale_temporaries", None)
-    if fn is not None:
-        fn(out)
-        return
-    for folder in (out, out / "frames", out / "fields"):
-        if folder.is_dir():
-            for tmp in folder.glob(".*.tmp"):  # atomic_write_bytes: .<name>.<random>.tmp
-                if tmp.is_file():
-                    tmp.unlink(missing_ok=True)
 
 
 def _record_shapes(p: TableII, n_obst: int) -> dict[str, tuple[int, ...]]:
@@ -435,7 +419,7 @@ def run_hifi(
         out.mkdir(parents=True, exist_ok=True)
         if not os.access(out, os.W_OK):
             raise ValueError(f"out_dir {out} is not writable")
-        _remove_stale_temporaries(out)
+        remove_stale_temporaries(out)
     ckpt = out / "checkpoint.npz" if out is not None else None
     try:
         sim = build_sim(p, obstacles=obstacles)
