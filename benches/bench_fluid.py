@@ -43,6 +43,8 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,7 +66,6 @@ PEER = "SophT 0.0.3 fp64"
 PEER_SIZE = (512, 256)
 PEER_MS = {1: 5.8, 2: 5.9}  # ms/step by thread count
 PEER_DT = 0.0036  # its stable Δt·U/D on that case
-OURS_DT = 0.016  # ours on that case
 YARD_SHAPE = (512, 1024)  # rows × columns: the padded grid of 512 x 256
 
 YARD = r"""
@@ -84,6 +85,27 @@ ts.sort()
 print(json.dumps({"ms": ts[len(ts) // 2], "min": ts[0], "numpy": np.__version__}))
 """
 
+# The issue-13 case: cylinder Re = 100 on the paper's domain, D = 0.06 m, U = 0.5 m/s, ν = 3e-4
+# m²/s, developed from rest (spun at 2 U/D for t < 2 D/U to break the symmetry) for `t_dev`.
+CYL_D, CYL_U, CYL_NU = 0.06, 0.5, 3e-4
+CYL_DEV = 40.0  # D/U of development before timing
+
+WAKE = r"""
+import sys
+import numpy as np
+if sys.argv[5]:
+    sys.path.insert(0, sys.argv[5])
+from usr_rs.fluid import FluidSolver
+nx, ny, out, t_dev = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
+D, U, NU = 0.06, 0.5, 3e-4
+fs = FluidSolver(nx, ny, 2.0, 1.0, NU, free_stream=(U, 0.0), dt_max=0.02)
+fs.add_circle(0.5, 0.5, D / 2, (0.0, 0.0, 2.0 * U / D))
+fs.advance(2.0 * D / U)
+fs.set_pose(0, 0.5, 0.5, 0.0, 0.0, 0.0, 0.0)
+fs.advance(t_dev * D / U)
+np.save(out, fs.vorticity)
+"""
+
 CHILD = r"""
 import json, os, resource, sys, time
 import numpy as np
@@ -96,42 +118,63 @@ def rss_kb():
             if line.startswith("VmRSS:"):
                 return int(line.split()[1])
 from usr_rs.fluid import FluidSolver
-nx, ny, steps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+nx, ny, steps, wake = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[5]
 base = rss_kb()
-fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(0.16, 0.0))
-fs.add_circle(0.5, 0.5, 0.05)
-X, Y = np.meshgrid(fs.x, fs.y)
-w = np.zeros_like(X)
-for k in range(14):
-    xk, yk = 0.6 + 0.1 * k, 0.5 + (0.05 if k % 2 == 0 else -0.05)
-    w += (-1.0 if k % 2 == 0 else 1.0) * 5.0 * np.exp(-((X - xk) ** 2 + (Y - yk) ** 2) / 0.0016)
-fs.vorticity = w
-del X, Y, w
+if wake:  # the developed cylinder wake of WAKE, adaptive steps
+    fs = FluidSolver(nx, ny, 2.0, 1.0, 3e-4, free_stream=(0.5, 0.0), dt_max=0.02)
+    fs.add_circle(0.5, 0.5, 0.03)
+    fs.vorticity = np.load(wake)
+    dt = None
+else:  # the synthetic wake, fixed 1 ms steps
+    fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(0.16, 0.0))
+    fs.add_circle(0.5, 0.5, 0.05)
+    X, Y = np.meshgrid(fs.x, fs.y)
+    w = np.zeros_like(X)
+    for k in range(14):
+        xk, yk = 0.6 + 0.1 * k, 0.5 + (0.05 if k % 2 == 0 else -0.05)
+        w += (-1.0 if k % 2 == 0 else 1.0) * 5.0 * np.exp(-((X - xk) ** 2 + (Y - yk) ** 2) / 0.0016)
+    fs.vorticity = w
+    del X, Y, w
+    dt = 1e-3
 for _ in range(5):
-    fs.step(1e-3)
-t0, c0 = time.perf_counter(), time.process_time()
+    fs.step(dt)
+t0, c0, s0 = time.perf_counter(), time.process_time(), fs.t
 for _ in range(steps):
-    fs.step(1e-3)
+    fs.step(dt)
 ms = (time.perf_counter() - t0) * 1e3 / steps
+dt_mean = (fs.t - s0) / steps
 cpu = (time.process_time() - c0) * 1e3 / steps
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 core = usr_rs._core.__file__
 where = "source tree" if sys.argv[4] and core.startswith(sys.argv[4]) else os.path.basename(sys.prefix)
-print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak,
+print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak, "dt": dt_mean,
                   "build": where + "/" + os.path.basename(core)}))
 """
 
 
-def run(nx: int, ny: int, threads: int, steps: int, python: str | None = None) -> dict:
+def run(nx: int, ny: int, threads: int, steps: int, python: str | None = None, wake: str = "") -> dict:
     """One timing in a fresh process: this interpreter on the source tree (``python`` None), or
-    the interpreter ``python`` on whatever usr_rs its environment has installed."""
+    the interpreter ``python`` on whatever usr_rs its environment has installed; ``wake`` the
+    .npy of a developed cylinder wake (empty: the synthetic wake)."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     py = "" if python else str(ROOT / "python")
     out = subprocess.run(
-        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py],
+        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py, wake],
         capture_output=True, text=True, env=env, check=True,
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def developed_wake(nx: int, ny: int, out: str, python: str | None) -> float:
+    """Develop the cylinder wake of WAKE on nx × ny into ``out`` (.npy); returns the wall time (s).
+    Two threads: it is set-up, not a timing."""
+    t0 = time.perf_counter()
+    subprocess.run(
+        [python or sys.executable, "-c", WAKE, str(nx), str(ny), out, str(CYL_DEV),
+         "" if python else str(ROOT / "python")],
+        check=True, env=dict(os.environ, RAYON_NUM_THREADS="2"),
+    )  # fmt: skip
+    return time.perf_counter() - t0
 
 
 def yardstick(python: str | None, reps: int = 30) -> dict:
@@ -142,6 +185,20 @@ def yardstick(python: str | None, reps: int = 30) -> dict:
         env=dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"),
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def machine_scaling(python: str | None, reps: int = 60) -> dict:
+    """Two-process throughput scaling of this machine: the yardstick alone, then in two
+    concurrent processes (each single-threaded). ``2 · t_alone / t_pair`` is what two cores give
+    two independent FFT-bound jobs right now (2.0 on two idle, unshared cores; less when the
+    hypervisor shares them or other load runs), the ceiling for a two-thread step."""
+    cmd = [python or sys.executable, "-c", YARD, str(YARD_SHAPE[0]), str(YARD_SHAPE[1]), str(reps)]
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    alone = yardstick(python, reps)["ms"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+    pair = [json.loads(p.communicate()[0].strip().splitlines()[-1])["ms"] for p in procs]
+    t_pair = statistics.mean(pair)
+    return {"alone": alone, "pair": t_pair, "scaling": 2.0 * alone / t_pair}
 
 
 def phase_table(nx: int, ny: int, threads: int, steps: int, binary: str | None) -> str | None:
@@ -180,6 +237,13 @@ def main(argv=None) -> int:
         action="store_true",
         help="time the usr_rs installed in this interpreter (e.g. a wheel) instead of the source tree",
     )
+    ap.add_argument(
+        "--cylinder-sizes",
+        default="512x256,1024x512",
+        help="sizes also timed on the developed cylinder wake (issue 13's case), or 'none'",
+    )
+    ap.add_argument("--synthetic", action=argparse.BooleanOptionalAction, default=True,
+                    help="time the synthetic wake at --sizes (default on)")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=1, help="timings per row (interleaved; median)")
     ap.add_argument("--phases", default="512x256", help="sizes of the phase table, or 'none'")
     ap.add_argument("--phase-steps", type=int, default=200, help="steps timed per phase table")
@@ -195,36 +259,66 @@ def main(argv=None) -> int:
         f"yardstick (before): numpy {yard[0]['numpy']} padded {YARD_SHAPE[1]}x{YARD_SHAPE[0]} rfft2 "
         f"convolution, median {yard[0]['ms']:.2f} ms (min {yard[0]['min']:.2f})"
     )
+    scal = machine_scaling(pythons[0]) if 2 in threads else None
+    if scal:
+        print(
+            f"machine two-process scaling (the yardstick alone {scal['alone']:.2f} ms, two at once "
+            f"{scal['pair']:.2f} ms each): {scal['scaling']:.2f}x of an ideal 2.00x"
+        )
+    cyl_sizes = [] if a.cylinder_sizes == "none" else [tuple(int(v) for v in s.split("x"))
+                                                       for s in a.cylinder_sizes.split(",")]  # fmt: skip
+    tmp = tempfile.TemporaryDirectory(prefix="usr_rs_bench_")
+    wakes = {}
+    for nx, ny in cyl_sizes:
+        wakes[(nx, ny)] = str(Path(tmp.name) / f"wake_{nx}x{ny}.npy")
+        wall = developed_wake(nx, ny, wakes[(nx, ny)], pythons[0])
+        print(f"developed cylinder wake {nx}x{ny} (t = {CYL_DEV:g} D/U): {wall:.0f} s of set-up")
+    cases = [("synthetic", sz, "") for sz in sizes] if a.synthetic else []
+    cases += [("cylinder", sz, wakes[sz]) for sz in cyl_sizes]
     rows = []
-    for nx, ny in sizes:
+    for case, (nx, ny), wake in cases:
         steps = max(5, a.steps * 512 * 256 // (nx * ny)) if nx * ny > 512 * 256 else a.steps
         for th in threads:
             runs: dict[str | None, list[dict]] = {py: [] for py in pythons}
             for _ in range(a.repeat):  # interleaved, so a load change hits every build alike
                 for py in pythons:
-                    runs[py].append(run(nx, ny, th, steps, py))
+                    runs[py].append(run(nx, ny, th, steps, py, wake))
             for rs in runs.values():
-                rows.append((nx, ny, th, sorted(rs, key=lambda x: x["ms"])[len(rs) // 2]))
+                rows.append((case, nx, ny, th, sorted(rs, key=lambda x: x["ms"])[len(rs) // 2]))
+    tmp.cleanup()
     yard.append(yardstick(pythons[0]))
     y_ms = statistics.median([yard[0]["ms"], yard[1]["ms"]])
     print(f"yardstick (after): median {yard[1]['ms']:.2f} ms (min {yard[1]['min']:.2f}); used: {y_ms:.2f} ms")
     print(
-        f"| case | build | size | threads | wall ms/step | CPU ms/step | step / numpy FFT conv "
+        f"| case | build | size | threads | wall ms/step | CPU ms/step | Δt·U/D | step / numpy FFT conv "
         f"| vs {PEER} per step | vs {PEER} per sim. second | peak RSS/cell (B) | peak RSS (MB) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for nx, ny, th, r in rows:
-        peer = PEER_MS.get(th) if (nx, ny) == PEER_SIZE else None
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for case, nx, ny, th, r in rows:
+        cyl = case == "cylinder"
+        peer = PEER_MS.get(th) if cyl and (nx, ny) == PEER_SIZE else None
+        dtud = r["dt"] * CYL_U / CYL_D if cyl else r["dt"] * 0.16 / 0.1
         per_step = f"{peer / r['ms']:.2f}x" if peer else "-"
-        per_sim = f"{peer / r['ms'] * OURS_DT / PEER_DT:.1f}x" if peer else "-"
+        per_sim = f"{peer / r['ms'] * dtud / PEER_DT:.1f}x" if peer else "-"
         print(
-            f"| full step | {r['build']} | {nx}x{ny} | {th} | {r['ms']:.2f} | {r['cpu']:.2f} | "
+            f"| {case} | {r['build']} | {nx}x{ny} | {th} | {r['ms']:.2f} | {r['cpu']:.2f} | {dtud:.4f} | "
             f"{r['ms'] / y_ms:.2f} | {per_step} | {per_sim} | "
             f"{1024 * r['rss_kb'] / (nx * ny):.0f} | {r['peak_kb'] / 1024:.0f} |"
         )
+    if scal:
+        print("\n| case, size | build | 1 -> 2 threads | machine two-process scaling | vs machine |")
+        print("|---|---|---|---|---|")
+        by = {(case, nx, ny, th, r["build"]): r["ms"] for case, nx, ny, th, r in rows}
+        for (case, nx, ny, th, build), ms in by.items():
+            one = by.get((case, nx, ny, 1, build))
+            if th == 2 and one:
+                sp = one / ms
+                eff = sp / scal["scaling"]
+                print(f"| {case} {nx}x{ny} | {build} | {sp:.2f}x | {scal['scaling']:.2f}x | {eff:.0%} |")
     print(
         f"peer: {PEER} at 512x256, {PEER_MS[1]} ms/step (1 core), {PEER_MS[2]} ms/step (2 cores), "
-        f"Δt·U/D {PEER_DT} vs ours {OURS_DT}; measured side by side on this machine by issue 13 (2026-12)"
+        f"Δt·U/D {PEER_DT} (ours: the cylinder rows' column); measured side by side on this machine "
+        "by issue 13 (2026-12)"
     )
     if a.phases != "none":
         for s in a.phases.split(","):
