@@ -19,7 +19,9 @@
 //! Parallel remeshing: rows are cut into strips of `H ≥ 3 + 2D` rows (`D` the largest particle
 //! displacement in cells); even strips are processed concurrently, then odd strips. A strip's
 //! writes cover its rows extended by `1 + D` below and `2 + D` above, so two strips of the same
-//! colour never write the same node. When the bound cannot be met the loop runs serially.
+//! colour never write the same node. When the bound cannot be met the loop runs serially. The
+//! strips carry equal work, not equal rows ([`balanced_strips`]): a wake in a band of rows (a
+//! swimmer's, a vortex street's) is split between the threads instead of landing in one strip.
 
 use crate::grid::Grid;
 use crate::par::{self, SharedMut};
@@ -154,6 +156,57 @@ pub fn interpolate(grid: &Grid, boundary: Boundary, f: &[f64], x: f64, y: f64) -
     .0
 }
 
+/// Largest number of remeshing strips ([`balanced_strips`]).
+const MAX_STRIPS: usize = 64;
+
+/// Cost of a node that carries a particle relative to one that does not (the particle's RK2
+/// interpolation and 4 × 4 scatter against one addition), for [`balanced_strips`].
+const PARTICLE_COST: usize = 24;
+
+/// Cuts rows `0..ny` into at most `target` (≤ [`MAX_STRIPS`]) strips of at least `h_min` rows
+/// with about equal work, `bounds[k]..bounds[k + 1]` for `k < n`; returns `n`. The work of a row
+/// is `nx` plus [`PARTICLE_COST`] per particle, the particles counted on every fourth column
+/// (the balance needs an estimate, not the count). Allocation-free; two passes over a quarter of
+/// the nodes.
+pub fn balanced_strips(
+    omega: &[f64],
+    nx: usize,
+    ny: usize,
+    cut: f64,
+    h_min: usize,
+    target: usize,
+    bounds: &mut [usize; MAX_STRIPS + 1],
+) -> usize {
+    let row_work = |j: usize| -> usize {
+        let row = &omega[j * nx..(j + 1) * nx];
+        let active = row.iter().step_by(4).filter(|q| q.abs() > cut).count();
+        nx + PARTICLE_COST * 4 * active
+    };
+    let n_max = target.min(MAX_STRIPS).min(ny / h_min.max(1)).max(1);
+    bounds[0] = 0;
+    if n_max == 1 {
+        bounds[1] = ny;
+        return 1;
+    }
+    let total: usize = (0..ny).map(row_work).sum();
+    let (mut n, mut acc, mut start) = (0, 0usize, 0);
+    for j in 0..ny {
+        acc += row_work(j);
+        let rows = j + 1 - start;
+        // Cut once this strip has its share of the work and its minimum height, leaving at
+        // least h_min rows for the strips after it.
+        if n + 1 < n_max && rows >= h_min && acc * n_max >= total * (n + 1) && ny - (j + 1) >= h_min
+        {
+            n += 1;
+            bounds[n] = j + 1;
+            start = j + 1;
+        }
+    }
+    n += 1;
+    bounds[n] = ny;
+    n
+}
+
 /// One advection step: particles from nodes with `|ω| > cut`, RK2 midpoint in `(u, v)`, M4′
 /// remeshing into `out` (overwritten). `umax` bounds `|u|, |v|` on the grid. Returns the number
 /// of particles.
@@ -182,12 +235,16 @@ pub fn advect_remesh(
     let d = (1.5 * s * umax).ceil() as usize + 1;
     let threads = par::threads();
     let h_min = 3 + 2 * d;
-    let h_bal = ny.div_ceil(4 * threads);
-    let strip = h_min.max(h_bal);
-    let nstrips = ny.div_ceil(strip);
+    let mut bounds = [0usize; MAX_STRIPS + 1];
+    let nstrips = if threads == 1 {
+        bounds[1] = ny;
+        1
+    } else {
+        balanced_strips(omega, nx, ny, cut, h_min, 4 * threads, &mut bounds)
+    };
     let outp = SharedMut(out.as_mut_ptr());
     let run_strip = |k: usize| {
-        for j in k * strip..((k + 1) * strip).min(ny) {
+        for j in bounds[k]..bounds[k + 1] {
             for i in 0..nx {
                 let n = j * nx + i;
                 let q = omega[n];
@@ -338,5 +395,84 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(err < 1e-13, "{err}");
         assert!((g.integrate(&a) - g.integrate(&b)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn balanced_strips_cover_the_rows_with_minimum_height_and_split_a_band() {
+        // Vorticity only in rows 60..90 of 256: the band must be cut between several strips.
+        let (nx, ny, h_min) = (128, 256, 7);
+        let mut w = vec![0.0; nx * ny];
+        for j in 60..90 {
+            for i in 0..nx {
+                w[j * nx + i] = 1.0;
+            }
+        }
+        let mut b = [0usize; MAX_STRIPS + 1];
+        let n = balanced_strips(&w, nx, ny, 0.5, h_min, 8, &mut b);
+        assert!((4..=8).contains(&n), "{n} strips");
+        assert_eq!((b[0], b[n]), (0, ny));
+        for k in 0..n {
+            assert!(b[k + 1] - b[k] >= h_min, "strip {k}: {:?}", &b[..=n]);
+        }
+        let in_band = (0..n).filter(|&k| b[k] < 90 && b[k + 1] > 60).count();
+        assert!(
+            in_band >= 3,
+            "band 60..90 in {in_band} strips: {:?}",
+            &b[..=n]
+        );
+        // Equal-height strips (the former rule) would have put the band in at most 2 strips of 32.
+        // No vorticity: equal work per row, so equal heights to within one row of h_min slack.
+        let n = balanced_strips(&vec![0.0; nx * ny], nx, ny, 0.5, h_min, 8, &mut b);
+        assert_eq!(n, 8);
+        for k in 0..n {
+            assert!((b[k + 1] - b[k]).abs_diff(32) <= 1, "{:?}", &b[..=n]);
+        }
+        // Too few rows for two strips of h_min: one strip.
+        assert_eq!(
+            balanced_strips(&w[..nx * 10], nx, 10, 0.5, h_min, 8, &mut b),
+            1
+        );
+        assert_eq!(b[1], 10);
+    }
+
+    #[cfg(feature = "parallel")]
+    #[test]
+    fn balanced_strip_remeshing_of_a_band_equals_serial_to_round_off() {
+        // A wake in a band of rows (the case the balance is for), both boundaries, 2 and 4 threads.
+        let g = Grid::new(96, 160, 0.6, 1.0, (0.0, 0.0)).unwrap();
+        let mut seed = 5u64;
+        let w: Vec<f64> = (0..g.len())
+            .map(|n| {
+                if (70..95).contains(&(n / g.nx)) {
+                    lcg(&mut seed) - 0.5
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let u: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+        let v: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+        let dt = 2.0 * g.h;
+        for bc in [Boundary::FreeSpace, Boundary::Periodic] {
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut out = g.zeros();
+                pool.install(|| advect_remesh(&g, bc, &w, &u, &v, 1.0, dt, 1e-3, &mut out));
+                out
+            };
+            let a = run(1);
+            for t in [2, 4] {
+                let b = run(t);
+                let err = a
+                    .iter()
+                    .zip(&b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-13, "{bc:?}, {t} threads: {err}");
+            }
+        }
     }
 }
