@@ -366,6 +366,33 @@ mod tests {
         assert!(((xc(&out) - xc(&w)) / c0 - 0.7 * dt).abs() < 1e-12);
     }
 
+    /// `advect_remesh` of `[ω, u, v]` (umax 1) on a pool of `threads` threads.
+    #[cfg(feature = "parallel")]
+    fn on_threads(
+        threads: usize,
+        g: &Grid,
+        bc: Boundary,
+        [w, u, v]: [&[f64]; 3],
+        dt: f64,
+        cut: f64,
+    ) -> Vec<f64> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut out = g.zeros();
+        pool.install(|| advect_remesh(g, bc, w, u, v, 1.0, dt, cut, &mut out));
+        out
+    }
+
+    #[cfg(feature = "parallel")]
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
     #[cfg(feature = "parallel")]
     #[test]
     fn strip_parallel_remeshing_equals_serial_to_round_off() {
@@ -376,23 +403,9 @@ mod tests {
         let u: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
         let v: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
         let dt = 3.0 * g.h;
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            let mut out = g.zeros();
-            pool.install(|| {
-                advect_remesh(&g, Boundary::FreeSpace, &w, &u, &v, 1.0, dt, 0.1, &mut out)
-            });
-            out
-        };
+        let run = |t| on_threads(t, &g, Boundary::FreeSpace, [&w, &u, &v], dt, 0.1);
         let (a, b) = (run(1), run(4));
-        let err = a
-            .iter()
-            .zip(&b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
+        let err = max_diff(&a, &b);
         assert!(err < 1e-13, "{err}");
         assert!((g.integrate(&a) - g.integrate(&b)).abs() < 1e-12);
     }
@@ -454,23 +467,9 @@ mod tests {
         let v: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
         let dt = 2.0 * g.h;
         for bc in [Boundary::FreeSpace, Boundary::Periodic] {
-            let run = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                let mut out = g.zeros();
-                pool.install(|| advect_remesh(&g, bc, &w, &u, &v, 1.0, dt, 1e-3, &mut out));
-                out
-            };
-            let a = run(1);
+            let a = on_threads(1, &g, bc, [&w, &u, &v], dt, 1e-3);
             for t in [2, 4] {
-                let b = run(t);
-                let err = a
-                    .iter()
-                    .zip(&b)
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0, f64::max);
+                let err = max_diff(&a, &on_threads(t, &g, bc, [&w, &u, &v], dt, 1e-3));
                 assert!(err < 1e-13, "{bc:?}, {t} threads: {err}");
             }
         }
