@@ -233,12 +233,15 @@ def test_overrides_name_the_parameter_on_garbage():
 
 def test_cylinder_grid_and_step_plans_are_refused_before_allocation():
     from usr_rs.scenarios.cylinder import CylinderParams
+    from usr_rs.scenarios.viv import VivParams
 
-    with pytest.raises(ValueError, match="length·d_over_h"):
-        CylinderParams(length=1e6)
-    with pytest.raises(ValueError, match="1e7 steps"):
-        CylinderParams(duration=1e9, window_start=1.0)
+    for cls in (CylinderParams, VivParams):  # one check, FluidNumerics.check_body_flow
+        with pytest.raises(ValueError, match=r"length·d_over_h × width·d_over_h = .*\(16384 per axis"):
+            cls(length=1e6)
+        with pytest.raises(ValueError, match=r"1e7 steps of at most min\(dt_max, lcfl·d/u\) = 0.0028 s"):
+            cls(duration=1e9, window_start=1.0)
     assert CylinderParams().grid == (640, 160)
+    assert VivParams().grid == (512, 256)
 
 
 # ---- parameters from parts (usr_rs.params.parts) --------------------------------------------------

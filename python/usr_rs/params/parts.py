@@ -252,6 +252,23 @@ class FluidNumerics(Params):
         place where the table becomes solver arguments)."""
         return {f.name: getattr(self, f.name) for f in fields(FluidNumerics)}
 
+    def check_body_flow(self, nx: float, ny: float, duration: float, d: float, u: float) -> None:
+        """The checks a body-in-a-stream scenario needs before it allocates: its grid of
+        ``nx × ny`` cells (length·d_over_h × width·d_over_h) within the solver's limits, and
+        ``duration`` within 1e7 steps of at most min(dt_max, lcfl·d/u). ``ValueError`` naming
+        the parameters and the limit otherwise. The taper is checked by :meth:`check_taper`."""
+        if not (nx <= MAX_CELLS_AXIS and ny <= MAX_CELLS_AXIS and nx * ny <= MAX_CELLS):
+            raise ValueError(
+                f"length·d_over_h × width·d_over_h = {nx:.6g}×{ny:.6g} cells exceeds the solver's limit "
+                f"({MAX_CELLS_AXIS} per axis, 2^27 cells): reduce length, width or d_over_h"
+            )
+        dt_min = min(self.dt_max, self.lcfl * d / u)
+        if not duration <= 1e7 * dt_min:
+            raise ValueError(
+                f"duration = {duration:g} s needs more than 1e7 steps of at most "
+                f"min(dt_max, lcfl·d/u) = {dt_min:g} s: shorten duration, raise dt_max or d"
+            )
+
     def check_taper(self, nx: int, ny: int) -> None:
         """Refuse a taper wider than a quarter of the grid of ``nx × ny`` cells (as vpm_core does)."""
         if self.taper_cells > min(nx, ny) // 4:

@@ -23,7 +23,7 @@ import numpy as np
 
 from usr_rs.fluid import FluidSolver
 from usr_rs.params.base import override, param
-from usr_rs.params.parts import MAX_CELLS, MAX_CELLS_AXIS, FluidNumerics
+from usr_rs.params.parts import FluidNumerics
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
@@ -58,20 +58,10 @@ class CylinderParams(FluidNumerics):
             raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
         if self.window_start >= self.duration and not self.impulsive:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
-        nx, ny = self.length * self.d_over_h, self.width * self.d_over_h
-        if not (nx <= MAX_CELLS_AXIS and ny <= MAX_CELLS_AXIS and nx * ny <= MAX_CELLS):
-            raise ValueError(
-                f"length·d_over_h × width·d_over_h = {nx:.6g}×{ny:.6g} cells exceeds the solver's limit "
-                f"({MAX_CELLS_AXIS} per axis, 2^27 cells): reduce length, width or d_over_h"
-            )
+        cells = (self.length * self.d_over_h, self.width * self.d_over_h)
+        self.check_body_flow(*cells, self.duration, self.d, self.u)
         nx, ny = self.grid
         self.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
-        dt_min = min(self.dt_max, self.lcfl * self.d / self.u)
-        if not self.duration <= 1e7 * dt_min:
-            raise ValueError(
-                f"duration = {self.duration:g} s needs more than 1e7 steps of at most "
-                f"min(dt_max, lcfl·d/u) = {dt_min:g} s: shorten duration, raise dt_max or d"
-            )
 
     @property
     def grid(self) -> tuple[int, int]:

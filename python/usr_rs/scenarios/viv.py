@@ -38,7 +38,7 @@ import numpy as np
 
 from usr_rs import _core
 from usr_rs.params.base import override, param
-from usr_rs.params.parts import MAX_CELLS, MAX_CELLS_AXIS, FluidNumerics
+from usr_rs.params.parts import FluidNumerics
 from usr_rs.results import Result, atomic_savez, atomic_write_bytes
 from usr_rs.scenarios import register
 from usr_rs.spring import SpringMount, SpringSim
@@ -83,18 +83,8 @@ class VivParams(FluidNumerics):
         if self.window_start >= self.duration:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
         nx, ny = self.grid
-        if not (nx <= MAX_CELLS_AXIS and ny <= MAX_CELLS_AXIS and nx * ny <= MAX_CELLS):
-            raise ValueError(
-                f"length·d_over_h × width·d_over_h = {nx}×{ny} cells exceeds the solver's limit "
-                f"({MAX_CELLS_AXIS} per axis, 2^27 cells): reduce length, width or d_over_h"
-            )
+        self.check_body_flow(nx, ny, self.duration, self.d, self.u)
         self.check_taper(nx, ny)
-        dt_min = min(self.dt_max, self.lcfl * self.d / self.u)
-        if not self.duration <= 1e7 * dt_min:
-            raise ValueError(
-                f"duration = {self.duration:g} s needs more than 1e7 steps of at most {dt_min:g} s: "
-                "shorten duration, raise dt_max or d"
-            )
 
     @property
     def grid(self) -> tuple[int, int]:
