@@ -163,11 +163,18 @@ const MAX_STRIPS: usize = 64;
 /// interpolation and 4 × 4 scatter against one addition), for [`balanced_strips`].
 const PARTICLE_COST: usize = 24;
 
+/// Columns between the samples of [`balanced_strips`]' particle count.
+const SAMPLE_STRIDE: usize = 8;
+
+/// Most row groups [`balanced_strips`] samples (its work table lives on the stack).
+const MAX_GROUPS: usize = 4096;
+
 /// Cuts rows `0..ny` into at most `target` (≤ [`MAX_STRIPS`]) strips of at least `h_min` rows
 /// with about equal work, `bounds[k]..bounds[k + 1]` for `k < n`; returns `n`. The work of a row
-/// is `nx` plus [`PARTICLE_COST`] per particle, the particles counted on every fourth column
-/// (the balance needs an estimate, not the count). Allocation-free; two passes over a quarter of
-/// the nodes.
+/// is `nx` plus [`PARTICLE_COST`] per particle. The balance needs an estimate, not the count: the
+/// particles are counted on every [`SAMPLE_STRIDE`]-th column of the first row of each group of
+/// `g ≥ 4` rows (`g` so that at most [`MAX_GROUPS`] groups), and that row stands for its group.
+/// Allocation-free; reads about 1/g of the field.
 pub fn balanced_strips(
     omega: &[f64],
     nx: usize,
@@ -177,21 +184,27 @@ pub fn balanced_strips(
     target: usize,
     bounds: &mut [usize; MAX_STRIPS + 1],
 ) -> usize {
-    let row_work = |j: usize| -> usize {
-        let row = &omega[j * nx..(j + 1) * nx];
-        let active = row.iter().step_by(4).filter(|q| q.abs() > cut).count();
-        nx + PARTICLE_COST * 4 * active
-    };
     let n_max = target.min(MAX_STRIPS).min(ny / h_min.max(1)).max(1);
     bounds[0] = 0;
     if n_max == 1 {
         bounds[1] = ny;
         return 1;
     }
-    let total: usize = (0..ny).map(row_work).sum();
+    let group = ny.div_ceil(MAX_GROUPS).max(4);
+    let mut work = [0usize; MAX_GROUPS];
+    let mut total = 0;
+    for (g, w) in work.iter_mut().enumerate().take(ny.div_ceil(group)) {
+        let row = &omega[g * group * nx..(g * group + 1) * nx];
+        let active: usize = row
+            .chunks(SAMPLE_STRIDE)
+            .map(|c| usize::from(c[0].abs() > cut))
+            .sum();
+        *w = nx + PARTICLE_COST * SAMPLE_STRIDE * active;
+        total += *w * group.min(ny - g * group);
+    }
     let (mut n, mut acc, mut start) = (0, 0usize, 0);
     for j in 0..ny {
-        acc += row_work(j);
+        acc += work[j / group];
         let rows = j + 1 - start;
         // Cut once this strip has its share of the work and its minimum height, leaving at
         // least h_min rows for the strips after it.

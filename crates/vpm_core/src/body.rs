@@ -105,8 +105,16 @@ impl Shape {
 /// Mollified characteristic function of a signed distance.
 #[inline]
 pub fn mollify(d: f64, eps: f64) -> f64 {
-    let s = ((d + 0.5 * eps) / eps).clamp(0.0, 1.0);
-    0.5 + 0.5 * (std::f64::consts::PI * s).cos()
+    let s = (d + 0.5 * eps) / eps;
+    // Outside the band the value is exactly 1 or 0 (what cos(0) and cos(π) give in f64), without
+    // the cosine: most cells of a body's box are inside or outside it.
+    if s <= 0.0 {
+        1.0
+    } else if s >= 1.0 {
+        0.0
+    } else {
+        0.5 + 0.5 * (std::f64::consts::PI * s).cos()
+    }
 }
 
 /// Rigid-body pose and velocity.
@@ -352,6 +360,16 @@ mod tests {
         assert_eq!(mollify(1.0, eps), 0.0);
         assert!((mollify(0.0, eps) - 0.5).abs() < 1e-15);
         assert!(mollify(-0.02, eps) > 0.5 && mollify(0.02, eps) < 0.5);
+        // The band's edges are continuous with the constant parts (the cosine form there gives
+        // exactly 1 and 0), and a NaN distance stays NaN.
+        let cosine = |d: f64| 0.5 + 0.5 * (std::f64::consts::PI * ((d + 0.5 * eps) / eps)).cos();
+        assert_eq!(cosine(-0.5 * eps), 1.0);
+        assert_eq!(cosine(0.5 * eps), 0.0);
+        for k in 1..100 {
+            let d = eps * (k as f64 / 100.0 - 0.5);
+            assert_eq!(mollify(d, eps), cosine(d));
+        }
+        assert!(mollify(f64::NAN, eps).is_nan());
     }
 
     #[test]
