@@ -240,8 +240,13 @@ pub fn advect_remesh(
         omega.len() == nx * ny && u.len() == nx * ny && v.len() == nx * ny && out.len() == nx * ny
     );
     let periodic = boundary == Boundary::Periodic;
-    par::for_chunks(out, nx * ny.div_ceil(8).max(1), |_, c| {
-        c.iter_mut().for_each(|x| *x = 0.0)
+    // The target starts as the vorticity too weak to carry a particle, left in place (not
+    // advected), so the threshold never changes the circulation; the particles add to it.
+    let chunk = nx * ny.div_ceil(8).max(1);
+    par::for_chunks(out, chunk, |k, c| {
+        for (o, &q) in c.iter_mut().zip(&omega[k * chunk..]) {
+            *o = if q.abs() <= cut { q } else { 0.0 };
+        }
     });
     let s = dt / h;
     // M4′ weights sum to 1 but may be negative: |u(x*)| ≤ (Σ|W|)² max|u| < 1.3 max|u| (1.5 kept).
@@ -262,11 +267,7 @@ pub fn advect_remesh(
                 let n = j * nx + i;
                 let q = omega[n];
                 if q.abs() <= cut {
-                    // Too weak to carry a particle: left in place (not advected), so the
-                    // threshold never changes the circulation.
-                    // SAFETY: node n is in this strip's own rows.
-                    unsafe { *outp.get().add(n) += q };
-                    continue;
+                    continue; // left in place by the initialisation above
                 }
                 let gx = i as f64 + 0.5 * s * u[n];
                 let gy = j as f64 + 0.5 * s * v[n];
