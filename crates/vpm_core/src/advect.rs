@@ -400,14 +400,6 @@ mod tests {
     }
 
     #[cfg(feature = "parallel")]
-    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-    }
-
-    #[cfg(feature = "parallel")]
     #[test]
     fn strip_parallel_remeshing_equals_serial_to_round_off() {
         // Large displacements (up to ~3 cells) and a rough field, one and four threads.
@@ -419,7 +411,7 @@ mod tests {
         let dt = 3.0 * g.h;
         let run = |t| on_threads(t, &g, Boundary::FreeSpace, [&w, &u, &v], dt, 0.1);
         let (a, b) = (run(1), run(4));
-        let err = max_diff(&a, &b);
+        let err = crate::grid::max_abs_diff(&a, &b);
         assert!(err < 1e-13, "{err}");
         assert!((g.integrate(&a) - g.integrate(&b)).abs() < 1e-12);
     }
@@ -483,7 +475,8 @@ mod tests {
         for bc in [Boundary::FreeSpace, Boundary::Periodic] {
             let a = on_threads(1, &g, bc, [&w, &u, &v], dt, 1e-3);
             for t in [2, 4] {
-                let err = max_diff(&a, &on_threads(t, &g, bc, [&w, &u, &v], dt, 1e-3));
+                let err =
+                    crate::grid::max_abs_diff(&a, &on_threads(t, &g, bc, [&w, &u, &v], dt, 1e-3));
                 assert!(err < 1e-13, "{bc:?}, {t} threads: {err}");
             }
         }
