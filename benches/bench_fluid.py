@@ -87,7 +87,7 @@ print(json.dumps({"ms": ts[len(ts) // 2], "min": ts[0], "numpy": np.__version__}
 
 # The issue-13 case: cylinder Re = 100 on the paper's domain, D = 0.06 m, U = 0.5 m/s, ν = 3e-4
 # m²/s, developed from rest (spun at 2 U/D for t < 2 D/U to break the symmetry) for `t_dev`.
-CYL_D, CYL_U, CYL_NU = 0.06, 0.5, 3e-4
+CYL = "0.06,0.5,3e-4"  # D (m), U (m/s), ν (m²/s), passed to the child processes
 CYL_DEV = 40.0  # D/U of development before timing
 
 WAKE = r"""
@@ -97,7 +97,7 @@ if sys.argv[5]:
     sys.path.insert(0, sys.argv[5])
 from usr_rs.fluid import FluidSolver
 nx, ny, out, t_dev = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], float(sys.argv[4])
-D, U, NU = 0.06, 0.5, 3e-4
+D, U, NU = (float(v) for v in sys.argv[6].split(","))  # CYL of the parent
 fs = FluidSolver(nx, ny, 2.0, 1.0, NU, free_stream=(U, 0.0), dt_max=0.02)
 fs.add_circle(0.5, 0.5, D / 2, (0.0, 0.0, 2.0 * U / D))
 fs.advance(2.0 * D / U)
@@ -121,13 +121,15 @@ from usr_rs.fluid import FluidSolver
 nx, ny, steps, wake = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[5]
 base = rss_kb()
 if wake:  # the developed cylinder wake of WAKE, adaptive steps
-    fs = FluidSolver(nx, ny, 2.0, 1.0, 3e-4, free_stream=(0.5, 0.0), dt_max=0.02)
-    fs.add_circle(0.5, 0.5, 0.03)
+    D, U, NU = (float(v) for v in sys.argv[6].split(","))  # CYL of the parent
+    fs = FluidSolver(nx, ny, 2.0, 1.0, NU, free_stream=(U, 0.0), dt_max=0.02)
+    fs.add_circle(0.5, 0.5, D / 2)
     fs.vorticity = np.load(wake)
     dt = None
 else:  # the synthetic wake, fixed 1 ms steps
-    fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(0.16, 0.0))
-    fs.add_circle(0.5, 0.5, 0.05)
+    D, U = 0.1, 0.16
+    fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(U, 0.0))
+    fs.add_circle(0.5, 0.5, D / 2)
     X, Y = np.meshgrid(fs.x, fs.y)
     w = np.zeros_like(X)
     for k in range(14):
@@ -142,12 +144,12 @@ t0, c0, s0 = time.perf_counter(), time.process_time(), fs.t
 for _ in range(steps):
     fs.step(dt)
 ms = (time.perf_counter() - t0) * 1e3 / steps
-dt_mean = (fs.t - s0) / steps
+dt_ud = (fs.t - s0) / steps * U / D
 cpu = (time.process_time() - c0) * 1e3 / steps
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 core = usr_rs._core.__file__
 where = "source tree" if sys.argv[4] and core.startswith(sys.argv[4]) else os.path.basename(sys.prefix)
-print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak, "dt": dt_mean,
+print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak, "dt_ud": dt_ud,
                   "build": where + "/" + os.path.basename(core)}))
 """
 
@@ -159,7 +161,7 @@ def run(nx: int, ny: int, threads: int, steps: int, python: str | None = None, w
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     py = "" if python else str(ROOT / "python")
     out = subprocess.run(
-        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py, wake],
+        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py, wake, CYL],
         capture_output=True, text=True, env=env, check=True,
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -171,7 +173,7 @@ def developed_wake(nx: int, ny: int, out: str, python: str | None) -> float:
     t0 = time.perf_counter()
     subprocess.run(
         [python or sys.executable, "-c", WAKE, str(nx), str(ny), out, str(CYL_DEV),
-         "" if python else str(ROOT / "python")],
+         "" if python else str(ROOT / "python"), CYL],
         check=True, env=dict(os.environ, RAYON_NUM_THREADS="2"),
     )  # fmt: skip
     return time.perf_counter() - t0
@@ -297,7 +299,7 @@ def main(argv=None) -> int:
     for case, nx, ny, th, r in rows:
         cyl = case == "cylinder"
         peer = PEER_MS.get(th) if cyl and (nx, ny) == PEER_SIZE else None
-        dtud = r["dt"] * CYL_U / CYL_D if cyl else r["dt"] * 0.16 / 0.1
+        dtud = r["dt_ud"]
         per_step = f"{peer / r['ms']:.2f}x" if peer else "-"
         per_sim = f"{peer / r['ms'] * dtud / PEER_DT:.1f}x" if peer else "-"
         print(
