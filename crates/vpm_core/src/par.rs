@@ -148,6 +148,44 @@ pub fn for_each_task<S: Send>(scratch: &mut [S], f: impl Fn(usize, &mut S) + Syn
     scratch.iter_mut().enumerate().for_each(|(k, s)| f(k, s));
 }
 
+/// `f(k, scratch)` for `k` in `0..n`, each task handed the scratch of the worker that runs it
+/// (`scratch[i]` for rayon worker `i`; `scratch[0]` inline). Unlike [`for_each_task`] the tasks
+/// are not tied to the scratch slots, so `n` may be large and rayon balances them one by one:
+/// the Poisson column pass has 33 blocks at 512 × 256, which 8 fixed tasks of 5 split 20 : 13
+/// between two threads. `f` must not start parallel work itself (a worker then never runs two
+/// tasks at once, which is what makes the slot exclusive). Needs `scratch.len() ≥ threads()`;
+/// with fewer slots it runs inline.
+#[inline]
+pub fn for_range_with_worker_scratch<S: Send>(
+    n: usize,
+    scratch: &mut [S],
+    f: impl Fn(usize, &mut S) + Sync + Send,
+) {
+    if parallel() && scratch.len() >= threads() {
+        #[cfg(feature = "parallel")]
+        {
+            let slots = SharedMut(scratch.as_mut_ptr());
+            let len = scratch.len();
+            (0..n).into_par_iter().for_each(|k| {
+                // Called through `into_par_iter`, every task runs on a worker of the current
+                // pool, whose index is below `threads() ≤ len`.
+                let i = rayon::current_thread_index().unwrap_or(0);
+                assert!(i < len, "worker index {i} beyond {len} scratch slots");
+                // SAFETY: slot i is used only by worker i, which runs one task at a time
+                // because `f` starts no parallel work (see above).
+                let s = unsafe { &mut *slots.get().add(i) };
+                f(k, s)
+            });
+            return;
+        }
+    }
+    if let Some(s) = scratch.first_mut() {
+        (0..n).for_each(|k| f(k, s));
+    } else {
+        assert!(n == 0, "for_range_with_worker_scratch needs a scratch slot");
+    }
+}
+
 /// `f(k)` for `k` in `0..n` (independent tasks).
 #[inline]
 pub fn for_range(n: usize, f: impl Fn(usize) + Sync + Send) {
@@ -182,8 +220,14 @@ pub fn max_over2(n: usize, f: impl Fn(usize) -> (f64, f64) + Sync + Send) -> (f6
 
 /// A raw pointer that may be shared between threads. Used only where disjointness of the
 /// writes is guaranteed by construction (documented at each use).
-#[derive(Clone, Copy)]
 pub(crate) struct SharedMut<T>(pub *mut T);
+// Not derived: the derive would require `T: Copy`; the pointer is always copyable.
+impl<T> Clone for SharedMut<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SharedMut<T> {}
 unsafe impl<T> Send for SharedMut<T> {}
 unsafe impl<T> Sync for SharedMut<T> {}
 
@@ -192,5 +236,54 @@ impl<T> SharedMut<T> {
     #[inline(always)]
     pub(crate) fn get(self) -> *mut T {
         self.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every task runs once, on its worker's slot, whatever the pool size; the slots' sums add
+    /// up to the serial one.
+    #[test]
+    fn worker_scratch_runs_every_task_once_on_exclusive_slots() {
+        let n = 33;
+        let expect: u64 = (0..n as u64).map(|k| k * k).sum();
+        let run = || {
+            let mut slots = vec![(0u64, 0usize); 8];
+            for_range_with_worker_scratch(n, &mut slots, |k, s| {
+                // A read-modify-write with a pause between: a second task on the same slot at
+                // the same time would lose an update.
+                let before = s.0;
+                std::hint::black_box(&s);
+                s.0 = before + (k * k) as u64;
+                s.1 += 1;
+            });
+            let total: u64 = slots.iter().map(|s| s.0).sum();
+            let count: usize = slots.iter().map(|s| s.1).sum();
+            (total, count)
+        };
+        assert_eq!(run(), (expect, n));
+        #[cfg(feature = "parallel")]
+        for t in [2, 4, 8] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap();
+            assert_eq!(pool.install(run), (expect, n), "{t} threads");
+        }
+        // Fewer slots than threads: inline, still every task once.
+        #[cfg(feature = "parallel")]
+        {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(4)
+                .build()
+                .unwrap();
+            let mut one = vec![0u64; 2];
+            pool.install(|| {
+                for_range_with_worker_scratch(n, &mut one, |k, s| *s += (k * k) as u64)
+            });
+            assert_eq!(one, vec![expect, 0]);
+        }
     }
 }

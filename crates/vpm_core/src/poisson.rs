@@ -42,6 +42,24 @@ const PAD: usize = 4;
 
 type C64 = Complex<f64>;
 
+/// Rows ahead that the column gather prefetches.
+const PF: usize = 8;
+
+/// Hint the cache to load the lines of `s` (a no-op off x86-64).
+#[inline(always)]
+fn prefetch(s: &[C64]) {
+    #[cfg(target_arch = "x86_64")]
+    for k in (0..s.len()).step_by(4) {
+        // SAFETY: a prefetch has no architectural effect; the pointer is in bounds.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch(
+                s.as_ptr().add(k) as *const i8,
+                std::arch::x86_64::_MM_HINT_T0,
+            )
+        };
+    }
+}
+
 /// Which Poisson problem is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Boundary {
@@ -271,38 +289,37 @@ impl PoissonSolver {
         let rows = &self.rows;
         let outp = par::SharedMut(self.out_rows.as_mut_ptr());
         let nblocks = nkx.div_ceil(TB);
-        let bpc = nblocks.div_ceil(nch);
-        par::for_each_task(&mut self.scratch, |k, s| {
-            for blk in k * bpc..((k + 1) * bpc).min(nblocks) {
-                let kx0 = blk * TB;
-                let nb = TB.min(nkx - kx0);
-                let cs = py + PAD;
-                let buf = &mut s.block[..nb * cs];
-                for q in 0..ny {
-                    for (c, v) in rows[q * nkx + kx0..q * nkx + kx0 + nb].iter().enumerate() {
-                        buf[c * cs + q] = *v;
-                    }
+        par::for_range_with_worker_scratch(nblocks, &mut self.scratch, |blk, s| {
+            let kx0 = blk * TB;
+            let nb = TB.min(nkx - kx0);
+            let cs = py + PAD;
+            let buf = &mut s.block[..nb * cs];
+            for q in 0..ny {
+                if q + PF < ny {
+                    prefetch(&rows[(q + PF) * nkx + kx0..(q + PF) * nkx + kx0 + nb]);
                 }
-                for (c, col) in buf.chunks_mut(cs).enumerate() {
-                    let col = &mut col[..py];
-                    let kx = kx0 + c;
-                    col[ny..].iter_mut().for_each(|v| *v = C64::default());
-                    fwd.process_with_scratch(col, &mut s.fft);
-                    for (v, m) in col.iter_mut().zip(&mult[kx * py..(kx + 1) * py]) {
-                        *v *= *m;
-                    }
-                    inv.process_with_scratch(col, &mut s.fft);
+                for (c, v) in rows[q * nkx + kx0..q * nkx + kx0 + nb].iter().enumerate() {
+                    buf[c * cs + q] = *v;
                 }
-                for r in 0..ny + 2 {
-                    let jp = (r + py - 1) % py;
-                    // SAFETY: columns kx0..kx0+nb of out_rows belong to this block only;
-                    // out_rows has (ny + 2) * nkx values.
-                    let dst = unsafe {
-                        std::slice::from_raw_parts_mut(outp.get().add(r * nkx + kx0), nb)
-                    };
-                    for (c, d) in dst.iter_mut().enumerate() {
-                        *d = buf[c * cs + jp];
-                    }
+            }
+            for (c, col) in buf.chunks_mut(cs).enumerate() {
+                let col = &mut col[..py];
+                let kx = kx0 + c;
+                col[ny..].iter_mut().for_each(|v| *v = C64::default());
+                fwd.process_with_scratch(col, &mut s.fft);
+                for (v, m) in col.iter_mut().zip(&mult[kx * py..(kx + 1) * py]) {
+                    *v *= *m;
+                }
+                inv.process_with_scratch(col, &mut s.fft);
+            }
+            for r in 0..ny + 2 {
+                let jp = (r + py - 1) % py;
+                // SAFETY: columns kx0..kx0+nb of out_rows belong to this block only;
+                // out_rows has (ny + 2) * nkx values.
+                let dst =
+                    unsafe { std::slice::from_raw_parts_mut(outp.get().add(r * nkx + kx0), nb) };
+                for (c, d) in dst.iter_mut().enumerate() {
+                    *d = buf[c * cs + jp];
                 }
             }
         });
