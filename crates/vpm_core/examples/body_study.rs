@@ -20,7 +20,8 @@
 //!
 //! Environment overrides (all tables): `EPS` (eps_factor), `OFF` (surface_offset), `IMPLICIT=1`
 //! (the former implicit update, with `OFF=0` the former representation), `LAMBDA` (λf),
-//! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation).
+//! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
+//! single-precision Poisson transforms).
 use std::f64::consts::PI;
 use vpm_core::{FluidSolver, Grid, Params};
 
@@ -42,17 +43,21 @@ fn overrides(p: &mut Params) -> bool {
     if let Some(d) = env("DTMAX") {
         p.dt_max = d;
     }
+    if std::env::var("PRECISION").is_ok_and(|v| v == "f32") {
+        p.precision = vpm_core::Precision::F32;
+    }
     env("IMPLICIT").is_some_and(|v| v != 0.0)
 }
 
 fn label(p: &Params, implicit: bool) -> String {
     format!(
-        "{} eps={:.3}h off={:.3} lambda={:.3e} dt_max={:.3e}",
+        "{} eps={:.3}h off={:.3} lambda={:.3e} dt_max={:.3e} poisson={}",
         if implicit { "implicit" } else { "explicit" },
         p.eps_factor,
         p.surface_offset,
         p.lambda_f,
-        p.dt_max
+        p.dt_max,
+        p.precision.name()
     )
 }
 

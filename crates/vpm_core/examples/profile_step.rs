@@ -1,11 +1,11 @@
 //! Time the phases of one step at a given size: `profile_step NX NY STEPS`.
 //!
-//! `STEP_ONLY=1`: full steps only, with the solver's own phase timers ([`vpm_core::phases`]),
+//! `PRECISION=f32`: the single-precision Poisson transforms. `STEP_ONLY=1`: full steps only, with the solver's own phase timers ([`vpm_core::phases`]),
 //! printed as a markdown table (ms per step and share of the step). Otherwise each kernel is
 //! also timed on its own.
 use std::time::Instant;
 use vpm_core::diffuse::{diffuse, diffuse_tapered};
-use vpm_core::fixtures::{advect_remesh_step, developed_wake};
+use vpm_core::fixtures::{advect_remesh_step, developed_wake_in};
 use vpm_core::phases::Phase;
 use vpm_core::taper::Taper;
 use vpm_core::velocity::{grad_norm_inf, velocity_and_gradient, velocity_from_streamfunction};
@@ -22,11 +22,16 @@ fn main() {
         a.get(2).copied().unwrap_or(50),
     );
     // The synthetic developed wake of benches/fluid.rs.
-    let mut s = developed_wake(nx, ny);
+    let precision = if std::env::var("PRECISION").is_ok_and(|v| v == "f32") {
+        vpm_core::Precision::F32
+    } else {
+        vpm_core::Precision::F64
+    };
+    let mut s = developed_wake_in(nx, ny, precision);
     let g = *s.grid();
     let w = s.vorticity().to_vec();
     let active = w.iter().filter(|x| x.abs() > 1e-8 * s.omega_max()).count();
-    let mut ps = PoissonSolver::free_space(g);
+    let mut ps = PoissonSolver::free_space_in(g, precision);
     let mut ext = vec![0.0; ps.ext_len()];
     let (mut u, mut v, mut out) = (g.zeros(), g.zeros(), g.zeros());
     let time = |name: &str, f: &mut dyn FnMut()| {
@@ -40,8 +45,9 @@ fn main() {
         );
     };
     println!(
-        "{nx}x{ny}, threads {}, active particles {:.1}%",
+        "{nx}x{ny}, threads {}, Poisson {}, active particles {:.1}%",
         vpm_core::par::threads(),
+        precision.name(),
         100.0 * active as f64 / g.len() as f64
     );
     if std::env::var("STEP_ONLY").is_ok() {

@@ -31,8 +31,15 @@ pub fn vortex_street(g: &Grid) -> Vec<f64> {
 /// A solver on [0, 2] × [0, 1] m at `nx × ny` with the cylinder, the stream and the street,
 /// after 20 warm-up steps of 1 ms.
 pub fn developed_wake(nx: usize, ny: usize) -> FluidSolver {
+    developed_wake_in(nx, ny, crate::Precision::F64)
+}
+
+/// [`developed_wake`] with the Poisson transforms in `precision`.
+pub fn developed_wake_in(nx: usize, ny: usize, precision: crate::Precision) -> FluidSolver {
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
-    let mut s = FluidSolver::new(g, Params::new(NU)).expect("fixture parameters");
+    let mut p = Params::new(NU);
+    p.precision = precision;
+    let mut s = FluidSolver::new(g, p).expect("fixture parameters");
     s.set_free_stream(U_INF, 0.0).expect("fixture stream");
     s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0))
         .expect("fixture cylinder");

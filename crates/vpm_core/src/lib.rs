@@ -43,7 +43,7 @@ pub use body::{Pose, SdfFn, Shape};
 pub use error::VpmError;
 pub use forces::drag_lift;
 pub use grid::{Field, Grid};
-pub use poisson::{Boundary, PoissonSolver};
+pub use poisson::{Boundary, PoissonSolver, Precision};
 pub use solver::{next_dt_to, reached, BodyForces, FluidSolver, Params};
 
 /// Crate version, exposed to Python as `usr_rs._core.__version__`.

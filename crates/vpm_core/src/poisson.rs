@@ -28,7 +28,7 @@ use std::sync::Arc;
 
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
-use rustfft::{Fft, FftPlanner};
+use rustfft::{Fft, FftNum, FftPlanner};
 
 use crate::grid::Grid;
 use crate::par;
@@ -47,9 +47,9 @@ const PF: usize = 8;
 
 /// Hint the cache to load the lines of `s` (a no-op off x86-64).
 #[inline(always)]
-fn prefetch(s: &[C64]) {
+fn prefetch<T>(s: &[T]) {
     #[cfg(target_arch = "x86_64")]
-    for k in (0..s.len()).step_by(4) {
+    for k in (0..s.len()).step_by((64 / std::mem::size_of::<T>().max(1)).max(1)) {
         // SAFETY: a prefetch has no architectural effect; the pointer is in bounds.
         unsafe {
             std::arch::x86_64::_mm_prefetch(
@@ -69,11 +69,84 @@ pub enum Boundary {
     Periodic,
 }
 
-struct Scratch {
-    real: Vec<f64>,
+/// Floating-point type of the transforms of the Poisson solve (the spectra, the multiplier and
+/// the FFTs). Input `ω` and output `ψ` stay `f64`; the conversion happens in the row copies the
+/// pipeline makes anyway. `F32` is opt-in (issue 13; docs/fluid.md, "Single-precision Poisson"):
+/// twice the SIMD lanes in the FFTs and half the memory traffic of the transposes, at a relative
+/// error of ~1e-7 in ψ instead of ~1e-16.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// Double precision (the default; bit-identical to the former f64-only solver).
+    #[default]
+    F64,
+    /// Single precision.
+    F32,
+}
+
+impl Precision {
+    /// `"f64"` or `"f32"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+    }
+}
+
+/// The real types the pipeline runs in, with the conversions from and to the solver's `f64`.
+trait Real: FftNum {
+    fn of(v: f64) -> Self;
+    fn to64(self) -> f64;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn of(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn to64(self) -> f64 {
+        self
+    }
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn of(v: f64) -> Self {
+        v as f32
+    }
+    #[inline(always)]
+    fn to64(self) -> f64 {
+        self as f64
+    }
+}
+
+struct Scratch<T> {
+    real: Vec<T>,
     /// `TB` columns of length `py`, `py + PAD` apart.
-    block: Vec<C64>,
-    fft: Vec<C64>,
+    block: Vec<Complex<T>>,
+    fft: Vec<Complex<T>>,
+}
+
+/// Plans and buffers of the pruned 2-D real FFT pipeline (module docs) in precision `T`.
+struct Pipeline<T: FftNum> {
+    r2c: Arc<dyn RealToComplex<T>>,
+    c2r: Arc<dyn ComplexToReal<T>>,
+    fwd: Arc<dyn Fft<T>>,
+    inv: Arc<dyn Fft<T>>,
+    /// Spectral multiplier, `[kx][ky]`, normalisation and `h²` folded in.
+    mult: Vec<T>,
+    /// Row spectra of the data rows, `ny × nkx`.
+    rows: Vec<Complex<T>>,
+    /// Output row spectra, `(ny + 2) × nkx`.
+    out_rows: Vec<Complex<T>>,
+    scratch: Vec<Scratch<T>>,
+}
+
+/// The pipeline in the precision chosen at construction.
+enum Pipe {
+    F64(Pipeline<f64>),
+    F32(Pipeline<f32>),
 }
 
 /// Spectral Poisson solver with reusable plans and buffers. See the module docs.
@@ -86,17 +159,7 @@ pub struct PoissonSolver {
     py: usize,
     /// Complex row-spectrum length `px/2 + 1`.
     nkx: usize,
-    r2c: Arc<dyn RealToComplex<f64>>,
-    c2r: Arc<dyn ComplexToReal<f64>>,
-    fwd: Arc<dyn Fft<f64>>,
-    inv: Arc<dyn Fft<f64>>,
-    /// Spectral multiplier, `[kx][ky]`, normalisation and `h²` folded in.
-    mult: Vec<f64>,
-    /// Row spectra of the data rows, `ny × nkx`.
-    rows: Vec<C64>,
-    /// Output row spectra, `(ny + 2) × nkx`.
-    out_rows: Vec<C64>,
-    scratch: Vec<Scratch>,
+    pipe: Pipe,
 }
 
 /// Displacement, in cells, of index `p` on a padded periodic axis of `padded` cells over `n`
@@ -109,66 +172,36 @@ fn padded_displacement(p: usize, n: usize, padded: usize) -> f64 {
     }
 }
 
-impl PoissonSolver {
-    /// Free-space (Hockney–Eastwood) solver for `grid`.
-    pub fn free_space(grid: Grid) -> Self {
-        let mut s = Self::alloc(grid, Boundary::FreeSpace, 2 * grid.nx, 2 * grid.ny);
-        let (px, py, nx, ny, h) = (s.px, s.py, grid.nx, grid.ny, grid.h);
-        // Green's function on the padded periodic grid; index p ↔ displacement p (p ≤ nx) or
-        // p − px (p > nx). p = nx is used by the ghost layer only and gets G(nx h).
-        let g0 =
-            (1.0 - 2.0 * (h / std::f64::consts::PI.sqrt()).ln()) / (4.0 * std::f64::consts::PI);
-        let mut g = vec![0.0; px * py];
+/// Full (unpruned) forward 2-D FFT of a `py × px` real array into `[kx][ky]` layout, in f64
+/// whatever the pipeline's precision (the Green's function spectrum, once per solver).
+fn forward_full(a: &[f64], px: usize, py: usize) -> Vec<C64> {
+    let nkx = px / 2 + 1;
+    let r2c = RealFftPlanner::<f64>::new().plan_fft_forward(px);
+    let fwd = FftPlanner::<f64>::new().plan_fft_forward(py);
+    let mut rows = vec![C64::default(); py * nkx];
+    let mut buf = vec![0.0; px];
+    for q in 0..py {
+        buf.copy_from_slice(&a[q * px..(q + 1) * px]);
+        let r = r2c.process(&mut buf, &mut rows[q * nkx..(q + 1) * nkx]);
+        debug_assert!(r.is_ok());
+    }
+    let mut cols = vec![C64::default(); nkx * py];
+    for kx in 0..nkx {
         for q in 0..py {
-            let dy = padded_displacement(q, ny, py) * h;
-            for p in 0..px {
-                let dx = padded_displacement(p, nx, px) * h;
-                let r = (dx * dx + dy * dy).sqrt();
-                g[q * px + p] = if p == 0 && q == 0 {
-                    g0
-                } else {
-                    -r.ln() / (2.0 * std::f64::consts::PI)
-                };
-            }
+            cols[kx * py + q] = rows[q * nkx + kx];
         }
-        let spec = s.forward_full(&g);
-        let scale = h * h / (px * py) as f64;
-        s.mult = spec.iter().map(|c| c.re * scale).collect();
-        s
     }
+    fwd.process(&mut cols);
+    cols
+}
 
-    /// Doubly periodic solver for `grid` (`ψ̂ = ω̂/|k|²`, zero mean).
-    pub fn periodic(grid: Grid) -> Self {
-        let mut s = Self::alloc(grid, Boundary::Periodic, grid.nx, grid.ny);
-        let (px, py) = (s.px, s.py);
-        let (lx, ly) = (px as f64 * grid.h, py as f64 * grid.h);
-        let tau = 2.0 * std::f64::consts::PI;
-        for kx in 0..s.nkx {
-            let kxw = tau * kx as f64 / lx;
-            for ky in 0..py {
-                let m = if ky <= py / 2 {
-                    ky as f64
-                } else {
-                    ky as f64 - py as f64
-                };
-                let kyw = tau * m / ly;
-                let k2 = kxw * kxw + kyw * kyw;
-                s.mult[kx * py + ky] = if k2 == 0.0 {
-                    0.0
-                } else {
-                    1.0 / (k2 * (px * py) as f64)
-                };
-            }
-        }
-        s
-    }
-
-    fn alloc(grid: Grid, boundary: Boundary, px: usize, py: usize) -> Self {
+impl<T: Real> Pipeline<T> {
+    fn new(ny: usize, px: usize, py: usize, mult: &[f64]) -> Self {
         let nkx = px / 2 + 1;
-        let mut rp = RealFftPlanner::<f64>::new();
+        let mut rp = RealFftPlanner::<T>::new();
         let r2c = rp.plan_fft_forward(px);
         let c2r = rp.plan_fft_inverse(px);
-        let mut cp = FftPlanner::<f64>::new();
+        let mut cp = FftPlanner::<T>::new();
         let fwd = cp.plan_fft_forward(py);
         let inv = cp.plan_fft_inverse(py);
         let fft_len = r2c
@@ -176,94 +209,45 @@ impl PoissonSolver {
             .max(c2r.get_scratch_len())
             .max(fwd.get_inplace_scratch_len())
             .max(inv.get_inplace_scratch_len());
+        let zero = Complex::new(T::of(0.0), T::of(0.0));
         let nchunks = 4 * par::threads().max(1);
         let scratch = (0..nchunks)
             .map(|_| Scratch {
-                real: vec![0.0; px],
-                block: vec![C64::default(); TB * (py + PAD)],
-                fft: vec![C64::default(); fft_len],
+                real: vec![T::of(0.0); px],
+                block: vec![zero; TB * (py + PAD)],
+                fft: vec![zero; fft_len],
             })
             .collect();
-        PoissonSolver {
-            grid,
-            boundary,
-            px,
-            py,
-            nkx,
+        Pipeline {
             r2c,
             c2r,
             fwd,
             inv,
-            mult: vec![0.0; nkx * py],
-            rows: vec![C64::default(); grid.ny * nkx],
-            out_rows: vec![C64::default(); (grid.ny + 2) * nkx],
+            mult: mult.iter().map(|&m| T::of(m)).collect(),
+            rows: vec![zero; ny * nkx],
+            out_rows: vec![zero; (ny + 2) * nkx],
             scratch,
         }
     }
 
-    /// Full (unpruned) forward 2-D FFT of a `py × px` real array into `[kx][ky]` layout.
-    /// Used once in `new()`.
-    fn forward_full(&mut self, a: &[f64]) -> Vec<C64> {
-        let (px, py, nkx) = (self.px, self.py, self.nkx);
-        let mut rows = vec![C64::default(); py * nkx];
-        let mut buf = vec![0.0; px];
-        let s = &mut self.scratch[0];
-        for q in 0..py {
-            buf.copy_from_slice(&a[q * px..(q + 1) * px]);
-            let r = self.r2c.process_with_scratch(
-                &mut buf,
-                &mut rows[q * nkx..(q + 1) * nkx],
-                &mut s.fft,
-            );
-            debug_assert!(r.is_ok());
-        }
-        let mut cols = vec![C64::default(); nkx * py];
-        for kx in 0..nkx {
-            for q in 0..py {
-                cols[kx * py + q] = rows[q * nkx + kx];
-            }
-        }
-        self.fwd.process_with_scratch(&mut cols, &mut s.fft);
-        cols
-    }
-
-    /// The grid this solver was built for.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
-    }
-
-    /// Boundary condition.
-    pub fn boundary(&self) -> Boundary {
-        self.boundary
-    }
-
-    /// Length of the ghosted output, `(nx + 2)(ny + 2)`.
-    pub fn ext_len(&self) -> usize {
-        (self.grid.nx + 2) * (self.grid.ny + 2)
-    }
-
-    /// Solve `−∇²ψ = ω`; `omega` has `nx·ny` values, `psi_ext` gets `(nx+2)(ny+2)` values
-    /// (ψ with one ghost layer, see module docs). Allocation-free.
-    pub fn solve(&mut self, omega: &[f64], psi_ext: &mut [f64]) {
-        let (nx, ny) = (self.grid.nx, self.grid.ny);
-        assert_eq!(
-            omega.len(),
-            nx * ny,
-            "omega must have nx*ny = {} values",
-            nx * ny
-        );
-        assert_eq!(
-            psi_ext.len(),
-            self.ext_len(),
-            "psi_ext must have (nx+2)(ny+2) values"
-        );
-        let (px, py, nkx) = (self.px, self.py, self.nkx);
+    /// The solve of [`PoissonSolver::solve`] in precision `T`.
+    fn solve(
+        &mut self,
+        nx: usize,
+        ny: usize,
+        px: usize,
+        py: usize,
+        omega: &[f64],
+        psi_ext: &mut [f64],
+    ) {
+        let nkx = px / 2 + 1;
         let nch = self.scratch.len();
         let r2c = &self.r2c;
         let c2r = &self.c2r;
         let fwd = &self.fwd;
         let inv = &self.inv;
         let mult = &self.mult;
+        let zero = Complex::new(T::of(0.0), T::of(0.0));
 
         // 1. Forward real FFT of the ny data rows (zero-padded to px).
         let rpc = ny.div_ceil(nch);
@@ -274,8 +258,10 @@ impl PoissonSolver {
             |k, chunk, s| {
                 for (r, out) in chunk.chunks_mut(nkx).enumerate() {
                     let j = k * rpc + r;
-                    s.real[..nx].copy_from_slice(&omega[j * nx..(j + 1) * nx]);
-                    s.real[nx..].iter_mut().for_each(|v| *v = 0.0);
+                    for (d, &w) in s.real[..nx].iter_mut().zip(&omega[j * nx..(j + 1) * nx]) {
+                        *d = T::of(w);
+                    }
+                    s.real[nx..].iter_mut().for_each(|v| *v = T::of(0.0));
                     let res = r2c.process_with_scratch(&mut s.real, out, &mut s.fft);
                     debug_assert!(res.is_ok());
                 }
@@ -305,10 +291,10 @@ impl PoissonSolver {
             for (c, col) in buf.chunks_mut(cs).enumerate() {
                 let col = &mut col[..py];
                 let kx = kx0 + c;
-                col[ny..].iter_mut().for_each(|v| *v = C64::default());
+                col[ny..].iter_mut().for_each(|v| *v = zero);
                 fwd.process_with_scratch(col, &mut s.fft);
                 for (v, m) in col.iter_mut().zip(&mult[kx * py..(kx + 1) * py]) {
-                    *v *= *m;
+                    *v = *v * *m;
                 }
                 inv.process_with_scratch(col, &mut s.fft);
             }
@@ -336,23 +322,162 @@ impl PoissonSolver {
                 for (b, spec) in chunk.chunks_mut(nkx).enumerate() {
                     let r = k * rpc + b;
                     // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off.
-                    spec[0].im = 0.0;
-                    spec[nkx - 1].im = 0.0;
+                    spec[0].im = T::of(0.0);
+                    spec[nkx - 1].im = T::of(0.0);
                     let res = c2r.process_with_scratch(spec, &mut s.real, &mut s.fft);
                     debug_assert!(res.is_ok());
                     // SAFETY: row r of psi_ext is written by this chunk only; psi_ext has
-                    // (ny + 2) * nxe values (asserted above).
+                    // (ny + 2) * nxe values (asserted by the caller).
                     let dst =
                         unsafe { std::slice::from_raw_parts_mut(out.get().add(r * nxe), nxe) };
                     // Column i ∈ [−1, nx] is padded column (i + px) mod px: i = −1 the last
                     // one; periodic (px = nx): i = nx wraps to column 0.
-                    dst[0] = s.real[px - 1];
+                    dst[0] = s.real[px - 1].to64();
                     let n = (nxe - 1).min(px);
-                    dst[1..=n].copy_from_slice(&s.real[..n]);
-                    dst[n + 1..].copy_from_slice(&s.real[..nxe - 1 - n]);
+                    for (d, v) in dst[1..=n].iter_mut().zip(&s.real[..n]) {
+                        *d = v.to64();
+                    }
+                    for (d, v) in dst[n + 1..].iter_mut().zip(&s.real[..nxe - 1 - n]) {
+                        *d = v.to64();
+                    }
                 }
             },
         );
+    }
+}
+
+impl PoissonSolver {
+    /// Free-space (Hockney–Eastwood) solver for `grid`, f64 transforms.
+    pub fn free_space(grid: Grid) -> Self {
+        Self::free_space_in(grid, Precision::F64)
+    }
+
+    /// Free-space (Hockney–Eastwood) solver for `grid` with transforms in `precision`.
+    pub fn free_space_in(grid: Grid, precision: Precision) -> Self {
+        let (px, py, nx, ny, h) = (2 * grid.nx, 2 * grid.ny, grid.nx, grid.ny, grid.h);
+        // Green's function on the padded periodic grid; index p ↔ displacement p (p ≤ nx) or
+        // p − px (p > nx). p = nx is used by the ghost layer only and gets G(nx h).
+        let g0 =
+            (1.0 - 2.0 * (h / std::f64::consts::PI.sqrt()).ln()) / (4.0 * std::f64::consts::PI);
+        let mut g = vec![0.0; px * py];
+        for q in 0..py {
+            let dy = padded_displacement(q, ny, py) * h;
+            for p in 0..px {
+                let dx = padded_displacement(p, nx, px) * h;
+                let r = (dx * dx + dy * dy).sqrt();
+                g[q * px + p] = if p == 0 && q == 0 {
+                    g0
+                } else {
+                    -r.ln() / (2.0 * std::f64::consts::PI)
+                };
+            }
+        }
+        let spec = forward_full(&g, px, py);
+        drop(g);
+        let scale = h * h / (px * py) as f64;
+        let mult: Vec<f64> = spec.iter().map(|c| c.re * scale).collect();
+        drop(spec);
+        Self::with_multiplier(grid, Boundary::FreeSpace, px, py, &mult, precision)
+    }
+
+    /// Doubly periodic solver for `grid` (`ψ̂ = ω̂/|k|²`, zero mean), f64 transforms.
+    pub fn periodic(grid: Grid) -> Self {
+        Self::periodic_in(grid, Precision::F64)
+    }
+
+    /// Doubly periodic solver for `grid` with transforms in `precision`.
+    pub fn periodic_in(grid: Grid, precision: Precision) -> Self {
+        let (px, py) = (grid.nx, grid.ny);
+        let nkx = px / 2 + 1;
+        let (lx, ly) = (px as f64 * grid.h, py as f64 * grid.h);
+        let tau = 2.0 * std::f64::consts::PI;
+        let mut mult = vec![0.0; nkx * py];
+        for kx in 0..nkx {
+            let kxw = tau * kx as f64 / lx;
+            for ky in 0..py {
+                let m = if ky <= py / 2 {
+                    ky as f64
+                } else {
+                    ky as f64 - py as f64
+                };
+                let kyw = tau * m / ly;
+                let k2 = kxw * kxw + kyw * kyw;
+                mult[kx * py + ky] = if k2 == 0.0 {
+                    0.0
+                } else {
+                    1.0 / (k2 * (px * py) as f64)
+                };
+            }
+        }
+        Self::with_multiplier(grid, Boundary::Periodic, px, py, &mult, precision)
+    }
+
+    fn with_multiplier(
+        grid: Grid,
+        boundary: Boundary,
+        px: usize,
+        py: usize,
+        mult: &[f64],
+        precision: Precision,
+    ) -> Self {
+        let pipe = match precision {
+            Precision::F64 => Pipe::F64(Pipeline::new(grid.ny, px, py, mult)),
+            Precision::F32 => Pipe::F32(Pipeline::new(grid.ny, px, py, mult)),
+        };
+        PoissonSolver {
+            grid,
+            boundary,
+            px,
+            py,
+            nkx: px / 2 + 1,
+            pipe,
+        }
+    }
+
+    /// The grid this solver was built for.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Boundary condition.
+    pub fn boundary(&self) -> Boundary {
+        self.boundary
+    }
+
+    /// Precision of the transforms.
+    pub fn precision(&self) -> Precision {
+        match self.pipe {
+            Pipe::F64(_) => Precision::F64,
+            Pipe::F32(_) => Precision::F32,
+        }
+    }
+
+    /// Length of the ghosted output, `(nx + 2)(ny + 2)`.
+    pub fn ext_len(&self) -> usize {
+        (self.grid.nx + 2) * (self.grid.ny + 2)
+    }
+
+    /// Solve `−∇²ψ = ω`; `omega` has `nx·ny` values, `psi_ext` gets `(nx+2)(ny+2)` values
+    /// (ψ with one ghost layer, see module docs). Allocation-free.
+    pub fn solve(&mut self, omega: &[f64], psi_ext: &mut [f64]) {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        assert_eq!(
+            omega.len(),
+            nx * ny,
+            "omega must have nx*ny = {} values",
+            nx * ny
+        );
+        assert_eq!(
+            psi_ext.len(),
+            self.ext_len(),
+            "psi_ext must have (nx+2)(ny+2) values"
+        );
+        debug_assert_eq!(self.nkx, self.px / 2 + 1);
+        let (px, py) = (self.px, self.py);
+        match &mut self.pipe {
+            Pipe::F64(p) => p.solve(nx, ny, px, py, omega, psi_ext),
+            Pipe::F32(p) => p.solve(nx, ny, px, py, omega, psi_ext),
+        }
     }
 }
 

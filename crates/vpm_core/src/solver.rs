@@ -37,7 +37,7 @@ use crate::grid::{max_abs, Field, Grid};
 use crate::memory;
 use crate::penalize::{compose, penalize, Update};
 use crate::phases::{Phase, PhaseTimes};
-use crate::poisson::{Boundary, PoissonSolver};
+use crate::poisson::{Boundary, PoissonSolver, Precision};
 use crate::taper::Taper;
 use crate::velocity::{velocity_and_gradient, velocity_from_streamfunction};
 use std::time::Instant;
@@ -136,6 +136,10 @@ pub struct Params {
     /// mid-surface; the default is calibrated so that the no-slip surface is the true one
     /// (docs/fluid.md, "Body representation").
     pub surface_offset: f64,
+    /// Precision of the Poisson transforms (eq. 51): `F64` (default) or the opt-in `F32`
+    /// (docs/fluid.md, "Single-precision Poisson"). Every other field and all force and
+    /// momentum integrals stay f64.
+    pub precision: Precision,
 }
 
 impl Params {
@@ -152,6 +156,7 @@ impl Params {
             eps_factor: 2.0 * std::f64::consts::SQRT_2,
             boundary: Boundary::FreeSpace,
             surface_offset: SURFACE_OFFSET,
+            precision: Precision::F64,
         }
     }
 
@@ -299,8 +304,8 @@ impl FluidSolver {
         params.validate(&grid)?;
         memory::check_fits(&grid, params.boundary, memory::available_bytes())?;
         let poisson = match params.boundary {
-            Boundary::FreeSpace => PoissonSolver::free_space(grid),
-            Boundary::Periodic => PoissonSolver::periodic(grid),
+            Boundary::FreeSpace => PoissonSolver::free_space_in(grid, params.precision),
+            Boundary::Periodic => PoissonSolver::periodic_in(grid, params.precision),
         };
         let taper_cells = if params.boundary == Boundary::Periodic {
             0
