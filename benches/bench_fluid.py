@@ -3,6 +3,7 @@
     python benches/bench_fluid.py [--steps N] [--sizes 256x128,512x256,...] [--threads 1,2]
     python benches/bench_fluid.py --sizes 512x256 --threads 1 --repeat 5 --python A/python --python B/python
     python benches/bench_fluid.py --installed            # the usr_rs installed in this interpreter
+    python benches/bench_fluid.py --precision f64,f32    # also the opt-in f32 Poisson transforms
 
 For every grid size and thread count (RAYON_NUM_THREADS = 1 and 2) a fresh process builds the
 paper's domain [0, 2] × [0, 1] m with a cylinder (D = 0.1 m) in a 0.16 m/s stream, a synthetic
@@ -31,6 +32,9 @@ taper + max|ω|) comes from the solver's own phase timers through the Rust examp
 `crates/vpm_core/examples/profile_step.rs` (same synthetic wake, Δt = 1 ms), run with cargo for
 `--phases SIZES` (default 512x256, `none` to skip) at every thread count, or from a prebuilt
 binary given by `--profile-bin`.
+
+`--precision f64,f32` times every row (and phase table) also with the opt-in single-precision
+Poisson transforms (`FluidSolver(precision="f32")`; its validation: `benches/validate_precision.py`).
 """
 
 from __future__ import annotations
@@ -119,16 +123,17 @@ def rss_kb():
                 return int(line.split()[1])
 from usr_rs.fluid import FluidSolver
 nx, ny, steps, wake = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[5]
+opt = {} if sys.argv[7] == "f64" else {"precision": sys.argv[7]}  # older builds lack the keyword
 base = rss_kb()
 if wake:  # the developed cylinder wake of WAKE, adaptive steps
     D, U, NU = (float(v) for v in sys.argv[6].split(","))  # CYL of the parent
-    fs = FluidSolver(nx, ny, 2.0, 1.0, NU, free_stream=(U, 0.0), dt_max=0.02)
+    fs = FluidSolver(nx, ny, 2.0, 1.0, NU, free_stream=(U, 0.0), dt_max=0.02, **opt)
     fs.add_circle(0.5, 0.5, D / 2)
     fs.vorticity = np.load(wake)
     dt = None
 else:  # the synthetic wake, fixed 1 ms steps
     D, U = 0.1, 0.16
-    fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(U, 0.0))
+    fs = FluidSolver(nx, ny, 2.0, 1.0, 1.6e-4, free_stream=(U, 0.0), **opt)
     fs.add_circle(0.5, 0.5, D / 2)
     X, Y = np.meshgrid(fs.x, fs.y)
     w = np.zeros_like(X)
@@ -154,14 +159,23 @@ print(json.dumps({"ms": ms, "cpu": cpu, "rss_kb": peak - base, "peak_kb": peak, 
 """
 
 
-def run(nx: int, ny: int, threads: int, steps: int, python: str | None = None, wake: str = "") -> dict:
+def run(
+    nx: int,
+    ny: int,
+    threads: int,
+    steps: int,
+    python: str | None = None,
+    wake: str = "",
+    precision: str = "f64",
+) -> dict:
     """One timing in a fresh process: this interpreter on the source tree (``python`` None), or
     the interpreter ``python`` on whatever usr_rs its environment has installed; ``wake`` the
-    .npy of a developed cylinder wake (empty: the synthetic wake)."""
+    .npy of a developed cylinder wake (empty: the synthetic wake); ``precision`` of the Poisson
+    transforms."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     py = "" if python else str(ROOT / "python")
     out = subprocess.run(
-        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py, wake, CYL],
+        [python or sys.executable, "-c", CHILD, str(nx), str(ny), str(steps), py, wake, CYL, precision],
         capture_output=True, text=True, env=env, check=True,
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -203,10 +217,12 @@ def machine_scaling(python: str | None, reps: int = 60) -> dict:
     return {"alone": alone, "pair": t_pair, "scaling": 2.0 * alone / t_pair}
 
 
-def phase_table(nx: int, ny: int, threads: int, steps: int, binary: str | None) -> str | None:
+def phase_table(
+    nx: int, ny: int, threads: int, steps: int, binary: str | None, precision: str = "f64"
+) -> str | None:
     """The solver's phase table from `examples/profile_step.rs` (STEP_ONLY=1), or None without
     cargo or the binary."""
-    env = dict(os.environ, RAYON_NUM_THREADS=str(threads), STEP_ONLY="1")
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads), STEP_ONLY="1", PRECISION=precision)
     args = [str(nx), str(ny), str(steps)]
     if binary:
         cmd = [binary, *args]
@@ -250,7 +266,13 @@ def main(argv=None) -> int:
     ap.add_argument("--phases", default="512x256", help="sizes of the phase table, or 'none'")
     ap.add_argument("--phase-steps", type=int, default=200, help="steps timed per phase table")
     ap.add_argument("--profile-bin", default=None, help="prebuilt profile_step binary (default: cargo run)")
+    ap.add_argument(
+        "--precision", default="f64", help="Poisson-transform precisions to time: f64, f32 or f64,f32"
+    )
     a = ap.parse_args(argv)
+    precisions = [v.strip() for v in a.precision.split(",") if v.strip()]
+    if not precisions or any(v not in ("f64", "f32") for v in precisions):
+        ap.error(f"--precision must list f64 and/or f32, got {a.precision!r}")
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.sizes.split(",")]
     threads = [int(v) for v in a.threads.split(",")]
     pythons = a.python or [sys.executable if a.installed else None]
@@ -281,42 +303,50 @@ def main(argv=None) -> int:
     for case, (nx, ny), wake in cases:
         steps = max(5, a.steps * 512 * 256 // (nx * ny)) if nx * ny > 512 * 256 else a.steps
         for th in threads:
-            runs: dict[str | None, list[dict]] = {py: [] for py in pythons}
+            runs: dict[tuple[str | None, str], list[dict]] = {
+                (py, pr): [] for py in pythons for pr in precisions
+            }
             for _ in range(a.repeat):  # interleaved, so a load change hits every build alike
-                for py in pythons:
-                    runs[py].append(run(nx, ny, th, steps, py, wake))
-            for rs in runs.values():
-                rows.append((case, nx, ny, th, sorted(rs, key=lambda x: x["ms"])[len(rs) // 2]))
+                for py, pr in runs:
+                    runs[(py, pr)].append(run(nx, ny, th, steps, py, wake, pr))
+            for (_, pr), rs in runs.items():
+                rows.append((case, nx, ny, th, pr, sorted(rs, key=lambda x: x["ms"])[len(rs) // 2]))
     tmp.cleanup()
     yard.append(yardstick(pythons[0]))
     y_ms = statistics.median([yard[0]["ms"], yard[1]["ms"]])
     print(f"yardstick (after): median {yard[1]['ms']:.2f} ms (min {yard[1]['min']:.2f}); used: {y_ms:.2f} ms")
     print(
-        f"| case | build | size | threads | wall ms/step | CPU ms/step | Δt·U/D | step / numpy FFT conv "
+        "| case | build | precision | size | threads | wall ms/step | CPU ms/step | Δt·U/D "
+        "| step / numpy FFT conv "
         f"| vs {PEER} per step | vs {PEER} per sim. second | peak RSS/cell (B) | peak RSS (MB) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for case, nx, ny, th, r in rows:
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for case, nx, ny, th, pr, r in rows:
         cyl = case == "cylinder"
         peer = PEER_MS.get(th) if cyl and (nx, ny) == PEER_SIZE else None
         dtud = r["dt_ud"]
         per_step = f"{peer / r['ms']:.2f}x" if peer else "-"
         per_sim = f"{peer / r['ms'] * dtud / PEER_DT:.1f}x" if peer else "-"
         print(
-            f"| {case} | {r['build']} | {nx}x{ny} | {th} | {r['ms']:.2f} | {r['cpu']:.2f} | {dtud:.4f} | "
+            f"| {case} | {r['build']} | {pr} | {nx}x{ny} | {th} | {r['ms']:.2f} | {r['cpu']:.2f} "
+            f"| {dtud:.4f} | "
             f"{r['ms'] / y_ms:.2f} | {per_step} | {per_sim} | "
             f"{1024 * r['rss_kb'] / (nx * ny):.0f} | {r['peak_kb'] / 1024:.0f} |"
         )
     if scal:
-        print("\n| case, size | build | 1 -> 2 threads | machine two-process scaling | vs machine |")
-        print("|---|---|---|---|---|")
-        by = {(case, nx, ny, th, r["build"]): r["ms"] for case, nx, ny, th, r in rows}
-        for (case, nx, ny, th, build), ms in by.items():
-            one = by.get((case, nx, ny, 1, build))
+        print(
+            "\n| case, size | build | precision | 1 -> 2 threads | machine two-process scaling | vs machine |"
+        )
+        print("|---|---|---|---|---|---|")
+        by = {(case, nx, ny, th, r["build"], pr): r["ms"] for case, nx, ny, th, pr, r in rows}
+        for (case, nx, ny, th, build, pr), ms in by.items():
+            one = by.get((case, nx, ny, 1, build, pr))
             if th == 2 and one:
                 sp = one / ms
                 eff = sp / scal["scaling"]
-                print(f"| {case} {nx}x{ny} | {build} | {sp:.2f}x | {scal['scaling']:.2f}x | {eff:.0%} |")
+                print(
+                    f"| {case} {nx}x{ny} | {build} | {pr} | {sp:.2f}x | {scal['scaling']:.2f}x | {eff:.0%} |"
+                )
     print(
         f"peer: {PEER} at 512x256, {PEER_MS[1]} ms/step (1 core), {PEER_MS[2]} ms/step (2 cores), "
         f"Δt·U/D {PEER_DT} (ours: the cylinder rows' column); measured side by side on this machine "
@@ -326,10 +356,12 @@ def main(argv=None) -> int:
         for s in a.phases.split(","):
             nx, ny = (int(v) for v in s.split("x"))
             for th in threads:
-                t = phase_table(nx, ny, th, a.phase_steps, a.profile_bin)
-                if t:
-                    print(f"\nphases (Rust, profile_step STEP_ONLY=1), {nx}x{ny}, RAYON_NUM_THREADS={th}:")
-                    print(t)
+                for pr in precisions:
+                    t = phase_table(nx, ny, th, a.phase_steps, a.profile_bin, pr)
+                    if t:
+                        head = f"phases (Rust, profile_step STEP_ONLY=1), {nx}x{ny}, RAYON_NUM_THREADS={th}"
+                        print(f"\n{head}, {pr}:")
+                        print(t)
     print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

@@ -35,6 +35,7 @@ def small(**kw):
         ({"lambda_f": -1.0}, "lambda_f"),
         ({"threshold": 1.5}, "threshold"),
         ({"taper_cells": 100}, "taper_cells"),
+        ({"precision": "f16"}, "precision"),
     ],
 )
 def test_invalid_parameters_raise_value_error_naming_them(kwargs, name):
@@ -47,6 +48,9 @@ def test_invalid_parameters_raise_value_error_naming_them(kwargs, name):
 
 def test_rust_side_validates_too():
     from usr_rs import _core
+
+    with pytest.raises(ValueError, match="precision"):
+        _core.FluidSolver(64, 32, 2.0, 1.0, 1e-3, precision="half")
 
     with pytest.raises(ValueError, match="nu"):
         _core.FluidSolver(64, 32, 2.0, 1.0, -1.0)
@@ -201,3 +205,25 @@ def test_step_until_lands_on_the_end_time_without_exceeding_the_stable_step():
         dt = fs.step_until(0.1)
         assert 0 < dt <= 0.9 * fs.h**2 / (4 * 1e-4) * (1 + 1e-12) or fs.t == pytest.approx(0.1)
     assert fs.t == pytest.approx(0.1, abs=1e-12)
+
+
+def test_f32_poisson_transforms_follow_the_f64_cylinder_to_single_precision():
+    # The opt-in precision="f32" (issue 13): a started cylinder wake, 60 adaptive steps. The drag
+    # and the vorticity follow f64 to a relative 2e-6 (measured: 4e-8 and 2e-7; ψ carries ~1e-7
+    # and the steps amplify it little), but are not bit-identical (the f32 pipeline really ran).
+    def run(precision):
+        fs = FluidSolver(128, 64, 2.0, 1.0, 1e-4, free_stream=(0.1, 0.0), precision=precision)
+        assert fs.precision == precision
+        fs.add_circle(0.5, 0.5, 0.05)
+        fx = []
+        for _ in range(60):
+            fs.step()
+            fx.append(fs.drag_lift(0, 0.1, 0.1)[0])
+        return np.array(fx), fs.vorticity.copy(), fs.t
+
+    a, wa, ta = run("f64")
+    b, wb, tb = run("f32")
+    assert ta == pytest.approx(tb, rel=1e-9)
+    assert np.max(np.abs(b - a)) <= 2e-6 * np.max(np.abs(a)), (a[-3:], b[-3:])
+    assert np.max(np.abs(wb - wa)) <= 2e-6 * np.max(np.abs(wa))
+    assert not np.array_equal(wa, wb)

@@ -88,6 +88,7 @@ class FluidSolver:
         taper_cells: int = 8,
         eps_factor: float = 2.8284271247461903,
         surface_offset: float = 0.35,
+        precision: str = "f64",
         periodic: bool = False,
     ) -> None: ...
     def add_circle(
@@ -136,6 +137,8 @@ class FluidSolver:
     def last_dt(self) -> float: ...
     @property
     def h(self) -> float: ...
+    @property
+    def precision(self) -> str: ...
     @property
     def n_bodies(self) -> int: ...
     @property

@@ -73,6 +73,10 @@ class FluidSolver:
         surface_offset: δ/ε in [0, 0.5]: the penalization acts on χ shrunk by δ (capped by the body's
             half-thickness), which puts the no-slip surface on the true one (docs/fluid.md, "Body
             representation").
+        precision: ``"f64"`` (default) or ``"f32"``: the precision of the Poisson transforms (eq.
+            51). ``"f32"`` is opt-in: ≈ 1.6× faster transforms on the machines measured, at a relative
+            error of ~1e-7 in ψ; ω, u, the particles and every force stay f64 (docs/fluid.md,
+            "Single-precision Poisson").
         periodic: doubly periodic domain instead of free space (tests; bodies allowed but no taper).
     """
 
@@ -94,6 +98,7 @@ class FluidSolver:
         taper_cells: int = 8,
         eps_factor: float = 2.0 * math.sqrt(2.0),
         surface_offset: float = 0.35,
+        precision: str = "f64",
         periodic: bool = False,
     ) -> None:
         nx, ny = _cells("nx", nx), _cells("ny", ny)
@@ -114,13 +119,16 @@ class FluidSolver:
             raise ValueError(
                 f"invalid taper_cells = {taper_cells!r}: allowed an integer in [0, {min(nx, ny) // 4}]"
             )
+        if precision not in ("f64", "f32"):
+            raise ValueError(f"invalid precision = {precision!r}: allowed 'f64' or 'f32'")
         origin = (_finite("origin[0]", origin[0]), _finite("origin[1]", origin[1]))
         self._free_stream: FreeStream = free_stream
         u0 = self._stream_at(0.0)
         self._s = _core.FluidSolver(
             nx, ny, lx, ly, nu, origin=origin, free_stream=u0, dt_max=dt_max, lcfl=lcfl,
             lambda_f=lambda_f, rho_f=rho_f, threshold=threshold, taper_cells=int(taper_cells),
-            eps_factor=float(eps_factor), surface_offset=float(surface_offset), periodic=bool(periodic),
+            eps_factor=float(eps_factor), surface_offset=float(surface_offset), precision=precision,
+            periodic=bool(periodic),
         )  # fmt: skip
         self.nx, self.ny, self.lx, self.ly, self.nu = nx, ny, lx, ly, nu
         self.origin = origin
@@ -128,6 +136,7 @@ class FluidSolver:
 
     # --- geometry -------------------------------------------------------------------------
     h = core_attr[float]("Cell size (m).", "_s")
+    precision = core_attr[str]('Precision of the Poisson transforms, ``"f64"`` or ``"f32"``.', "_s")
 
     @property
     def x(self) -> np.ndarray:

@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use fsi::{CoupledSim, Current, JointPd};
 use nalgebra::Vector2;
 use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs};
-use vpm_core::{FluidSolver, Grid, Params};
+use vpm_core::{FluidSolver, Grid, Params, Precision};
 
 const RHO: f64 = 997.0;
 const NU: f64 = 1e-4;
@@ -348,11 +348,29 @@ fn swim(
     lcfl: f64,
 ) -> Result<Swim, String> {
     let n = 8;
-    let grid = Grid::new(nx, nx / 2, 2.0, 1.0, (0.0, 0.0)).unwrap();
+    // SWIM_LX=L: a domain L m long (default 2 m) at the same h = 2/nx, for runs longer than the
+    // ≈ 5 s the swimmer needs to cross the paper's 2 m.
+    let lx: f64 = std::env::var("SWIM_LX")
+        .ok()
+        .map(|s| s.trim().parse().unwrap())
+        .unwrap_or(2.0);
+    let cells = (nx as f64 * lx / 2.0).round() as usize;
+    let grid = Grid::new(
+        cells,
+        nx / 2,
+        cells as f64 * 2.0 / nx as f64,
+        1.0,
+        (0.0, 0.0),
+    )
+    .unwrap();
     let mut p = Params::new(NU);
     p.rho_f = RHO;
     p.dt_max = dt_max;
     p.lcfl = lcfl;
+    // SWIM_PRECISION=f32: the opt-in single-precision Poisson transforms (issue 13).
+    if std::env::var("SWIM_PRECISION").is_ok_and(|v| v == "f32") {
+        p.precision = Precision::F32;
+    }
     let f = FluidSolver::new(grid, p).unwrap();
     let mut snake = SnakeMbs::new(n, LinkGeometry::table_ii(), added).unwrap();
     let mut s = snake.state().clone();
@@ -431,7 +449,7 @@ fn swim(
 
 fn swim_row(r: &Swim, omega: f64) {
     println!(
-        "ROW {{\"study\":\"swim\",\"nx\":{},\"omega\":{omega:.4},\"u\":{:.5},\"v\":{:.5},\
+        "ROW {{\"study\":\"swim\",\"nx\":{},\"omega\":{omega:.4},\"u\":{:.7},\"v\":{:.7},\
          \"mean_dt\":{:.4e},\"steps\":{},\"joint_err\":{:.4},\"wall_s\":{:.1}}}",
         r.nx, r.u, r.v, r.mean_dt, r.steps, r.joint_err, r.wall_s
     );
@@ -547,7 +565,20 @@ fn study_swim_grids() {
         .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
         .unwrap_or_else(|| vec![256, 512]);
     for nx in grids {
-        match swim(nx, GAIT_OMEGA, 4.0, (2.0, 4.0), table_ii_added(), 1e-3, 0.1) {
+        // SWIM_T_END=T: run T s and average over [T/2, T] (default 4 s, window [2, 4]).
+        let t_end: f64 = std::env::var("SWIM_T_END")
+            .ok()
+            .map(|s| s.trim().parse().unwrap())
+            .unwrap_or(4.0);
+        match swim(
+            nx,
+            GAIT_OMEGA,
+            t_end,
+            (t_end / 2.0, t_end),
+            table_ii_added(),
+            1e-3,
+            0.1,
+        ) {
             Ok(r) => swim_row(&r, GAIT_OMEGA),
             Err(e) => println!("ROW {{\"study\":\"swim\",\"nx\":{nx},\"error\":\"{e}\"}}"),
         }

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{self, vpm as err, ArrayIn, Values};
-use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Shape};
+use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Precision, Shape};
 
 /// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
 #[pyclass(name = "FluidSolver", module = "usr_rs._core")]
@@ -31,7 +31,7 @@ impl PyFluidSolver {
     #[pyo3(signature = (nx, ny, lx, ly, nu, *, origin = (0.0, 0.0), free_stream = (0.0, 0.0),
                         dt_max = 1e-3, lcfl = 0.1, lambda_f = 1e4, rho_f = 1000.0,
                         threshold = 1e-6, taper_cells = 8, eps_factor = 2.8284271247461903,
-                        surface_offset = 0.35,
+                        surface_offset = 0.35, precision = "f64",
                         periodic = false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -50,6 +50,7 @@ impl PyFluidSolver {
         taper_cells: usize,
         eps_factor: f64,
         surface_offset: f64,
+        precision: &str,
         periodic: bool,
     ) -> PyResult<Self> {
         let grid = Grid::new(nx, ny, lx, ly, origin).map_err(err)?;
@@ -62,6 +63,15 @@ impl PyFluidSolver {
         p.taper_cells = taper_cells;
         p.eps_factor = eps_factor;
         p.surface_offset = surface_offset;
+        p.precision = match precision {
+            "f64" => Precision::F64,
+            "f32" => Precision::F32,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "invalid precision = {other:?}: allowed \"f64\" or \"f32\""
+                )))
+            }
+        };
         p.boundary = if periodic {
             Boundary::Periodic
         } else {
@@ -227,6 +237,12 @@ impl PyFluidSolver {
         Ok(self.s()?.last_dt())
     }
     /// Cell size (m).
+    /// Precision of the Poisson transforms, `"f64"` or `"f32"`.
+    #[getter]
+    fn precision(&self) -> PyResult<&'static str> {
+        Ok(self.s()?.params().precision.name())
+    }
+
     #[getter]
     fn h(&self) -> PyResult<f64> {
         Ok(self.s()?.grid().h)

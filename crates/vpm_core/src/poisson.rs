@@ -603,4 +603,79 @@ mod tests {
         }
         assert!(err < 1e-13, "{err}");
     }
+
+    /// The f32 transforms: ψ of the f64 pipeline to single-precision round-off (relative to
+    /// max|ψ|, on the grid and the ghost layer), free space on the paper's grid and periodic, and
+    /// the same on one and two threads (the column blocks land on any worker's scratch).
+    #[test]
+    fn f32_transforms_match_f64_to_single_precision_round_off() {
+        let g = Grid::new(512, 256, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut seed = 99u64;
+        // A developed-wake-like field: a street of Gaussian vortices plus small noise.
+        let mut w = g.sample(|x, y| {
+            (0..10)
+                .map(|k| {
+                    let (xk, yk) = (
+                        0.6 + 0.12 * k as f64,
+                        0.5 + if k % 2 == 0 { 0.05 } else { -0.05 },
+                    );
+                    let sgn = if k % 2 == 0 { -1.0 } else { 1.0 };
+                    sgn * 5.0 * (-((x - xk).powi(2) + (y - yk).powi(2)) / 0.0016).exp()
+                })
+                .sum()
+        });
+        for v in &mut w {
+            *v += 1e-3 * (crate::test_support::lcg(&mut seed) - 0.5);
+        }
+        let solve = |p: Precision, threads: usize| {
+            let run = || {
+                let mut ps = PoissonSolver::free_space_in(g, p);
+                assert_eq!(ps.precision(), p);
+                let mut ext = vec![0.0; ps.ext_len()];
+                ps.solve(&w, &mut ext);
+                ext
+            };
+            #[cfg(feature = "parallel")]
+            return rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(run);
+            #[cfg(not(feature = "parallel"))]
+            {
+                let _ = threads;
+                run()
+            }
+        };
+        let a = solve(Precision::F64, 1);
+        let b = solve(Precision::F32, 1);
+        let scale = crate::grid::max_abs(&a);
+        let rel = crate::grid::max_abs_diff(&a, &b) / scale;
+        assert!(
+            rel > 0.0 && rel < 2e-6,
+            "f32 vs f64: {rel:e} of max|psi| = {scale}"
+        );
+        assert_eq!(b, solve(Precision::F32, 2), "f32 on two threads");
+        assert_eq!(a, solve(Precision::F64, 2), "f64 on two threads");
+        // Periodic: the single mode of periodic_solves_single_mode_exactly, to f32 round-off.
+        let n = 32;
+        let l = 2.0 * PI;
+        let gp = Grid::new(n, n, l, l, (0.0, 0.0)).unwrap();
+        let wp = gp.sample(|x, y| 2.0 * x.sin() * (2.0 * y).cos());
+        let mut ps = PoissonSolver::periodic_in(gp, Precision::F32);
+        let mut ext = vec![0.0; ps.ext_len()];
+        ps.solve(&wp, &mut ext);
+        let mut err: f64 = 0.0;
+        for j in 0..n as isize {
+            for i in 0..n as isize {
+                let (x, y) = (
+                    gp.x0 + (i as f64 + 0.5) * gp.h,
+                    gp.y0 + (j as f64 + 0.5) * gp.h,
+                );
+                err = err
+                    .max((ext[ext_index(n, i, j)] - 2.0 * x.sin() * (2.0 * y).cos() / 5.0).abs());
+            }
+        }
+        assert!(err > 0.0 && err < 1e-6, "periodic f32: {err:e}");
+    }
 }

@@ -24,12 +24,21 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-use vpm_core::{FluidSolver, Grid, Params};
+use vpm_core::{FluidSolver, Grid, Params, Precision};
 
 #[test]
 fn steps_with_moving_bodies_do_not_allocate() {
+    // Both precisions of the Poisson transforms (the f32 pipeline has its own buffers).
+    for precision in [Precision::F64, Precision::F32] {
+        steps_do_not_allocate(precision);
+    }
+}
+
+fn steps_do_not_allocate(precision: Precision) {
     let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
-    let mut s = FluidSolver::new(g, Params::new(1e-4)).unwrap();
+    let mut p = Params::new(1e-4);
+    p.precision = precision;
+    let mut s = FluidSolver::new(g, p).unwrap();
     s.set_free_stream(0.1, 0.0).unwrap();
     s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
     // Eight ellipse links as in the coupled snake, moved every step.
@@ -64,5 +73,8 @@ fn steps_with_moving_bodies_do_not_allocate() {
     let before = ALLOCS.load(Ordering::Relaxed);
     run(&mut s, 20);
     let per_step = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / 20.0;
-    assert!(per_step <= 0.5, "{per_step} allocations per step");
+    assert!(
+        per_step <= 0.5,
+        "{precision:?}: {per_step} allocations per step"
+    );
 }

@@ -246,8 +246,12 @@ class FluidNumerics(Params):
         0.35, "", "offset δ/ε of the penalization mask inside the body surface (docs/fluid.md)", ge=0.0,
         le=0.5,
     )  # fmt: skip
+    precision: str = param(
+        "f64", "", "precision of the Poisson transforms (eq. 51); f32 is opt-in (docs/fluid.md)",
+        choices=("f64", "f32"),
+    )  # fmt: skip
 
-    def solver_numerics(self) -> dict[str, float | int]:
+    def solver_numerics(self) -> dict[str, float | int | str]:
         """The keyword arguments of ``FluidSolver`` these numerics set, by field name (the one
         place where the table becomes solver arguments)."""
         return {f.name: getattr(self, f.name) for f in fields(FluidNumerics)}
