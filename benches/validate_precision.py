@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         for q, x in v64.items():
             d = abs(v32[q] - x) / abs(x)
             ok &= d <= tol
-            print(f"| {label} | {q} | {x:.5f} | {v32[q]:.5f} | {100 * d:.3f} % | {100 * tol:g} % "
+            print(f"| {label} | {q} | {x:.7g} | {v32[q]:.7g} | {d:.1e} | {100 * tol:g} % "
                   f"| {'PASS' if d <= tol else 'FAIL'} | {w64:.0f} / {w32:.0f} |", flush=True)  # fmt: skip
     print("verdict:", "PASS" if ok else "FAIL")
     return 0 if ok else 1

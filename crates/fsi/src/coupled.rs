@@ -225,7 +225,7 @@ impl CoupledSim {
     /// adaptive step (LCFL, diffusion bound, Δt_max). Returns the Δt taken.
     pub fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
         self.with_held(u, |sim, held| {
-            sim.step_with(Dt::Given(dt), &mut |_, _, _| {}, held)
+            vpm_core::par::on_worker(|| sim.step_with(Dt::Given(dt), &mut |_, _, _| {}, held))
         })
     }
 
@@ -264,7 +264,7 @@ impl CoupledSim {
     fn step_with(
         &mut self,
         dt: Dt,
-        torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
+        torques: &mut (dyn FnMut(&SnakeMbs, f64, &mut [f64]) + Send),
         u: &mut [f64],
     ) -> Result<f64, FsiError> {
         let (ux, uy) = self.current.at(self.fluid.t());
@@ -380,16 +380,20 @@ impl CoupledSim {
     fn advance_with(
         &mut self,
         t_end: f64,
-        torques: &mut dyn FnMut(&SnakeMbs, f64, &mut [f64]),
+        torques: &mut (dyn FnMut(&SnakeMbs, f64, &mut [f64]) + Send),
         u: &mut [f64],
     ) -> Result<u64, FsiError> {
         self.fluid.check_target(t_end)?;
-        let mut steps = 0;
-        while !reached(self.fluid.t(), t_end) {
-            self.step_with(Dt::To(t_end), torques, u)?;
-            steps += 1;
-        }
-        Ok(steps)
+        // The whole loop on a pool worker: the fluid's parallel loops then split in place
+        // instead of handing off from this thread (`vpm_core::par::on_worker`).
+        vpm_core::par::on_worker(|| {
+            let mut steps = 0;
+            while !reached(self.fluid.t(), t_end) {
+                self.step_with(Dt::To(t_end), torques, u)?;
+                steps += 1;
+            }
+            Ok(steps)
+        })
     }
 }
 

@@ -105,12 +105,14 @@ impl SpringSim {
     /// `CoupledSim::advance`). Returns the number of steps.
     pub fn advance(&mut self, t_end: f64) -> Result<u64, FsiError> {
         self.fluid.check_target(t_end)?;
-        let mut n = 0;
-        while !reached(self.fluid.t(), t_end) {
-            self.step_inner(|f| f.begin_step_to(t_end))?;
-            n += 1;
-        }
-        Ok(n)
+        vpm_core::par::on_worker(|| {
+            let mut n = 0;
+            while !reached(self.fluid.t(), t_end) {
+                self.step_inner(|f| f.begin_step_to(t_end))?;
+                n += 1;
+            }
+            Ok(n)
+        })
     }
 
     /// The state besides ω: `[fluid state…, bodies (15 each)]` (exact checkpoints).

@@ -186,6 +186,21 @@ pub fn for_range_with_worker_scratch<S: Send>(
     }
 }
 
+/// Run `f` on a worker of the pool (returns its result). Called from outside the pool (the
+/// Python thread, a test's main thread), every parallel loop inside `f` would otherwise be
+/// injected into the pool with the caller asleep until it finishes: two thread hand-offs per
+/// loop, about ten loops per step. On a worker the loops split in place and the calling
+/// worker takes part. Measured (`profile_step 512 256`, two threads, four interleaved rounds):
+/// 2–3 % per step. Inline when the pool has one thread or `f` already runs on a worker.
+#[inline]
+pub fn on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(feature = "parallel")]
+    if parallel() && rayon::current_thread_index().is_none() {
+        return rayon::scope(|_| f());
+    }
+    f()
+}
+
 /// `f(k)` for `k` in `0..n` (independent tasks).
 #[inline]
 pub fn for_range(n: usize, f: impl Fn(usize) + Sync + Send) {

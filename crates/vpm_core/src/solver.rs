@@ -35,6 +35,7 @@ use crate::error::{check, VpmError};
 use crate::forces::{penalization_force, projection_momentum};
 use crate::grid::{max_abs, Field, Grid};
 use crate::memory;
+use crate::par;
 use crate::penalize::{compose, penalize, Update};
 use crate::phases::{Phase, PhaseTimes};
 use crate::poisson::{Boundary, PoissonSolver, Precision};
@@ -922,9 +923,11 @@ impl FluidSolver {
 
     /// One full step; `dt = None` uses the adaptive time step. Returns the `Δt` used.
     pub fn step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        let dt = self.begin_step(dt)?;
-        self.finish_step()?;
-        Ok(dt)
+        par::on_worker(|| {
+            let dt = self.begin_step(dt)?;
+            self.finish_step()?;
+            Ok(dt)
+        })
     }
 
     /// One adaptive step towards `t_end`, cut by [`next_dt_to`] so that the last steps before
@@ -935,17 +938,21 @@ impl FluidSolver {
         if reached(self.t, t_end) {
             return Ok(None);
         }
-        let dt = self.begin_step_to(t_end)?;
-        self.finish_step()?;
-        Ok(Some(dt))
+        par::on_worker(|| {
+            let dt = self.begin_step_to(t_end)?;
+            self.finish_step()?;
+            Ok(Some(dt))
+        })
     }
 
     /// Step with adaptive `Δt` until `t_end` ([`Self::step_to`] until it is reached).
     /// Returns the number of steps.
     pub fn advance(&mut self, t_end: f64) -> Result<u64, VpmError> {
         let n0 = self.steps;
-        while self.step_to(t_end)?.is_some() {}
-        Ok(self.steps - n0)
+        par::on_worker(|| {
+            while self.step_to(t_end)?.is_some() {}
+            Ok(self.steps - n0)
+        })
     }
 
     /// Largest `|ω|` after the last step.

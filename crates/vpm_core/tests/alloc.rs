@@ -77,4 +77,14 @@ fn steps_do_not_allocate(precision: Precision) {
         per_step <= 0.5,
         "{precision:?}: {per_step} allocations per step"
     );
+    // `step` runs on a pool worker (`par::on_worker`): that hand-off must not allocate either.
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for _ in 0..20 {
+        s.step(None).unwrap();
+    }
+    let per_step = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / 20.0;
+    assert!(
+        per_step <= 0.5,
+        "{precision:?}: {per_step} allocations per step()"
+    );
 }
