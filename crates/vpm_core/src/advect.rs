@@ -261,32 +261,12 @@ pub fn advect_remesh(
         balanced_strips(omega, nx, ny, cut, h_min, 4 * threads, &mut bounds)
     };
     let outp = SharedMut(out.as_mut_ptr());
+    let simd = simd::available();
     let run_strip = |k: usize| {
-        for j in bounds[k]..bounds[k + 1] {
-            for i in 0..nx {
-                let n = j * nx + i;
-                let q = omega[n];
-                if q.abs() <= cut {
-                    continue; // left in place by the initialisation above
-                }
-                let gx = i as f64 + 0.5 * s * u[n];
-                let gy = j as f64 + 0.5 * s * v[n];
-                let (um, vm) = interpolate2(nx, ny, periodic, u, v, gx, gy);
-                // SAFETY: see the module docs — same-colour strips write disjoint rows, and
-                // `out` has nx*ny values.
-                unsafe {
-                    scatter(
-                        outp.get(),
-                        nx,
-                        ny,
-                        periodic,
-                        q,
-                        i as f64 + s * um,
-                        j as f64 + s * vm,
-                    )
-                };
-            }
-        }
+        let rows = bounds[k]..bounds[k + 1];
+        // SAFETY: see the module docs — same-colour strips write disjoint rows, and `out` has
+        // nx*ny values; `simd` only when the CPU has AVX2.
+        unsafe { particle_rows(grid, periodic, omega, u, v, s, cut, rows, outp.get(), simd) }
     };
     if nstrips < 4 || threads == 1 {
         (0..nstrips).for_each(run_strip);
@@ -306,10 +286,250 @@ pub fn advect_remesh(
     }
 }
 
+/// The fused particle loop over grid rows `rows`: a particle from every node with `|ω| > cut`,
+/// RK2 midpoint in `(u, v)` (`s = Δt/h`), M4′ remeshing into `out`. With `simd` the loop of
+/// [`simd`] runs instead: batched, with an AVX2 interpolation for the stencils inside the grid;
+/// the same bits as the scalar [`interpolate2`] and [`scatter`] (same operations in the same
+/// order, no FMA).
+///
+/// # Safety
+/// `out` must point to `nx * ny` values that no other thread writes within the rows
+/// `rows.start − 1 − D ..= rows.end + 1 + D` (`D` the largest displacement in cells); `simd` only
+/// if [`simd::available`].
+#[allow(clippy::too_many_arguments)]
+unsafe fn particle_rows(
+    grid: &Grid,
+    periodic: bool,
+    omega: &[f64],
+    u: &[f64],
+    v: &[f64],
+    s: f64,
+    cut: f64,
+    rows: std::ops::Range<usize>,
+    out: *mut f64,
+    simd: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if simd {
+        return simd::particle_rows_avx2(grid, periodic, omega, u, v, s, cut, rows, out);
+    }
+    let _ = simd;
+    let (nx, ny) = (grid.nx, grid.ny);
+    for j in rows {
+        for i in 0..nx {
+            let n = j * nx + i;
+            let q = omega[n];
+            if q.abs() <= cut {
+                continue; // left in place by the initialisation of the target
+            }
+            let gx = i as f64 + 0.5 * s * u[n];
+            let gy = j as f64 + 0.5 * s * v[n];
+            let (um, vm) = interpolate2(nx, ny, periodic, u, v, gx, gy);
+            scatter(
+                out,
+                nx,
+                ny,
+                periodic,
+                q,
+                i as f64 + s * um,
+                j as f64 + s * vm,
+            );
+        }
+    }
+}
+
+/// The AVX2 particle loop, chosen at run time ([`available`]) so that the wheel stays baseline
+/// x86-64. Bit-identical to the scalar loop: the interpolation keeps the scalar summation order
+/// by putting the four stencil rows in the four lanes (a 4 × 4 transpose), so each lane sums its
+/// row left to right and the rows are added in order afterwards; the remeshing is the scalar
+/// [`scatter`], in the scalar order. What makes it faster is the batching: a particle's chain
+/// (stencil → interpolation → new position → stencil) is longer than the CPU's reorder window,
+/// so the scalar loop hardly overlaps consecutive particles; interpolating a batch first and
+/// remeshing it afterwards lets them overlap. Measured (`profile_step 512 256 300`, one thread,
+/// `USR_RS_SIMD=0|1`, three interleaved rounds): advect + remesh 2.12 → 1.61 ms. A vector remeshing
+/// (four nodes per store) gained nothing: consecutive particles' stencils overlap by three nodes,
+/// and the misaligned overlapping stores defeat store-to-load forwarding.
+mod simd {
+    /// True when the CPU has AVX2 (x86-64 only) and `USR_RS_SIMD=0` is not set (for A/B tests).
+    pub fn available() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+            *ON.get_or_init(|| {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::env::var("USR_RS_SIMD").map_or(true, |v| v != "0")
+            })
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    pub use x86::particle_rows_avx2;
+
+    #[cfg(target_arch = "x86_64")]
+    mod x86 {
+        use super::super::{interpolate2, scatter};
+        use crate::grid::Grid;
+        use crate::remesh::stencil;
+        use std::arch::x86_64::*;
+
+        /// `Σ_m wy[m] · (Σ_l f[row m][l] · wx[l])` over the 4 × 4 block at `base` (row stride
+        /// `nx`), in [`interpolate2`]'s order, for two fields at once.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn interp_block(
+            f: *const f64,
+            g: *const f64,
+            base: usize,
+            nx: usize,
+            wx: &[f64; 4],
+            wy: &[f64; 4],
+        ) -> (f64, f64) {
+            let one = |p: *const f64| -> f64 {
+                // Rows m = 0..3 of the block, then columns l as vectors over m.
+                let r0 = _mm256_loadu_pd(p.add(base));
+                let r1 = _mm256_loadu_pd(p.add(base + nx));
+                let r2 = _mm256_loadu_pd(p.add(base + 2 * nx));
+                let r3 = _mm256_loadu_pd(p.add(base + 3 * nx));
+                let t0 = _mm256_unpacklo_pd(r0, r1); // r0[0] r1[0] r0[2] r1[2]
+                let t1 = _mm256_unpackhi_pd(r0, r1); // r0[1] r1[1] r0[3] r1[3]
+                let t2 = _mm256_unpacklo_pd(r2, r3);
+                let t3 = _mm256_unpackhi_pd(r2, r3);
+                let c0 = _mm256_permute2f128_pd(t0, t2, 0x20); // column 0 over m
+                let c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
+                let c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
+                let c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
+                // ((c0·wx0 + c1·wx1) + c2·wx2) + c3·wx3: the scalar row sum, per lane.
+                let mut fa = _mm256_mul_pd(c0, _mm256_set1_pd(wx[0]));
+                fa = _mm256_add_pd(fa, _mm256_mul_pd(c1, _mm256_set1_pd(wx[1])));
+                fa = _mm256_add_pd(fa, _mm256_mul_pd(c2, _mm256_set1_pd(wx[2])));
+                fa = _mm256_add_pd(fa, _mm256_mul_pd(c3, _mm256_set1_pd(wx[3])));
+                let t = _mm256_mul_pd(_mm256_loadu_pd(wy.as_ptr()), fa);
+                let mut l = [0.0f64; 4];
+                _mm256_storeu_pd(l.as_mut_ptr(), t);
+                // a = 0; a += wy[m]·fa[m] for m = 0..3, as the scalar loop.
+                (((0.0 + l[0]) + l[1]) + l[2]) + l[3]
+            };
+            (one(f), one(g))
+        }
+
+        /// [`super::super::particle_rows`] with the AVX2 kernels for stencils inside the grid.
+        ///
+        /// # Safety
+        /// As `particle_rows`, and the CPU must have AVX2.
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx2")]
+        pub unsafe fn particle_rows_avx2(
+            grid: &Grid,
+            periodic: bool,
+            omega: &[f64],
+            u: &[f64],
+            v: &[f64],
+            s: f64,
+            cut: f64,
+            rows: std::ops::Range<usize>,
+            out: *mut f64,
+        ) {
+            let (nx, ny) = (grid.nx, grid.ny);
+            assert!(omega.len() == nx * ny && u.len() == nx * ny && v.len() == nx * ny);
+            let inside = |i0: isize, j0: isize| {
+                i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny
+            };
+            // Two stages per batch of particles: the interpolations (independent of each
+            // other, so the CPU overlaps their long dependency chains), then the remeshing in
+            // the scalar order.
+            const B: usize = 32;
+            let (mut bq, mut bx, mut by) = ([0.0f64; B], [0.0f64; B], [0.0f64; B]);
+            let mut nb = 0;
+            let flush = |nb: usize, bq: &[f64; B], bx: &[f64; B], by: &[f64; B]| {
+                for k in 0..nb {
+                    scatter(out, nx, ny, periodic, bq[k], bx[k], by[k]);
+                }
+            };
+            for j in rows {
+                for i in 0..nx {
+                    let n = j * nx + i;
+                    let q = omega[n];
+                    if q.abs() <= cut {
+                        continue;
+                    }
+                    let gx = i as f64 + 0.5 * s * u[n];
+                    let gy = j as f64 + 0.5 * s * v[n];
+                    let (i0, wx) = stencil(gx);
+                    let (j0, wy) = stencil(gy);
+                    let (um, vm) = if inside(i0, j0) {
+                        let base = j0 as usize * nx + i0 as usize;
+                        interp_block(u.as_ptr(), v.as_ptr(), base, nx, &wx, &wy)
+                    } else {
+                        interpolate2(nx, ny, periodic, u, v, gx, gy)
+                    };
+                    bq[nb] = q;
+                    bx[nb] = i as f64 + s * um;
+                    by[nb] = j as f64 + s * vm;
+                    nb += 1;
+                    if nb == B {
+                        flush(nb, &bq, &bx, &by);
+                        nb = 0;
+                    }
+                }
+            }
+            flush(nb, &bq, &bx, &by);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::test_support::lcg;
+
+    /// The AVX2 particle loop gives the scalar loop's bits: rough fields, displacements of up to
+    /// ~3 cells (stencils that leave the grid take the scalar path), both boundaries.
+    #[test]
+    fn simd_particle_loop_is_bit_identical_to_scalar() {
+        if !simd::available() {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        for bc in [Boundary::FreeSpace, Boundary::Periodic] {
+            let g = Grid::new(96, 80, 1.2, 1.0, (0.0, 0.0)).unwrap();
+            let mut seed = 5u64;
+            let w: Vec<f64> = (0..g.len()).map(|_| lcg(&mut seed) - 0.5).collect();
+            let u: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+            let v: Vec<f64> = (0..g.len()).map(|_| 2.0 * lcg(&mut seed) - 1.0).collect();
+            let s = 3.0; // Δt/h: |displacement| up to 3 cells
+            let run = |simd: bool| {
+                let mut out = g.zeros();
+                // SAFETY: one thread, all rows; `simd` only when available (checked above).
+                unsafe {
+                    particle_rows(
+                        &g,
+                        bc == Boundary::Periodic,
+                        &w,
+                        &u,
+                        &v,
+                        s,
+                        0.1,
+                        0..g.ny,
+                        out.as_mut_ptr(),
+                        simd,
+                    )
+                };
+                out
+            };
+            let (a, b) = (run(false), run(true));
+            assert!(a.iter().any(|x| *x != 0.0));
+            let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(
+                same,
+                "{bc:?}: max diff {}",
+                crate::grid::max_abs_diff(&a, &b)
+            );
+        }
+    }
 
     #[test]
     fn remeshing_conserves_circulation_and_linear_impulse() {
