@@ -8,7 +8,7 @@
 //! in the frozen velocity field of this step,
 //! `x* = x + ½Δt u(x)`, `x' = x + Δt u(x*)`, with `u(x*)` interpolated by M4′, and its
 //! vorticity is remeshed onto the grid by M4′. The three stages are fused per particle: no
-//! particle arrays exist.
+//! particle arrays exist (the AVX2 loop of `simd` keeps a batch of 32 on the stack).
 //!
 //! Open (free-space) boundaries: the interpolation stencil is clamped to the edge nodes
 //! (constant extrapolation of the velocity, which is smooth there), and remeshing weights that
@@ -262,11 +262,20 @@ pub fn advect_remesh(
     };
     let outp = SharedMut(out.as_mut_ptr());
     let simd = simd::available();
+    let particles = Particles {
+        grid,
+        periodic,
+        omega,
+        u,
+        v,
+        s,
+        cut,
+    };
     let run_strip = |k: usize| {
         let rows = bounds[k]..bounds[k + 1];
         // SAFETY: see the module docs — same-colour strips write disjoint rows, and `out` has
         // nx*ny values; `simd` only when the CPU has AVX2.
-        unsafe { particle_rows(grid, periodic, omega, u, v, s, cut, rows, outp.get(), simd) }
+        unsafe { particle_rows(&particles, rows, outp.get(), simd) }
     };
     if nstrips < 4 || threads == 1 {
         (0..nstrips).for_each(run_strip);
@@ -286,6 +295,18 @@ pub fn advect_remesh(
     }
 }
 
+/// What the particle loop reads: the grid, the boundary, ω and the velocity, `s = Δt/h` and the
+/// particle threshold.
+struct Particles<'a> {
+    grid: &'a Grid,
+    periodic: bool,
+    omega: &'a [f64],
+    u: &'a [f64],
+    v: &'a [f64],
+    s: f64,
+    cut: f64,
+}
+
 /// The fused particle loop over grid rows `rows`: a particle from every node with `|ω| > cut`,
 /// RK2 midpoint in `(u, v)` (`s = Δt/h`), M4′ remeshing into `out`. With `simd` the loop of
 /// [`simd`] runs instead: batched, with an AVX2 interpolation for the stencils inside the grid;
@@ -296,25 +317,14 @@ pub fn advect_remesh(
 /// `out` must point to `nx * ny` values that no other thread writes within the rows
 /// `rows.start − 1 − D ..= rows.end + 1 + D` (`D` the largest displacement in cells); `simd` only
 /// if [`simd::available`].
-#[allow(clippy::too_many_arguments)]
-unsafe fn particle_rows(
-    grid: &Grid,
-    periodic: bool,
-    omega: &[f64],
-    u: &[f64],
-    v: &[f64],
-    s: f64,
-    cut: f64,
-    rows: std::ops::Range<usize>,
-    out: *mut f64,
-    simd: bool,
-) {
+unsafe fn particle_rows(p: &Particles, rows: std::ops::Range<usize>, out: *mut f64, simd: bool) {
     #[cfg(target_arch = "x86_64")]
     if simd {
-        return simd::particle_rows_avx2(grid, periodic, omega, u, v, s, cut, rows, out);
+        return simd::particle_rows_avx2(p, rows, out);
     }
     let _ = simd;
-    let (nx, ny) = (grid.nx, grid.ny);
+    let (omega, u, v, s, cut, periodic) = (p.omega, p.u, p.v, p.s, p.cut, p.periodic);
+    let (nx, ny) = (p.grid.nx, p.grid.ny);
     for j in rows {
         for i in 0..nx {
             let n = j * nx + i;
@@ -371,8 +381,7 @@ mod simd {
 
     #[cfg(target_arch = "x86_64")]
     mod x86 {
-        use super::super::{interpolate2, scatter};
-        use crate::grid::Grid;
+        use super::super::{interpolate2, scatter, Particles};
         use crate::remesh::stencil;
         use std::arch::x86_64::*;
 
@@ -420,20 +429,14 @@ mod simd {
         ///
         /// # Safety
         /// As `particle_rows`, and the CPU must have AVX2.
-        #[allow(clippy::too_many_arguments)]
         #[target_feature(enable = "avx2")]
         pub unsafe fn particle_rows_avx2(
-            grid: &Grid,
-            periodic: bool,
-            omega: &[f64],
-            u: &[f64],
-            v: &[f64],
-            s: f64,
-            cut: f64,
+            p: &Particles,
             rows: std::ops::Range<usize>,
             out: *mut f64,
         ) {
-            let (nx, ny) = (grid.nx, grid.ny);
+            let (omega, u, v, s, cut, periodic) = (p.omega, p.u, p.v, p.s, p.cut, p.periodic);
+            let (nx, ny) = (p.grid.nx, p.grid.ny);
             assert!(omega.len() == nx * ny && u.len() == nx * ny && v.len() == nx * ny);
             let inside = |i0: isize, j0: isize| {
                 i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny
@@ -503,21 +506,17 @@ mod tests {
             let s = 3.0; // Δt/h: |displacement| up to 3 cells
             let run = |simd: bool| {
                 let mut out = g.zeros();
-                // SAFETY: one thread, all rows; `simd` only when available (checked above).
-                unsafe {
-                    particle_rows(
-                        &g,
-                        bc == Boundary::Periodic,
-                        &w,
-                        &u,
-                        &v,
-                        s,
-                        0.1,
-                        0..g.ny,
-                        out.as_mut_ptr(),
-                        simd,
-                    )
+                let p = Particles {
+                    grid: &g,
+                    periodic: bc == Boundary::Periodic,
+                    omega: &w,
+                    u: &u,
+                    v: &v,
+                    s,
+                    cut: 0.1,
                 };
+                // SAFETY: one thread, all rows; `simd` only when available (checked above).
+                unsafe { particle_rows(&p, 0..g.ny, out.as_mut_ptr(), simd) };
                 out
             };
             let (a, b) = (run(false), run(true));
