@@ -360,21 +360,7 @@ unsafe fn particle_rows(p: &Particles, rows: std::ops::Range<usize>, out: *mut f
 /// (four nodes per store) gained nothing: consecutive particles' stencils overlap by three nodes,
 /// and the misaligned overlapping stores defeat store-to-load forwarding.
 mod simd {
-    /// True when the CPU has AVX2 (x86-64 only) and `USR_RS_SIMD=0` is not set (for A/B tests).
-    pub fn available() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-            *ON.get_or_init(|| {
-                std::arch::is_x86_feature_detected!("avx2")
-                    && std::env::var("USR_RS_SIMD").map_or(true, |v| v != "0")
-            })
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
-    }
+    pub use crate::simd::available;
 
     #[cfg(target_arch = "x86_64")]
     pub use x86::particle_rows_avx2;

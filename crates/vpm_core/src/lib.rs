@@ -33,6 +33,7 @@ pub mod penalize;
 pub mod phases;
 pub mod poisson;
 pub mod remesh;
+pub mod simd;
 pub mod solver;
 pub mod taper;
 #[cfg(test)]
