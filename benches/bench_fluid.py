@@ -3,7 +3,7 @@
     python benches/bench_fluid.py [--steps N] [--sizes 256x128,512x256,...] [--threads 1,2]
     python benches/bench_fluid.py --sizes 512x256 --threads 1 --repeat 5 --python A/python --python B/python
     python benches/bench_fluid.py --installed            # the usr_rs installed in this interpreter
-    python benches/bench_fluid.py --precision f64,f32    # also the opt-in f32 Poisson transforms
+    python benches/bench_fluid.py --precision f64        # only the default precision
 
 For every grid size and thread count (RAYON_NUM_THREADS = 1 and 2) a fresh process builds the
 paper's domain [0, 2] × [0, 1] m with a cylinder (D = 0.1 m) in a 0.16 m/s stream, a synthetic
@@ -33,8 +33,9 @@ taper + max|ω|) comes from the solver's own phase timers through the Rust examp
 `--phases SIZES` (default 512x256, `none` to skip) at every thread count, or from a prebuilt
 binary given by `--profile-bin`.
 
-`--precision f64,f32` times every row (and phase table) also with the opt-in single-precision
-Poisson transforms (`FluidSolver(precision="f32")`; its validation: `benches/validate_precision.py`).
+Every row (and phase table) is timed in both precisions of the Poisson transforms by default: the
+default f64 and the opt-in f32 (`FluidSolver(precision="f32")`; its validation:
+`benches/validate_precision.py`); `--precision f64` keeps one.
 """
 
 from __future__ import annotations
@@ -267,7 +268,7 @@ def main(argv=None) -> int:
     ap.add_argument("--phase-steps", type=int, default=200, help="steps timed per phase table")
     ap.add_argument("--profile-bin", default=None, help="prebuilt profile_step binary (default: cargo run)")
     ap.add_argument(
-        "--precision", default="f64", help="Poisson-transform precisions to time: f64, f32 or f64,f32"
+        "--precision", default="f64,f32", help="Poisson-transform precisions to time: f64, f32 or f64,f32"
     )
     a = ap.parse_args(argv)
     precisions = [v.strip() for v in a.precision.split(",") if v.strip()]
