@@ -368,8 +368,11 @@ fn swim(
     p.dt_max = dt_max;
     p.lcfl = lcfl;
     // SWIM_PRECISION=f32: the opt-in single-precision Poisson transforms (issue 13).
-    if std::env::var("SWIM_PRECISION").is_ok_and(|v| v == "f32") {
-        p.precision = Precision::F32;
+    if let Some(pr) = std::env::var("SWIM_PRECISION")
+        .ok()
+        .and_then(|v| Precision::from_name(&v))
+    {
+        p.precision = pr;
     }
     let f = FluidSolver::new(grid, p).unwrap();
     let mut snake = SnakeMbs::new(n, LinkGeometry::table_ii(), added).unwrap();

@@ -63,15 +63,11 @@ impl PyFluidSolver {
         p.taper_cells = taper_cells;
         p.eps_factor = eps_factor;
         p.surface_offset = surface_offset;
-        p.precision = match precision {
-            "f64" => Precision::F64,
-            "f32" => Precision::F32,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "invalid precision = {other:?}: allowed \"f64\" or \"f32\""
-                )))
-            }
-        };
+        p.precision = Precision::from_name(precision).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "invalid precision = {precision:?}: allowed \"f64\" or \"f32\""
+            ))
+        })?;
         p.boundary = if periodic {
             Boundary::Periodic
         } else {

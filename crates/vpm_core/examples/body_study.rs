@@ -43,8 +43,11 @@ fn overrides(p: &mut Params) -> bool {
     if let Some(d) = env("DTMAX") {
         p.dt_max = d;
     }
-    if std::env::var("PRECISION").is_ok_and(|v| v == "f32") {
-        p.precision = vpm_core::Precision::F32;
+    if let Some(pr) = std::env::var("PRECISION")
+        .ok()
+        .and_then(|v| vpm_core::Precision::from_name(&v))
+    {
+        p.precision = pr;
     }
     env("IMPLICIT").is_some_and(|v| v != 0.0)
 }

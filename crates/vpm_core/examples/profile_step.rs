@@ -22,11 +22,10 @@ fn main() {
         a.get(2).copied().unwrap_or(50),
     );
     // The synthetic developed wake of benches/fluid.rs.
-    let precision = if std::env::var("PRECISION").is_ok_and(|v| v == "f32") {
-        vpm_core::Precision::F32
-    } else {
-        vpm_core::Precision::F64
-    };
+    let precision = std::env::var("PRECISION")
+        .ok()
+        .and_then(|v| vpm_core::Precision::from_name(&v))
+        .unwrap_or_default();
     let mut s = developed_wake_in(nx, ny, precision);
     let g = *s.grid();
     let w = s.vorticity().to_vec();

@@ -91,6 +91,13 @@ impl Precision {
             Precision::F32 => "f32",
         }
     }
+
+    /// The precision named `"f64"` or `"f32"` (the inverse of [`Self::name`]); `None` otherwise.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Precision::F64, Precision::F32]
+            .into_iter()
+            .find(|p| p.name() == name)
+    }
 }
 
 /// The real types the pipeline runs in, with the conversions from and to the solver's `f64`.
@@ -602,6 +609,17 @@ mod tests {
             }
         }
         assert!(err < 1e-13, "{err}");
+    }
+
+    #[test]
+    fn precision_names_round_trip_and_unknown_names_are_refused() {
+        for p in [Precision::F64, Precision::F32] {
+            assert_eq!(Precision::from_name(p.name()), Some(p));
+        }
+        assert_eq!(Precision::default(), Precision::F64);
+        for bad in ["F32", "f16", "", "double"] {
+            assert_eq!(Precision::from_name(bad), None, "{bad:?}");
+        }
     }
 
     /// The f32 transforms: ψ of the f64 pipeline to single-precision round-off (relative to
