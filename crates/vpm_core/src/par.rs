@@ -134,23 +134,9 @@ pub fn for_chunks_with<T: Send, S: Send>(
         .for_each(|(k, (c, s))| f(k, c, s));
 }
 
-/// `f(k, scratch_k)` for every element of `scratch` (independent tasks).
-#[inline]
-pub fn for_each_task<S: Send>(scratch: &mut [S], f: impl Fn(usize, &mut S) + Sync + Send) {
-    if parallel() {
-        #[cfg(feature = "parallel")]
-        scratch
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(k, s)| f(k, s));
-        return;
-    }
-    scratch.iter_mut().enumerate().for_each(|(k, s)| f(k, s));
-}
-
 /// `f(k, scratch)` for `k` in `0..n`, each task handed the scratch of the worker that runs it
-/// (`scratch[i]` for rayon worker `i`; `scratch[0]` inline). Unlike [`for_each_task`] the tasks
-/// are not tied to the scratch slots, so `n` may be large and rayon balances them one by one:
+/// (`scratch[i]` for rayon worker `i`; `scratch[0]` inline). The tasks are not tied to the scratch
+/// slots, so `n` may be large and rayon balances them one by one:
 /// the Poisson column pass has 33 blocks at 512 × 256, which 8 fixed tasks of 5 split 20 : 13
 /// between two threads. `f` must not start parallel work itself (a worker then never runs two
 /// tasks at once, which is what makes the slot exclusive). Needs `scratch.len() ≥ threads()`;

@@ -164,8 +164,6 @@ pub struct PoissonSolver {
     px: usize,
     /// Padded column length (2ny free space, ny periodic).
     py: usize,
-    /// Complex row-spectrum length `px/2 + 1`.
-    nkx: usize,
     pipe: Pipe,
 }
 
@@ -436,7 +434,6 @@ impl PoissonSolver {
             boundary,
             px,
             py,
-            nkx: px / 2 + 1,
             pipe,
         }
     }
@@ -479,7 +476,6 @@ impl PoissonSolver {
             self.ext_len(),
             "psi_ext must have (nx+2)(ny+2) values"
         );
-        debug_assert_eq!(self.nkx, self.px / 2 + 1);
         let (px, py) = (self.px, self.py);
         match &mut self.pipe {
             Pipe::F64(p) => p.solve(nx, ny, px, py, omega, psi_ext),
