@@ -49,6 +49,11 @@ fn clamp_index(k: isize, n: usize, periodic: bool) -> usize {
 }
 
 /// M4′ interpolation of two fields at grid coordinates `(gx, gy)` (node `(i, j)` at `(i, j)`).
+///
+/// The summation order is the one a 4-lane vector unit does without shuffles (and the AVX2
+/// loop of `simd` does it bit for bit): first each stencil column `l` down the rows,
+/// `c_l = ((wy₀ f₀ₗ + wy₁ f₁ₗ) + wy₂ f₂ₗ) + wy₃ f₃ₗ`, then across the columns in pairs,
+/// `(c₀ wx₀ + c₁ wx₁) + (c₂ wx₂ + c₃ wx₃)`.
 #[inline(always)]
 pub fn interpolate2(
     nx: usize,
@@ -61,30 +66,25 @@ pub fn interpolate2(
 ) -> (f64, f64) {
     let (i0, wx) = stencil(gx);
     let (j0, wy) = stencil(gy);
-    let (mut a, mut b) = (0.0, 0.0);
+    let (mut cf, mut cg) = ([0.0f64; 4], [0.0f64; 4]);
     if i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny {
-        let (i0, j0) = (i0 as usize, j0 as usize);
-        for (m, wym) in wy.iter().enumerate() {
-            let base = (j0 + m) * nx + i0;
-            let fr = &f[base..base + 4];
-            let gr = &g[base..base + 4];
-            let fa = fr[0] * wx[0] + fr[1] * wx[1] + fr[2] * wx[2] + fr[3] * wx[3];
-            let ga = gr[0] * wx[0] + gr[1] * wx[1] + gr[2] * wx[2] + gr[3] * wx[3];
-            a += wym * fa;
-            b += wym * ga;
+        let base = j0 as usize * nx + i0 as usize;
+        for l in 0..4 {
+            let at = |m: usize| base + m * nx + l;
+            cf[l] = ((wy[0] * f[at(0)] + wy[1] * f[at(1)]) + wy[2] * f[at(2)]) + wy[3] * f[at(3)];
+            cg[l] = ((wy[0] * g[at(0)] + wy[1] * g[at(1)]) + wy[2] * g[at(2)]) + wy[3] * g[at(3)];
         }
     } else {
-        for (m, wym) in wy.iter().enumerate() {
-            let j = clamp_index(j0 + m as isize, ny, periodic);
-            for (l, wxl) in wx.iter().enumerate() {
-                let i = clamp_index(i0 + l as isize, nx, periodic);
-                let w = wym * wxl;
-                a += w * f[j * nx + i];
-                b += w * g[j * nx + i];
-            }
+        let js = [0, 1, 2, 3].map(|m| clamp_index(j0 + m as isize, ny, periodic));
+        for l in 0..4 {
+            let i = clamp_index(i0 + l as isize, nx, periodic);
+            let at = |m: usize| js[m] * nx + i;
+            cf[l] = ((wy[0] * f[at(0)] + wy[1] * f[at(1)]) + wy[2] * f[at(2)]) + wy[3] * f[at(3)];
+            cg[l] = ((wy[0] * g[at(0)] + wy[1] * g[at(1)]) + wy[2] * g[at(2)]) + wy[3] * g[at(3)];
         }
     }
-    (a, b)
+    let across = |c: [f64; 4]| (c[0] * wx[0] + c[1] * wx[1]) + (c[2] * wx[2] + c[3] * wx[3]);
+    (across(cf), across(cg))
 }
 
 /// M4′ remeshing of one particle of strength `q` at grid coordinates `(gx, gy)` into `out`.
@@ -97,14 +97,7 @@ unsafe fn scatter(out: *mut f64, nx: usize, ny: usize, periodic: bool, q: f64, g
     let (i0, wx) = stencil(gx);
     let (j0, wy) = stencil(gy);
     if i0 >= 0 && j0 >= 0 && (i0 as usize) + 3 < nx && (j0 as usize) + 3 < ny {
-        let (i0, j0) = (i0 as usize, j0 as usize);
-        for (m, wym) in wy.iter().enumerate() {
-            let qm = q * wym;
-            let row = out.add((j0 + m) * nx + i0);
-            for (l, wxl) in wx.iter().enumerate() {
-                *row.add(l) += qm * wxl;
-            }
-        }
+        scatter_inside(out, nx, q, i0 as usize, j0 as usize, &wx, &wy);
     } else {
         for (m, wym) in wy.iter().enumerate() {
             let Some(j) = map_index(j0 + m as isize, ny, periodic) else {
@@ -116,6 +109,29 @@ unsafe fn scatter(out: *mut f64, nx: usize, ny: usize, periodic: bool, q: f64, g
                 };
                 *out.add(j * nx + i) += q * wym * wxl;
             }
+        }
+    }
+}
+
+/// [`scatter`] of a stencil inside the grid, first node `(i0, j0)`, weights `wx`, `wy`.
+///
+/// # Safety
+/// As [`scatter`], and the 4 × 4 nodes from `(i0, j0)` must lie inside the grid.
+#[inline(always)]
+unsafe fn scatter_inside(
+    out: *mut f64,
+    nx: usize,
+    q: f64,
+    i0: usize,
+    j0: usize,
+    wx: &[f64; 4],
+    wy: &[f64; 4],
+) {
+    for (m, wym) in wy.iter().enumerate() {
+        let qm = q * wym;
+        let row = out.add((j0 + m) * nx + i0);
+        for (l, wxl) in wx.iter().enumerate() {
+            *row.add(l) += qm * wxl;
         }
     }
 }
@@ -355,8 +371,12 @@ unsafe fn particle_rows(p: &Particles, rows: std::ops::Range<usize>, out: *mut f
 /// [`scatter`], in the scalar order. What makes it faster is the batching: a particle's chain
 /// (stencil → interpolation → new position → stencil) is longer than the CPU's reorder window,
 /// so the scalar loop hardly overlaps consecutive particles; interpolating a batch first and
-/// remeshing it afterwards lets them overlap. Measured (`profile_step 512 256 300`, one thread,
-/// `USR_RS_SIMD=0|1`, three interleaved rounds): advect + remesh 2.12 → 1.61 ms. A vector remeshing
+/// remeshing it afterwards lets them overlap. The stencils of `x` and `y` are computed in the two
+/// lanes of one vector (`floor` by `roundpd` instead of the truncate-and-compare of the baseline
+/// [`stencil`]), and [`interpolate2`]'s order needs no transposes. Measured (`profile_step 512
+/// 256 300`, one thread, f32 Poisson, interleaved rounds): advect + remesh 2.12 → 1.61 ms
+/// (batching, session 7) → 1.03 ms (vector stencils and the shuffle-free interpolation order,
+/// session 8). A vector remeshing
 /// (four nodes per store) gained nothing: consecutive particles' stencils overlap by three nodes,
 /// and the misaligned overlapping stores defeat store-to-load forwarding.
 mod simd {
@@ -367,12 +387,47 @@ mod simd {
 
     #[cfg(target_arch = "x86_64")]
     mod x86 {
-        use super::super::{interpolate2, scatter, Particles};
-        use crate::remesh::stencil;
+        use super::super::{interpolate2, scatter, scatter_inside, Particles};
         use std::arch::x86_64::*;
 
-        /// `Σ_m wy[m] · (Σ_l f[row m][l] · wx[l])` over the 4 × 4 block at `base` (row stride
-        /// `nx`), in [`interpolate2`]'s order, for two fields at once.
+        /// The stencils of `gx` and `gy` at once ([`crate::remesh::stencil`]'s operations in
+        /// the two lanes of a vector, so the same bits): the first nodes `(i0, j0)` and the
+        /// weights `wx`, `wy`. Only for points whose stencil lies inside the grid (`floor`
+        /// equals the scalar truncation there); the caller checks that with `i0`, `j0`.
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn stencils(gx: f64, gy: f64) -> (isize, isize, [f64; 4], [f64; 4]) {
+            let g = _mm_set_pd(gy, gx);
+            let f = _mm_floor_pd(g);
+            let t = _mm_sub_pd(g, f);
+            let one = _mm_set1_pd(1.0);
+            let (c05, c15, c25) = (_mm_set1_pd(0.5), _mm_set1_pd(1.5), _mm_set1_pd(2.5));
+            let neg = |x: __m128d| _mm_xor_pd(x, _mm_set1_pd(-0.0));
+            let s = _mm_sub_pd(one, t);
+            // ½(1−t)²(−t), 1 − 5t²/2 + 3t³/2, the same of 1 − t, ½t²(t − 1): left to right.
+            let w0 = _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(c05, s), s), neg(t));
+            let w1 = _mm_add_pd(
+                _mm_sub_pd(one, _mm_mul_pd(_mm_mul_pd(c25, t), t)),
+                _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(c15, t), t), t),
+            );
+            let w2 = _mm_add_pd(
+                _mm_sub_pd(one, _mm_mul_pd(_mm_mul_pd(c25, s), s)),
+                _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(c15, s), s), s),
+            );
+            let w3 = _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(c05, t), t), neg(s));
+            let (mut wx, mut wy) = ([0.0f64; 4], [0.0f64; 4]);
+            _mm_storeu_pd(wx.as_mut_ptr(), _mm_unpacklo_pd(w0, w1));
+            _mm_storeu_pd(wx.as_mut_ptr().add(2), _mm_unpacklo_pd(w2, w3));
+            _mm_storeu_pd(wy.as_mut_ptr(), _mm_unpackhi_pd(w0, w1));
+            _mm_storeu_pd(wy.as_mut_ptr().add(2), _mm_unpackhi_pd(w2, w3));
+            let i0 = _mm_cvtsd_f64(f) as isize - 1;
+            let j0 = _mm_cvtsd_f64(_mm_unpackhi_pd(f, f)) as isize - 1;
+            (i0, j0, wx, wy)
+        }
+
+        /// [`interpolate2`] of two fields over the 4 × 4 block at `base` (row stride `nx`), in
+        /// its order: the stencil rows as 4-lane vectors weighted down the rows, then the
+        /// columns summed in pairs (one horizontal add gives both fields' pairs).
         #[inline]
         #[target_feature(enable = "avx2")]
         unsafe fn interp_block(
@@ -383,32 +438,24 @@ mod simd {
             wx: &[f64; 4],
             wy: &[f64; 4],
         ) -> (f64, f64) {
-            let one = |p: *const f64| -> f64 {
-                // Rows m = 0..3 of the block, then columns l as vectors over m.
-                let r0 = _mm256_loadu_pd(p.add(base));
-                let r1 = _mm256_loadu_pd(p.add(base + nx));
-                let r2 = _mm256_loadu_pd(p.add(base + 2 * nx));
-                let r3 = _mm256_loadu_pd(p.add(base + 3 * nx));
-                let t0 = _mm256_unpacklo_pd(r0, r1); // r0[0] r1[0] r0[2] r1[2]
-                let t1 = _mm256_unpackhi_pd(r0, r1); // r0[1] r1[1] r0[3] r1[3]
-                let t2 = _mm256_unpacklo_pd(r2, r3);
-                let t3 = _mm256_unpackhi_pd(r2, r3);
-                let c0 = _mm256_permute2f128_pd(t0, t2, 0x20); // column 0 over m
-                let c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
-                let c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
-                let c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
-                // ((c0·wx0 + c1·wx1) + c2·wx2) + c3·wx3: the scalar row sum, per lane.
-                let mut fa = _mm256_mul_pd(c0, _mm256_set1_pd(wx[0]));
-                fa = _mm256_add_pd(fa, _mm256_mul_pd(c1, _mm256_set1_pd(wx[1])));
-                fa = _mm256_add_pd(fa, _mm256_mul_pd(c2, _mm256_set1_pd(wx[2])));
-                fa = _mm256_add_pd(fa, _mm256_mul_pd(c3, _mm256_set1_pd(wx[3])));
-                let t = _mm256_mul_pd(_mm256_loadu_pd(wy.as_ptr()), fa);
-                let mut l = [0.0f64; 4];
-                _mm256_storeu_pd(l.as_mut_ptr(), t);
-                // a = 0; a += wy[m]·fa[m] for m = 0..3, as the scalar loop.
-                (((0.0 + l[0]) + l[1]) + l[2]) + l[3]
+            let (w0, w1) = (_mm256_set1_pd(wy[0]), _mm256_set1_pd(wy[1]));
+            let (w2, w3) = (_mm256_set1_pd(wy[2]), _mm256_set1_pd(wy[3]));
+            let wxv = _mm256_loadu_pd(wx.as_ptr());
+            let column = |p: *const f64| {
+                // c_l = ((wy0·f0l + wy1·f1l) + wy2·f2l) + wy3·f3l, lane l.
+                let r = |m: usize| _mm256_loadu_pd(p.add(base + m * nx));
+                let mut c = _mm256_add_pd(_mm256_mul_pd(w0, r(0)), _mm256_mul_pd(w1, r(1)));
+                c = _mm256_add_pd(c, _mm256_mul_pd(w2, r(2)));
+                c = _mm256_add_pd(c, _mm256_mul_pd(w3, r(3)));
+                _mm256_mul_pd(c, wxv)
             };
-            (one(f), one(g))
+            // [f0+f1, g0+g1, f2+f3, g2+g3], then (f0+f1)+(f2+f3) and (g0+g1)+(g2+g3).
+            let pairs = _mm256_hadd_pd(column(f), column(g));
+            let sum = _mm_add_pd(
+                _mm256_castpd256_pd128(pairs),
+                _mm256_extractf128_pd(pairs, 1),
+            );
+            (_mm_cvtsd_f64(sum), _mm_cvtsd_f64(_mm_unpackhi_pd(sum, sum)))
         }
 
         /// [`super::super::particle_rows`] with the AVX2 kernels for stencils inside the grid.
@@ -435,7 +482,12 @@ mod simd {
             let mut nb = 0;
             let flush = |nb: usize, bq: &[f64; B], bx: &[f64; B], by: &[f64; B]| {
                 for k in 0..nb {
-                    scatter(out, nx, ny, periodic, bq[k], bx[k], by[k]);
+                    let (i0, j0, wx, wy) = stencils(bx[k], by[k]);
+                    if inside(i0, j0) {
+                        scatter_inside(out, nx, bq[k], i0 as usize, j0 as usize, &wx, &wy);
+                    } else {
+                        scatter(out, nx, ny, periodic, bq[k], bx[k], by[k]);
+                    }
                 }
             };
             for j in rows {
@@ -447,8 +499,7 @@ mod simd {
                     }
                     let gx = i as f64 + 0.5 * s * u[n];
                     let gy = j as f64 + 0.5 * s * v[n];
-                    let (i0, wx) = stencil(gx);
-                    let (j0, wy) = stencil(gy);
+                    let (i0, j0, wx, wy) = stencils(gx, gy);
                     let (um, vm) = if inside(i0, j0) {
                         let base = j0 as usize * nx + i0 as usize;
                         interp_block(u.as_ptr(), v.as_ptr(), base, nx, &wx, &wy)

@@ -143,9 +143,21 @@ impl Grid {
 
 /// `max_i |a_i − b_i|` over the common length, vectorisable (8 independent accumulators;
 /// `f64::max`'s NaN handling and a single dependency chain make the naive fold ~10× slower).
-/// A NaN in the data yields NaN.
+/// A NaN in the data yields NaN. With AVX2 ([`crate::simd::available`]) the same maximum comes
+/// from 4-lane vectors (a maximum is exact, so the bits are the same).
 #[inline]
 pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::available() {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { avx2::max_abs_diff(&a[..n], &b[..n]) };
+    }
+    max_abs_diff_scalar(&a[..n], &b[..n])
+}
+
+/// [`max_abs_diff`] without AVX2.
+fn max_abs_diff_scalar(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let mut m = [0.0f64; 8];
     let mut nan = false;
@@ -170,9 +182,19 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-/// `max_i |a_i|` (NaN if any value is NaN), vectorisable.
+/// `max_i |a_i|` (NaN if any value is NaN), vectorisable; AVX2 as [`max_abs_diff`].
 #[inline]
 pub fn max_abs(a: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::available() {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { avx2::max_abs(a) };
+    }
+    max_abs_scalar(a)
+}
+
+/// [`max_abs`] without AVX2.
+fn max_abs_scalar(a: &[f64]) -> f64 {
     let mut m = [0.0f64; 8];
     let mut nan = false;
     let c = a.chunks_exact(8);
@@ -192,6 +214,91 @@ pub fn max_abs(a: &[f64]) -> f64 {
         f64::NAN
     } else {
         m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
+    }
+}
+
+/// The AVX2 maxima: `vmaxpd(d, m)` is `d > m ? d : m`, the scalar select, so the result is the
+/// same; NaNs are collected in a separate unordered-compare mask (the velocity pass calls these
+/// six times per row, 7 % of a step in the SSE2 build).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    /// Largest lane of two accumulators, or NaN if `nan` has a lane set.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn finish(m0: __m256d, m1: __m256d, nan: __m256d, tail: f64, tail_nan: bool) -> f64 {
+        if tail_nan || _mm256_movemask_pd(nan) != 0 {
+            return f64::NAN;
+        }
+        let mut l = [0.0f64; 4];
+        _mm256_storeu_pd(l.as_mut_ptr(), _mm256_max_pd(m0, m1));
+        l.iter().fold(tail, |a, &b| if b > a { b } else { a })
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        let n = a.len();
+        debug_assert_eq!(n, b.len());
+        let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
+        let (mut m0, mut m1, mut nan) = (
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+        );
+        let (pa, pb) = (a.as_ptr(), b.as_ptr());
+        let mut k = 0;
+        while k + 8 <= n {
+            let d0 = _mm256_and_pd(
+                abs,
+                _mm256_sub_pd(_mm256_loadu_pd(pa.add(k)), _mm256_loadu_pd(pb.add(k))),
+            );
+            let d1 = _mm256_and_pd(
+                abs,
+                _mm256_sub_pd(
+                    _mm256_loadu_pd(pa.add(k + 4)),
+                    _mm256_loadu_pd(pb.add(k + 4)),
+                ),
+            );
+            m0 = _mm256_max_pd(d0, m0);
+            m1 = _mm256_max_pd(d1, m1);
+            nan = _mm256_or_pd(nan, _mm256_cmp_pd(d0, d1, _CMP_UNORD_Q));
+            k += 8;
+        }
+        let (mut tail, mut tail_nan) = (0.0f64, false);
+        for (x, y) in a[k..].iter().zip(&b[k..]) {
+            let d = (x - y).abs();
+            tail_nan |= d.is_nan();
+            tail = if d > tail { d } else { tail };
+        }
+        finish(m0, m1, nan, tail, tail_nan)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn max_abs(a: &[f64]) -> f64 {
+        let n = a.len();
+        let abs = _mm256_castsi256_pd(_mm256_set1_epi64x(i64::MAX));
+        let (mut m0, mut m1, mut nan) = (
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+            _mm256_setzero_pd(),
+        );
+        let p = a.as_ptr();
+        let mut k = 0;
+        while k + 8 <= n {
+            let d0 = _mm256_and_pd(abs, _mm256_loadu_pd(p.add(k)));
+            let d1 = _mm256_and_pd(abs, _mm256_loadu_pd(p.add(k + 4)));
+            m0 = _mm256_max_pd(d0, m0);
+            m1 = _mm256_max_pd(d1, m1);
+            nan = _mm256_or_pd(nan, _mm256_cmp_pd(d0, d1, _CMP_UNORD_Q));
+            k += 8;
+        }
+        let (mut tail, mut tail_nan) = (0.0f64, false);
+        for x in &a[k..] {
+            tail_nan |= x.is_nan();
+            tail = if x.abs() > tail { x.abs() } else { tail };
+        }
+        finish(m0, m1, nan, tail, tail_nan)
     }
 }
 
@@ -223,9 +330,33 @@ mod tests {
             .fold(0.0, f64::max);
         assert_eq!(max_abs_diff(&a, &b), naive);
         assert_eq!(max_abs(&a), a.iter().map(|x| x.abs()).fold(0.0, f64::max));
-        let mut c = a.clone();
-        c[36] = f64::NAN;
-        assert!(max_abs(&c).is_nan() && max_abs_diff(&c, &b).is_nan());
+        // A NaN anywhere (vector lanes of either accumulator and the tail) gives NaN.
+        for k in 0..a.len() {
+            let mut c = a.clone();
+            c[k] = f64::NAN;
+            assert!(
+                max_abs(&c).is_nan() && max_abs_diff(&c, &b).is_nan(),
+                "NaN at {k}"
+            );
+            assert!(max_abs_diff(&b, &c).is_nan(), "NaN at {k}");
+        }
+        // Every length (the 8-wide body and each tail) against the naive fold, with and
+        // without AVX2; and a NaN anywhere without AVX2.
+        for n in 0..a.len() {
+            let naive = a[..n]
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            let naive_abs = a[..n].iter().map(|x| x.abs()).fold(0.0, f64::max);
+            assert_eq!(max_abs_diff(&a[..n], &b[..n]), naive, "n = {n}");
+            assert_eq!(max_abs_diff_scalar(&a[..n], &b[..n]), naive, "n = {n}");
+            assert_eq!(max_abs(&a[..n]), naive_abs);
+            assert_eq!(max_abs_scalar(&a[..n]), naive_abs);
+            let mut c = a.clone();
+            c[n] = f64::NAN;
+            assert!(max_abs_scalar(&c).is_nan() && max_abs_diff_scalar(&b, &c).is_nan());
+        }
     }
 
     #[test]

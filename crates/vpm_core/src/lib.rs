@@ -6,7 +6,9 @@
 //! | [`grid`] | cell-centred uniform grid, fields | |
 //! | [`error`] | errors naming the parameter and its range, or the step and time | |
 //! | [`par`] | the one loop abstraction (rayon behind feature `parallel`) | |
+//! | [`simd`] | run-time choice of the AVX2 paths | |
 //! | [`poisson`] | free-space (Hockney–Eastwood) and periodic FFT Poisson solvers | (51) |
+//! | `real_fft` (private) | real-input FFT by a half-length complex FFT (AVX2 untangling) | |
 //! | [`velocity`] | u = ∇×ψ + U∞, ‖∇u‖∞ (one fused pass) | (51) |
 //! | [`remesh`] | M4′ kernel and stencil | |
 //! | [`advect`] | remeshed particles, RK2 midpoint | (56a) |
@@ -32,6 +34,7 @@ pub mod par;
 pub mod penalize;
 pub mod phases;
 pub mod poisson;
+mod real_fft;
 pub mod remesh;
 pub mod simd;
 pub mod solver;

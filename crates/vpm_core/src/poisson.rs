@@ -26,12 +26,12 @@
 
 use std::sync::Arc;
 
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
-use rustfft::{Fft, FftNum, FftPlanner};
+use rustfft::{Fft, FftPlanner};
 
 use crate::grid::Grid;
 use crate::par;
+use crate::real_fft::{Real, RealForward, RealInverse};
 
 /// Columns per block in the column pass (a block of `TB × py` complex values stays in L2).
 const TB: usize = 16;
@@ -100,34 +100,6 @@ impl Precision {
     }
 }
 
-/// The real types the pipeline runs in, with the conversions from and to the solver's `f64`.
-trait Real: FftNum {
-    fn of(v: f64) -> Self;
-    fn to64(self) -> f64;
-}
-
-impl Real for f64 {
-    #[inline(always)]
-    fn of(v: f64) -> Self {
-        v
-    }
-    #[inline(always)]
-    fn to64(self) -> f64 {
-        self
-    }
-}
-
-impl Real for f32 {
-    #[inline(always)]
-    fn of(v: f64) -> Self {
-        v as f32
-    }
-    #[inline(always)]
-    fn to64(self) -> f64 {
-        self as f64
-    }
-}
-
 struct Scratch<T> {
     real: Vec<T>,
     /// `TB` columns of length `py`, `py + PAD` apart.
@@ -136,9 +108,9 @@ struct Scratch<T> {
 }
 
 /// Plans and buffers of the pruned 2-D real FFT pipeline (module docs) in precision `T`.
-struct Pipeline<T: FftNum> {
-    r2c: Arc<dyn RealToComplex<T>>,
-    c2r: Arc<dyn ComplexToReal<T>>,
+struct Pipeline<T: Real> {
+    r2c: RealForward<T>,
+    c2r: RealInverse<T>,
     fwd: Arc<dyn Fft<T>>,
     inv: Arc<dyn Fft<T>>,
     /// Spectral multiplier, `[kx][ky]`, normalisation and `h²` folded in.
@@ -181,14 +153,15 @@ fn padded_displacement(p: usize, n: usize, padded: usize) -> f64 {
 /// whatever the pipeline's precision (the Green's function spectrum, once per solver).
 fn forward_full(a: &[f64], px: usize, py: usize) -> Vec<C64> {
     let nkx = px / 2 + 1;
-    let r2c = RealFftPlanner::<f64>::new().plan_fft_forward(px);
-    let fwd = FftPlanner::<f64>::new().plan_fft_forward(py);
+    let mut planner = FftPlanner::<f64>::new();
+    let r2c = RealForward::new(px, &mut planner);
+    let fwd = planner.plan_fft_forward(py);
+    let mut scratch = vec![C64::default(); r2c.scratch_len()];
     let mut rows = vec![C64::default(); py * nkx];
     let mut buf = vec![0.0; px];
     for q in 0..py {
         buf.copy_from_slice(&a[q * px..(q + 1) * px]);
-        let r = r2c.process(&mut buf, &mut rows[q * nkx..(q + 1) * nkx]);
-        debug_assert!(r.is_ok());
+        r2c.process(&mut buf, &mut rows[q * nkx..(q + 1) * nkx], &mut scratch);
     }
     let mut cols = vec![C64::default(); nkx * py];
     for kx in 0..nkx {
@@ -203,15 +176,14 @@ fn forward_full(a: &[f64], px: usize, py: usize) -> Vec<C64> {
 impl<T: Real> Pipeline<T> {
     fn new(ny: usize, px: usize, py: usize, mult: &[f64]) -> Self {
         let nkx = px / 2 + 1;
-        let mut rp = RealFftPlanner::<T>::new();
-        let r2c = rp.plan_fft_forward(px);
-        let c2r = rp.plan_fft_inverse(px);
         let mut cp = FftPlanner::<T>::new();
+        let r2c = RealForward::new(px, &mut cp);
+        let c2r = RealInverse::new(px, &mut cp);
         let fwd = cp.plan_fft_forward(py);
         let inv = cp.plan_fft_inverse(py);
         let fft_len = r2c
-            .get_scratch_len()
-            .max(c2r.get_scratch_len())
+            .scratch_len()
+            .max(c2r.scratch_len())
             .max(fwd.get_inplace_scratch_len())
             .max(inv.get_inplace_scratch_len());
         let zero = Complex::new(T::of(0.0), T::of(0.0));
@@ -267,8 +239,7 @@ impl<T: Real> Pipeline<T> {
                         *d = T::of(w);
                     }
                     s.real[nx..].iter_mut().for_each(|v| *v = T::of(0.0));
-                    let res = r2c.process_with_scratch(&mut s.real, out, &mut s.fft);
-                    debug_assert!(res.is_ok());
+                    r2c.process(&mut s.real, out, &mut s.fft);
                 }
             },
         );
@@ -326,11 +297,9 @@ impl<T: Real> Pipeline<T> {
             |k, chunk, s| {
                 for (b, spec) in chunk.chunks_mut(nkx).enumerate() {
                     let r = k * rpc + b;
-                    // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off.
-                    spec[0].im = T::of(0.0);
-                    spec[nkx - 1].im = T::of(0.0);
-                    let res = c2r.process_with_scratch(spec, &mut s.real, &mut s.fft);
-                    debug_assert!(res.is_ok());
+                    // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off (the
+                    // inverse takes them as zero).
+                    c2r.process(spec, &mut s.real, &mut s.fft);
                     // SAFETY: row r of psi_ext is written by this chunk only; psi_ext has
                     // (ny + 2) * nxe values (asserted by the caller).
                     let dst =
