@@ -235,6 +235,10 @@ impl<T: Real> Pipeline<T> {
             |k, chunk, s| {
                 for (r, out) in chunk.chunks_mut(nkx).enumerate() {
                     let j = k * rpc + r;
+                    if j + 1 < ny {
+                        // The next row arrives while this one is transformed.
+                        prefetch(&omega[(j + 1) * nx..(j + 2) * nx]);
+                    }
                     for (d, &w) in s.real[..nx].iter_mut().zip(&omega[j * nx..(j + 1) * nx]) {
                         *d = T::of(w);
                     }
@@ -297,6 +301,10 @@ impl<T: Real> Pipeline<T> {
             |k, chunk, s| {
                 for (b, spec) in chunk.chunks_mut(nkx).enumerate() {
                     let r = k * rpc + b;
+                    // SAFETY: in bounds (asserted by the caller); a prefetch has no effect on
+                    // the values.
+                    let row = unsafe { std::slice::from_raw_parts(out.get().add(r * nxe), nxe) };
+                    prefetch(row);
                     // ψ is real: the kx = 0 and Nyquist imaginary parts are round-off (the
                     // inverse takes them as zero).
                     c2r.process(spec, &mut s.real, &mut s.fft);
