@@ -54,7 +54,7 @@ pub fn diffuse_tapered(
             None
         };
         match (below, above) {
-            (Some(b), Some(a)) => row_update(c, periodic, row, |i| b[i], |i| a[i], orow),
+            (Some(b), Some(a)) => interior_row(c, periodic, row, b, a, orow),
             (Some(b), None) => row_update(c, periodic, row, |i| b[i], |_| 0.0, orow),
             (None, Some(a)) => row_update(c, periodic, row, |_| 0.0, |i| a[i], orow),
             (None, None) => row_update(c, periodic, row, |_| 0.0, |_| 0.0, orow),
@@ -64,6 +64,22 @@ pub fn diffuse_tapered(
         }
         max_abs(orow)
     })
+}
+
+/// [`row_update`] of a row with both neighbours, compiled for AVX2 where the CPU has it (4 lanes
+/// instead of SSE2's 2; the same operations in the same order, so the same bits).
+#[inline]
+fn interior_row(c: f64, periodic: bool, row: &[f64], b: &[f64], a: &[f64], orow: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::available() {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(c: f64, periodic: bool, row: &[f64], b: &[f64], a: &[f64], o: &mut [f64]) {
+            row_update(c, periodic, row, |i| b[i], |i| a[i], o)
+        }
+        // SAFETY: the CPU has AVX2.
+        return unsafe { avx2(c, periodic, row, b, a, orow) };
+    }
+    row_update(c, periodic, row, |i| b[i], |i| a[i], orow)
 }
 
 /// One row of the 5-point update, `below(i)`, `above(i)` the neighbour rows (0 outside an open
@@ -148,6 +164,29 @@ mod tests {
         bad[100] = f64::NAN;
         let mut f = g.zeros();
         assert!(diffuse_tapered(&g, Boundary::FreeSpace, &bad, 1e-3, 0.05, None, &mut f).is_nan());
+    }
+
+    /// The AVX2 build of an interior row gives the baseline build's bits.
+    #[test]
+    fn interior_row_is_the_baseline_row_update() {
+        let mut seed = 11u64;
+        let mut r = || crate::test_support::lcg(&mut seed) - 0.5;
+        for n in [3usize, 4, 5, 8, 13, 64, 517] {
+            let (row, b, a): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+                (0..n).map(|_| r()).collect(),
+                (0..n).map(|_| r()).collect(),
+                (0..n).map(|_| r()).collect(),
+            );
+            for periodic in [false, true] {
+                let (mut x, mut y) = (vec![0.0; n], vec![0.0; n]);
+                interior_row(0.2, periodic, &row, &b, &a, &mut x);
+                row_update(0.2, periodic, &row, |i| b[i], |i| a[i], &mut y);
+                assert!(
+                    x.iter().zip(&y).all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "n = {n}"
+                );
+            }
+        }
     }
 
     #[test]
