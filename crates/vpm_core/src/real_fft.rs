@@ -31,59 +31,41 @@ pub(crate) trait Real: FftNum {
     fn tangle(tw: &[Complex<Self>], inp: &mut [Complex<Self>]);
 }
 
-impl Real for f64 {
-    #[inline(always)]
-    fn of(v: f64) -> Self {
-        v
-    }
-    #[inline(always)]
-    fn to64(self) -> f64 {
-        self
-    }
-    fn untangle(tw: &[Complex<f64>], out: &mut [Complex<f64>]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::simd::available() {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { avx2::untangle_f64(tw, out) };
+/// The `Real` impl of one type: the conversions, and the untangling loops through the AVX2
+/// functions `$avx_u`, `$avx_t` of [`avx2`] when the CPU has AVX2.
+macro_rules! real_impl {
+    ($t:ty, $avx_u:ident, $avx_t:ident) => {
+        impl Real for $t {
+            #[inline(always)]
+            fn of(v: f64) -> Self {
+                v as $t
+            }
+            #[inline(always)]
+            fn to64(self) -> f64 {
+                self as f64
+            }
+            fn untangle(tw: &[Complex<$t>], out: &mut [Complex<$t>]) {
+                #[cfg(target_arch = "x86_64")]
+                if crate::simd::available() {
+                    // SAFETY: the CPU has AVX2.
+                    return unsafe { avx2::$avx_u(tw, out) };
+                }
+                untangle_pairs(tw, out, 1);
+            }
+            fn tangle(tw: &[Complex<$t>], inp: &mut [Complex<$t>]) {
+                #[cfg(target_arch = "x86_64")]
+                if crate::simd::available() {
+                    // SAFETY: the CPU has AVX2.
+                    return unsafe { avx2::$avx_t(tw, inp) };
+                }
+                tangle_pairs(tw, inp, 1);
+            }
         }
-        untangle_pairs(tw, out, 1);
-    }
-    fn tangle(tw: &[Complex<f64>], inp: &mut [Complex<f64>]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::simd::available() {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { avx2::tangle_f64(tw, inp) };
-        }
-        tangle_pairs(tw, inp, 1);
-    }
+    };
 }
 
-impl Real for f32 {
-    #[inline(always)]
-    fn of(v: f64) -> Self {
-        v as f32
-    }
-    #[inline(always)]
-    fn to64(self) -> f64 {
-        self as f64
-    }
-    fn untangle(tw: &[Complex<f32>], out: &mut [Complex<f32>]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::simd::available() {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { avx2::untangle_f32(tw, out) };
-        }
-        untangle_pairs(tw, out, 1);
-    }
-    fn tangle(tw: &[Complex<f32>], inp: &mut [Complex<f32>]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::simd::available() {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { avx2::tangle_f32(tw, inp) };
-        }
-        tangle_pairs(tw, inp, 1);
-    }
-}
+real_impl!(f64, untangle_f64, tangle_f64);
+real_impl!(f32, untangle_f32, tangle_f32);
 
 /// `−2πk/n` turned into `e^{iθ}` in f64 and rounded to `T` (as `realfft`).
 fn twiddle<T: Real>(k: usize, n: usize) -> Complex<T> {
@@ -249,46 +231,21 @@ mod avx2 {
     use rustfft::num_complex::Complex;
     use std::arch::x86_64::*;
 
-    /// Forward, f32: 4 complex per vector.
+    /// The pair loop shared by both directions, f32 (4 complex per vector): for each block of
+    /// lanes `k..k+4` and partners `m−k..m−k−4` (loaded reversed), `S = a + b`, `D = a − b` and
+    /// `O = [otr, oti] = [S.im·w.re + D.re·w.im, S.im·w.im − D.re·w.re]`; `finish(S, D, O)` gives
+    /// the new values `(at k, at m − k)`. Returns the first `k` left for the scalar loop.
+    #[inline]
     #[target_feature(enable = "avx2")]
-    pub unsafe fn untangle_f32(tw: &[Complex<f32>], out: &mut [Complex<f32>]) {
-        let m = out.len() - 1;
+    unsafe fn pairs_f32(
+        tw: &[Complex<f32>],
+        z: &mut [Complex<f32>],
+        finish: impl Fn(__m256, __m256, __m256) -> (__m256, __m256),
+    ) -> usize {
+        let m = z.len() - 1;
         let end = m.div_ceil(2);
         assert!(tw.len() + 1 >= end);
-        let p = out.as_mut_ptr() as *mut f32;
-        let t = tw.as_ptr() as *const f32;
-        let rev = |x: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(x), 0x1b));
-        let (half, sign) = (_mm256_set1_ps(0.5), _mm256_set1_ps(-0.0));
-        let mut k = 1;
-        while k + 4 <= end {
-            let a = _mm256_loadu_ps(p.add(2 * k));
-            let b = rev(_mm256_loadu_ps(p.add(2 * (m - k - 3))));
-            let (sum, diff) = (_mm256_add_ps(a, b), _mm256_sub_ps(a, b));
-            let w = _mm256_loadu_ps(t.add(2 * (k - 1)));
-            let ws = _mm256_permute_ps(w, 0b1011_0001);
-            let pp = _mm256_mul_ps(_mm256_movehdup_ps(sum), w); // [s.im·w.re, s.im·w.im]
-            let q = _mm256_mul_ps(_mm256_moveldup_ps(diff), ws); // [d.re·w.im, d.re·w.re]
-            let o = _mm256_addsub_ps(pp, _mm256_xor_ps(q, sign)); // [otr, oti]
-            let h = _mm256_mul_ps(half, _mm256_blend_ps(sum, diff, 0b1010_1010)); // [hs, hd]
-            let lo = _mm256_add_ps(h, o);
-            let hi = _mm256_sub_ps(
-                _mm256_blend_ps(h, o, 0b1010_1010),
-                _mm256_blend_ps(o, h, 0b1010_1010),
-            );
-            _mm256_storeu_ps(p.add(2 * k), lo);
-            _mm256_storeu_ps(p.add(2 * (m - k - 3)), rev(hi));
-            k += 4;
-        }
-        untangle_pairs(tw, out, k);
-    }
-
-    /// Inverse, f32.
-    #[target_feature(enable = "avx2")]
-    pub unsafe fn tangle_f32(tw: &[Complex<f32>], inp: &mut [Complex<f32>]) {
-        let m = inp.len() - 1;
-        let end = m.div_ceil(2);
-        assert!(tw.len() + 1 >= end);
-        let p = inp.as_mut_ptr() as *mut f32;
+        let p = z.as_mut_ptr() as *mut f32;
         let t = tw.as_ptr() as *const f32;
         let rev = |x: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(x), 0x1b));
         let sign = _mm256_set1_ps(-0.0);
@@ -298,60 +255,30 @@ mod avx2 {
             let b = rev(_mm256_loadu_ps(p.add(2 * (m - k - 3))));
             let (sum, diff) = (_mm256_add_ps(a, b), _mm256_sub_ps(a, b));
             let w = _mm256_loadu_ps(t.add(2 * (k - 1)));
-            let ws = _mm256_permute_ps(w, 0b1011_0001);
-            let pp = _mm256_mul_ps(_mm256_movehdup_ps(sum), w);
-            let q = _mm256_mul_ps(_mm256_moveldup_ps(diff), ws);
+            let ws = _mm256_permute_ps(w, 0b1011_0001); // [w.im, w.re]
+            let pp = _mm256_mul_ps(_mm256_movehdup_ps(sum), w); // [s.im·w.re, s.im·w.im]
+            let q = _mm256_mul_ps(_mm256_moveldup_ps(diff), ws); // [d.re·w.im, d.re·w.re]
             let o = _mm256_addsub_ps(pp, _mm256_xor_ps(q, sign)); // [otr, oti]
-            let sd = _mm256_blend_ps(sum, diff, 0b1010_1010); // [s.re, d.im]
-            let lo = _mm256_sub_ps(sd, o); // [s.re − otr, d.im − oti]
-                                           // [s.re + otr, (−oti) − d.im] = addsub([s.re, −oti], −[otr, d.im]).
-            let x = _mm256_blend_ps(sd, _mm256_xor_ps(o, sign), 0b1010_1010);
-            let y = _mm256_blend_ps(o, sd, 0b1010_1010);
-            let hi = _mm256_addsub_ps(x, _mm256_xor_ps(y, sign));
+            let (lo, hi) = finish(sum, diff, o);
             _mm256_storeu_ps(p.add(2 * k), lo);
             _mm256_storeu_ps(p.add(2 * (m - k - 3)), rev(hi));
             k += 4;
         }
-        tangle_pairs(tw, inp, k);
+        k
     }
 
-    /// Forward, f64: 2 complex per vector.
+    /// [`pairs_f32`] in f64 (2 complex per vector).
+    #[inline]
     #[target_feature(enable = "avx2")]
-    pub unsafe fn untangle_f64(tw: &[Complex<f64>], out: &mut [Complex<f64>]) {
-        let m = out.len() - 1;
+    unsafe fn pairs_f64(
+        tw: &[Complex<f64>],
+        z: &mut [Complex<f64>],
+        finish: impl Fn(__m256d, __m256d, __m256d) -> (__m256d, __m256d),
+    ) -> usize {
+        let m = z.len() - 1;
         let end = m.div_ceil(2);
         assert!(tw.len() + 1 >= end);
-        let p = out.as_mut_ptr() as *mut f64;
-        let t = tw.as_ptr() as *const f64;
-        let rev = |x: __m256d| _mm256_permute2f128_pd(x, x, 1);
-        let (half, sign) = (_mm256_set1_pd(0.5), _mm256_set1_pd(-0.0));
-        let mut k = 1;
-        while k + 2 <= end {
-            let a = _mm256_loadu_pd(p.add(2 * k));
-            let b = rev(_mm256_loadu_pd(p.add(2 * (m - k - 1))));
-            let (sum, diff) = (_mm256_add_pd(a, b), _mm256_sub_pd(a, b));
-            let w = _mm256_loadu_pd(t.add(2 * (k - 1)));
-            let ws = _mm256_permute_pd(w, 0b0101);
-            let pp = _mm256_mul_pd(_mm256_permute_pd(sum, 0b1111), w);
-            let q = _mm256_mul_pd(_mm256_movedup_pd(diff), ws);
-            let o = _mm256_addsub_pd(pp, _mm256_xor_pd(q, sign));
-            let h = _mm256_mul_pd(half, _mm256_blend_pd(sum, diff, 0b1010));
-            let lo = _mm256_add_pd(h, o);
-            let hi = _mm256_sub_pd(_mm256_blend_pd(h, o, 0b1010), _mm256_blend_pd(o, h, 0b1010));
-            _mm256_storeu_pd(p.add(2 * k), lo);
-            _mm256_storeu_pd(p.add(2 * (m - k - 1)), rev(hi));
-            k += 2;
-        }
-        untangle_pairs(tw, out, k);
-    }
-
-    /// Inverse, f64.
-    #[target_feature(enable = "avx2")]
-    pub unsafe fn tangle_f64(tw: &[Complex<f64>], inp: &mut [Complex<f64>]) {
-        let m = inp.len() - 1;
-        let end = m.div_ceil(2);
-        assert!(tw.len() + 1 >= end);
-        let p = inp.as_mut_ptr() as *mut f64;
+        let p = z.as_mut_ptr() as *mut f64;
         let t = tw.as_ptr() as *const f64;
         let rev = |x: __m256d| _mm256_permute2f128_pd(x, x, 1);
         let sign = _mm256_set1_pd(-0.0);
@@ -365,15 +292,71 @@ mod avx2 {
             let pp = _mm256_mul_pd(_mm256_permute_pd(sum, 0b1111), w);
             let q = _mm256_mul_pd(_mm256_movedup_pd(diff), ws);
             let o = _mm256_addsub_pd(pp, _mm256_xor_pd(q, sign));
-            let sd = _mm256_blend_pd(sum, diff, 0b1010);
-            let lo = _mm256_sub_pd(sd, o);
-            let x = _mm256_blend_pd(sd, _mm256_xor_pd(o, sign), 0b1010);
-            let y = _mm256_blend_pd(o, sd, 0b1010);
-            let hi = _mm256_addsub_pd(x, _mm256_xor_pd(y, sign));
+            let (lo, hi) = finish(sum, diff, o);
             _mm256_storeu_pd(p.add(2 * k), lo);
             _mm256_storeu_pd(p.add(2 * (m - k - 1)), rev(hi));
             k += 2;
         }
+        k
+    }
+
+    /// Forward, f32: `[hs + otr, hd + oti]` and `[hs − otr, oti − hd]` with `[hs, hd] = ½[S.re, D.im]`.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn untangle_f32(tw: &[Complex<f32>], out: &mut [Complex<f32>]) {
+        let half = _mm256_set1_ps(0.5);
+        let k = pairs_f32(tw, out, |sum, diff, o| {
+            let h = _mm256_mul_ps(half, _mm256_blend_ps(sum, diff, 0b1010_1010)); // [hs, hd]
+            let hi = _mm256_sub_ps(
+                _mm256_blend_ps(h, o, 0b1010_1010),
+                _mm256_blend_ps(o, h, 0b1010_1010),
+            );
+            (_mm256_add_ps(h, o), hi)
+        });
+        untangle_pairs(tw, out, k);
+    }
+
+    /// Inverse, f32: `[S.re − otr, D.im − oti]` and `[S.re + otr, (−oti) − D.im]`, the latter as
+    /// `addsub([S.re, −oti], −[otr, D.im])`.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn tangle_f32(tw: &[Complex<f32>], inp: &mut [Complex<f32>]) {
+        let sign = _mm256_set1_ps(-0.0);
+        let k = pairs_f32(tw, inp, |sum, diff, o| {
+            let sd = _mm256_blend_ps(sum, diff, 0b1010_1010); // [s.re, d.im]
+            let x = _mm256_blend_ps(sd, _mm256_xor_ps(o, sign), 0b1010_1010);
+            let y = _mm256_blend_ps(o, sd, 0b1010_1010);
+            (
+                _mm256_sub_ps(sd, o),
+                _mm256_addsub_ps(x, _mm256_xor_ps(y, sign)),
+            )
+        });
+        tangle_pairs(tw, inp, k);
+    }
+
+    /// Forward, f64 (as [`untangle_f32`]).
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn untangle_f64(tw: &[Complex<f64>], out: &mut [Complex<f64>]) {
+        let half = _mm256_set1_pd(0.5);
+        let k = pairs_f64(tw, out, |sum, diff, o| {
+            let h = _mm256_mul_pd(half, _mm256_blend_pd(sum, diff, 0b1010));
+            let hi = _mm256_sub_pd(_mm256_blend_pd(h, o, 0b1010), _mm256_blend_pd(o, h, 0b1010));
+            (_mm256_add_pd(h, o), hi)
+        });
+        untangle_pairs(tw, out, k);
+    }
+
+    /// Inverse, f64 (as [`tangle_f32`]).
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn tangle_f64(tw: &[Complex<f64>], inp: &mut [Complex<f64>]) {
+        let sign = _mm256_set1_pd(-0.0);
+        let k = pairs_f64(tw, inp, |sum, diff, o| {
+            let sd = _mm256_blend_pd(sum, diff, 0b1010);
+            let x = _mm256_blend_pd(sd, _mm256_xor_pd(o, sign), 0b1010);
+            let y = _mm256_blend_pd(o, sd, 0b1010);
+            (
+                _mm256_sub_pd(sd, o),
+                _mm256_addsub_pd(x, _mm256_xor_pd(y, sign)),
+            )
+        });
         tangle_pairs(tw, inp, k);
     }
 }
