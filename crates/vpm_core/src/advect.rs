@@ -173,17 +173,17 @@ pub fn interpolate(grid: &Grid, boundary: Boundary, f: &[f64], x: f64, y: f64) -
 }
 
 /// Largest number of remeshing strips ([`balanced_strips`]).
-const MAX_STRIPS: usize = 64;
+pub const MAX_STRIPS: usize = 64;
 
 /// Cost of a node that carries a particle relative to one that does not (the particle's RK2
 /// interpolation and 4 × 4 scatter against one addition), for [`balanced_strips`].
-const PARTICLE_COST: usize = 24;
+pub const PARTICLE_COST: usize = 24;
 
 /// Columns between the samples of [`balanced_strips`]' particle count.
-const SAMPLE_STRIDE: usize = 8;
+pub const SAMPLE_STRIDE: usize = 8;
 
 /// Most row groups [`balanced_strips`] samples (its work table lives on the stack).
-const MAX_GROUPS: usize = 4096;
+pub const MAX_GROUPS: usize = 4096;
 
 /// Cuts rows `0..ny` into at most `target` (≤ [`MAX_STRIPS`]) strips of at least `h_min` rows
 /// with about equal work, `bounds[k]..bounds[k + 1]` for `k < n`; returns `n`. The work of a row
