@@ -227,3 +227,35 @@ def test_f32_poisson_transforms_follow_the_f64_cylinder_to_single_precision():
     assert np.max(np.abs(b - a)) <= 2e-6 * np.max(np.abs(a)), (a[-3:], b[-3:])
     assert np.max(np.abs(wb - wa)) <= 2e-6 * np.max(np.abs(wa))
     assert not np.array_equal(wa, wb)
+
+
+_SIMD_RUN = """
+import hashlib, sys
+import numpy as np
+from usr_rs.fluid import FluidSolver
+fs = FluidSolver(128, 64, 2.0, 1.0, 3e-4, free_stream=(0.5, 0.0), precision=sys.argv[1])
+fs.add_circle(0.5, 0.5, 0.06)
+fs.advance(0.2)
+print(hashlib.sha256(np.asarray(fs.vorticity).tobytes()).hexdigest(), repr(fs.drag_lift(0, 0.5, 0.12)))
+"""
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_avx2_paths_give_the_baseline_bits_over_a_whole_run(precision: str) -> None:
+    """The run-time AVX2 paths (particle loop, maxima, real-FFT untangling, diffusion rows) and the
+    baseline code (``USR_RS_SIMD=0``) give the same vorticity bits and forces after 0.2 s of a
+    cylinder start (docs/fluid.md, "AVX2 step kernels"). On a CPU without AVX2 both runs take the
+    baseline code and the test checks determinism only."""
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for flag in ("1", "0"):
+        env = dict(os.environ, USR_RS_SIMD=flag, RAYON_NUM_THREADS="1")
+        r = subprocess.run(
+            [sys.executable, "-c", _SIMD_RUN, precision], env=env, capture_output=True, text=True
+        )
+        assert r.returncode == 0, r.stderr
+        out.append(r.stdout.strip())
+    assert out[0] == out[1]
