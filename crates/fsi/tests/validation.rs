@@ -573,13 +573,18 @@ fn study_swim_grids() {
             .ok()
             .map(|s| s.trim().parse().unwrap())
             .unwrap_or(4.0);
+        // SWIM_DT_MAX=S: the largest step in s (default 1e-3, Table II), for the Δt study.
+        let dt_max: f64 = std::env::var("SWIM_DT_MAX")
+            .ok()
+            .map(|s| s.trim().parse().unwrap())
+            .unwrap_or(1e-3);
         match swim(
             nx,
             GAIT_OMEGA,
             t_end,
             (t_end / 2.0, t_end),
             table_ii_added(),
-            1e-3,
+            dt_max,
             0.1,
         ) {
             Ok(r) => swim_row(&r, GAIT_OMEGA),
