@@ -374,6 +374,13 @@ fn swim(
     {
         p.precision = pr;
     }
+    // SWIM_EPS=F / SWIM_OFFSET=F: eps_factor and surface_offset (the body representation study).
+    if let Ok(v) = std::env::var("SWIM_EPS") {
+        p.eps_factor = v.trim().parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("SWIM_OFFSET") {
+        p.surface_offset = v.trim().parse().unwrap();
+    }
     let f = FluidSolver::new(grid, p).unwrap();
     let mut snake = SnakeMbs::new(n, LinkGeometry::table_ii(), added).unwrap();
     let mut s = snake.state().clone();
