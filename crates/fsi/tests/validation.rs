@@ -336,6 +336,17 @@ struct Swim {
     wall_s: f64,
 }
 
+/// A study knob from the environment: `None` when unset; a value that is not a number stops the
+/// study with the variable's name.
+fn env_f64(name: &str) -> Option<f64> {
+    let v = std::env::var(name).ok()?;
+    Some(
+        v.trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("{name}={v:?} is not a number")),
+    )
+}
+
 /// 8-link swimmer, heading 0, from (0.6, 0.5) m in still fluid, gait at `omega` rad/s, until
 /// `t_end`; mean velocity over `window` (whole gait periods). `dt_max`, `lcfl` as given.
 fn swim(
@@ -350,10 +361,7 @@ fn swim(
     let n = 8;
     // SWIM_LX=L: a domain L m long (default 2 m) at the same h = 2/nx, for runs longer than the
     // ≈ 5 s the swimmer needs to cross the paper's 2 m.
-    let lx: f64 = std::env::var("SWIM_LX")
-        .ok()
-        .map(|s| s.trim().parse().unwrap())
-        .unwrap_or(2.0);
+    let lx = env_f64("SWIM_LX").unwrap_or(2.0);
     let cells = (nx as f64 * lx / 2.0).round() as usize;
     let grid = Grid::new(
         cells,
@@ -375,12 +383,8 @@ fn swim(
         p.precision = pr;
     }
     // SWIM_EPS=F / SWIM_OFFSET=F: eps_factor and surface_offset (the body representation study).
-    if let Ok(v) = std::env::var("SWIM_EPS") {
-        p.eps_factor = v.trim().parse().unwrap();
-    }
-    if let Ok(v) = std::env::var("SWIM_OFFSET") {
-        p.surface_offset = v.trim().parse().unwrap();
-    }
+    p.eps_factor = env_f64("SWIM_EPS").unwrap_or(p.eps_factor);
+    p.surface_offset = env_f64("SWIM_OFFSET").unwrap_or(p.surface_offset);
     let f = FluidSolver::new(grid, p).unwrap();
     let mut snake = SnakeMbs::new(n, LinkGeometry::table_ii(), added).unwrap();
     let mut s = snake.state().clone();
@@ -576,15 +580,9 @@ fn study_swim_grids() {
         .unwrap_or_else(|| vec![256, 512]);
     for nx in grids {
         // SWIM_T_END=T: run T s and average over [T/2, T] (default 4 s, window [2, 4]).
-        let t_end: f64 = std::env::var("SWIM_T_END")
-            .ok()
-            .map(|s| s.trim().parse().unwrap())
-            .unwrap_or(4.0);
+        let t_end = env_f64("SWIM_T_END").unwrap_or(4.0);
         // SWIM_DT_MAX=S: the largest step in s (default 1e-3, Table II), for the Δt study.
-        let dt_max: f64 = std::env::var("SWIM_DT_MAX")
-            .ok()
-            .map(|s| s.trim().parse().unwrap())
-            .unwrap_or(1e-3);
+        let dt_max = env_f64("SWIM_DT_MAX").unwrap_or(1e-3);
         match swim(
             nx,
             GAIT_OMEGA,
