@@ -92,7 +92,7 @@ impl Shape {
         }
     }
 
-    fn radius(&self) -> Option<f64> {
+    pub fn radius(&self) -> Option<f64> {
         match self {
             Shape::Circle { r } => Some(*r),
             Shape::Ellipse { a, b } => Some(a.max(*b)),

@@ -16,6 +16,9 @@
 //! | [`taper`] | vorticity taper at open boundaries | |
 //! | [`body`] | shapes → mollified χ, rigid u_s | (54a) |
 //! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
+//! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
+//! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
+//! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
 //! | [`memory`] | memory a solver needs vs memory available (checked before allocating) | |
 //! | [`phases`] | wall-clock time per phase of the step (profiling) | Alg. 1 |
@@ -31,6 +34,9 @@ pub mod forces;
 pub mod grid;
 pub mod memory;
 pub mod par;
+pub mod patch;
+pub mod patch_poisson;
+pub mod patched;
 pub mod penalize;
 pub mod phases;
 pub mod poisson;
@@ -47,6 +53,7 @@ pub use body::{Pose, SdfFn, Shape};
 pub use error::VpmError;
 pub use forces::drag_lift;
 pub use grid::{Field, Grid};
+pub use patched::PatchedSolver;
 pub use poisson::{Boundary, PoissonSolver, Precision};
 pub use solver::{next_dt_to, reached, BodyForces, FluidSolver, Params};
 

@@ -294,6 +294,12 @@ pub struct FluidSolver {
     last_dt: f64,
     implicit: bool,
     phases: PhaseTimes,
+    /// Streamfunction added to `G∗ω` before the velocity (ghosted layout): the field of the
+    /// vorticity outside a refinement patch (docs/refinement.md); `None` for a one-level solver.
+    background_psi: Option<Vec<f64>>,
+    /// Lower bound of the `max|ω|` that the particle threshold is relative to (the other level's
+    /// maximum in a refinement patch); 0 for a one-level solver.
+    cut_reference: f64,
 }
 
 impl FluidSolver {
@@ -330,6 +336,8 @@ impl FluidSolver {
             last_dt: 0.0,
             implicit: false,
             phases: PhaseTimes::default(),
+            background_psi: None,
+            cut_reference: 0.0,
         })
     }
 
@@ -532,7 +540,7 @@ impl FluidSolver {
     }
     /// Recompute `u = ∇×ψ + U∞` from the current ω (one Poisson solve).
     pub fn update_velocity(&mut self) {
-        self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
+        self.solve_streamfunction();
         velocity_from_streamfunction(
             &self.grid,
             &self.ws.psi_ext,
@@ -695,6 +703,63 @@ impl FluidSolver {
         Ok(())
     }
 
+    /// `ψ = G∗ω` (+ the background streamfunction, if set) into the workspace (eq. 51).
+    fn solve_streamfunction(&mut self) {
+        self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
+        if let Some(bg) = &self.background_psi {
+            self.ws
+                .psi_ext
+                .iter_mut()
+                .zip(bg)
+                .for_each(|(p, b)| *p += b);
+        }
+    }
+
+    /// The ghosted streamfunction of the last Poisson solve, `(nx + 2)(ny + 2)` values
+    /// ([`crate::poisson::ext_index`]), background included.
+    pub fn psi_ext(&self) -> &[f64] {
+        &self.ws.psi_ext
+    }
+
+    /// The background streamfunction added to every Poisson solve from now on (ghosted layout,
+    /// zero when first asked for; allocated on the first call only). A refinement patch's fine
+    /// level gets the field of the vorticity outside the patch here (docs/refinement.md).
+    pub fn background_psi_mut(&mut self) -> &mut [f64] {
+        let n = self.poisson.ext_len();
+        self.background_psi.get_or_insert_with(|| vec![0.0; n])
+    }
+
+    /// Edit the vorticity in place (a refinement patch's level transfers); `max|ω|` is updated
+    /// and a pending step is kept (its velocity is not recomputed).
+    pub fn edit_vorticity(&mut self, f: impl FnOnce(&Grid, &mut [f64])) {
+        f(&self.grid, &mut self.ws.omega);
+        self.omega_max = max_abs(&self.ws.omega);
+    }
+
+    /// Make the particle threshold relative to at least `w_max` (`threshold · max(max|ω|,
+    /// w_max)`): the levels of a refinement patch cut relative to the largest vorticity of both,
+    /// as one solver would.
+    pub fn set_cut_reference(&mut self, w_max: f64) {
+        self.cut_reference = if w_max.is_finite() {
+            w_max.max(0.0)
+        } else {
+            0.0
+        };
+    }
+
+    /// Shorten the step prepared by `begin_step` to `min(its Δt, dt)` (two levels of a refinement
+    /// patch take one common step); returns the step that `finish_step` will take.
+    pub fn shorten_step(&mut self, dt: f64) -> Result<f64, VpmError> {
+        let pending = self.pending.as_mut().ok_or(VpmError::InvalidParameter {
+            name: "shorten_step",
+            value: "no pending step".into(),
+            allowed: "a call after begin_step and before finish_step".into(),
+        })?;
+        check(dt.is_finite() && dt > 0.0, "dt", dt, "finite and > 0")?;
+        pending.dt = pending.dt.min(dt);
+        Ok(pending.dt)
+    }
+
     /// The automatic time step for the current velocity field.
     fn auto_dt(&self, grad: f64) -> f64 {
         let p = &self.params;
@@ -745,7 +810,7 @@ impl FluidSolver {
             self.rasterise()?;
         }
         let lap = self.phases.lap(Phase::Rasterise, t0);
-        self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
+        self.solve_streamfunction();
         let lap = self.phases.lap(Phase::Poisson, lap);
         let (grad, umax) = velocity_and_gradient(
             &self.grid,
@@ -882,7 +947,7 @@ impl FluidSolver {
             }
         }
         let lap = self.phases.lap(Phase::Penalize, lap);
-        let cut = p.threshold * wmax;
+        let cut = p.threshold * wmax.max(self.cut_reference);
         advect_remesh(
             &grid,
             p.boundary,

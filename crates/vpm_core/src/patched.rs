@@ -1,0 +1,402 @@
+//! Local refinement: a [`FluidSolver`] on the whole domain (coarse level) and one on a refinement
+//! patch around the bodies (fine level), advanced together (docs/refinement.md).
+//!
+//! Ownership: the fine level owns the vorticity in the patch minus a ring of
+//! [`PatchedSolver::ring`] coarse cells along its edge, the coarse level owns the rest (the ring
+//! included). The total vorticity is the sum of the two fields. Advection in a given velocity
+//! and diffusion are linear in ω, so each level advects and diffuses its own field, and the
+//! transfers that keep the ownership move vorticity between the levels exactly conservatively.
+//! One step (Algorithm 1 on each level, one common `Δt`):
+//!
+//! 1. coarse Poisson on the composite `ω_c + R ω_f` ([`Patch::restrict_add`], undone after the
+//!    solve) → `ψ_c`, `u_c`; the coarse level has no bodies;
+//! 2. `ψ_out = P(ψ_c − G∗_box R ω_f)` becomes the fine level's background streamfunction
+//!    ([`OuterStreamfunction`]); fine Poisson → `ψ_f = G∗_f ω_f + ψ_out`, `u_f`; projection
+//!    momenta (52) on the fine level;
+//! 3. `Δt` = the smaller of the two levels' steps (the fine one, in practice);
+//! 4. fine level: penalization (55), forces, advection, diffusion of `ω_f`; coarse level:
+//!    advection, diffusion and the outer taper of `ω_c`;
+//! 5. transfers: the fine vorticity that reached the ring goes to the coarse level
+//!    ([`Patch::ring_to_coarse`]), the coarse vorticity that reached the fine-owned cells to the
+//!    fine level ([`Patch::owned_to_fine`]). The ring is wider than one step's reach (advection
+//!    + the M4′ stencil + diffusion), so fine vorticity never reaches the fine grid's edge.
+//!
+use crate::body::{Pose, Shape};
+use crate::error::{check, VpmError};
+use crate::grid::Grid;
+use crate::par;
+use crate::patch::Patch;
+use crate::patch_poisson::OuterStreamfunction;
+use crate::poisson::Boundary;
+use crate::solver::{BodyForces, FluidSolver, Params};
+
+/// Two-level VPM solver (module docs).
+pub struct PatchedSolver {
+    coarse: FluidSolver,
+    fine: FluidSolver,
+    outer: OuterStreamfunction,
+    /// Coarse cells along the patch edge owned by the coarse level.
+    ring: usize,
+}
+
+/// Default ring width (coarse cells).
+pub const RING: usize = 2;
+
+/// How a step chooses `Δt` (as [`FluidSolver`]).
+#[derive(Clone, Copy)]
+enum Rule {
+    Auto,
+    Fixed(f64),
+    To(f64),
+}
+
+impl PatchedSolver {
+    /// Coarse level on `coarse`, patch over coarse cells `cells.0 .. cells.0 + size.0` (x) and
+    /// `cells.1 .. cells.1 + size.1` (y) refined `ratio` times ([`Patch::new`]), both levels
+    /// with `params` (ε = `eps_factor`·h of each level; the fine level has no taper). Free space
+    /// only.
+    pub fn new(
+        coarse: Grid,
+        cells: (usize, usize),
+        size: (usize, usize),
+        ratio: usize,
+        params: Params,
+    ) -> Result<Self, VpmError> {
+        check(
+            params.boundary == Boundary::FreeSpace,
+            "boundary",
+            f64::NAN,
+            "free space (a refinement patch needs the free-space Poisson solver)",
+        )?;
+        let patch = Patch::new(coarse, cells, size, ratio)?;
+        let mut fine_params = params;
+        fine_params.taper_cells = 0;
+        let coarse_solver = FluidSolver::new(coarse, params)?;
+        let mut fine = FluidSolver::new(*patch.fine(), fine_params)?;
+        fine.background_psi_mut();
+        check(
+            2 * RING + 2 <= size.0.min(size.1),
+            "patch size",
+            size.0.min(size.1) as f64,
+            format!(
+                ">= {} coarse cells (the ring of {RING} cells on each side and 2 cells inside)",
+                2 * RING + 2
+            ),
+        )?;
+        Ok(PatchedSolver {
+            coarse: coarse_solver,
+            fine,
+            outer: OuterStreamfunction::new(patch),
+            ring: RING,
+        })
+    }
+
+    /// The patch geometry.
+    pub fn patch(&self) -> &Patch {
+        self.outer.patch()
+    }
+
+    /// The coarse level (its vorticity: everything outside the fine-owned cells).
+    pub fn coarse(&self) -> &FluidSolver {
+        &self.coarse
+    }
+
+    /// The fine level (the bodies and their forces).
+    pub fn fine(&self) -> &FluidSolver {
+        &self.fine
+    }
+
+    /// Width (coarse cells) of the ring along the patch edge that the coarse level owns.
+    pub fn ring(&self) -> usize {
+        self.ring
+    }
+
+    /// Fine cells a body's box (bounding radius + ε/2 + one cell) keeps from the patch edge:
+    /// the ring plus 4 fine cells (the vorticity a body makes stays on the fine level).
+    pub fn body_clearance(&self) -> usize {
+        self.ring * self.patch().ratio() + 4
+    }
+
+    /// Simulation time (s).
+    pub fn t(&self) -> f64 {
+        self.fine.t()
+    }
+
+    /// Uniform free stream on both levels.
+    pub fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError> {
+        self.coarse.set_free_stream(ux, uy)?;
+        self.fine.set_free_stream(ux, uy)
+    }
+
+    /// Error unless a body of bounding radius `r` at `(x, y)` keeps the clearance.
+    fn check_clearance(&self, k: usize, x: f64, y: f64, r: Option<f64>) -> Result<(), VpmError> {
+        let f = *self.patch().fine();
+        let Some(r) = r else {
+            return Err(VpmError::InvalidParameter {
+                name: "shape",
+                value: "a shape without a bounding radius".into(),
+                allowed: "a circle, an ellipse or an SDF with a radius (bodies in a refinement \
+                          patch need a bounding box)"
+                    .into(),
+            });
+        };
+        let e = f.extent();
+        let c = self.body_clearance() as f64 * f.h;
+        let rr = r + 0.5 * self.fine.eps() + f.h;
+        let bbox = [x - rr, x + rr, y - rr, y + rr];
+        let inner = [e[0] + c, e[1] - c, e[2] + c, e[3] - c];
+        if bbox.iter().all(|v| v.is_finite())
+            && bbox[0] >= inner[0]
+            && bbox[1] <= inner[1]
+            && bbox[2] >= inner[2]
+            && bbox[3] <= inner[3]
+        {
+            Ok(())
+        } else {
+            Err(VpmError::BodyOutsideDomain {
+                body: k,
+                bbox,
+                domain: inner,
+            })
+        }
+    }
+
+    /// Add a body (on the fine level); it must keep [`Self::body_clearance`] from the patch edge
+    /// (the error's "domain" is the patch shrunk by the clearance).
+    pub fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
+        let k = self.fine.bodies().len();
+        self.check_clearance(k, pose.x, pose.y, shape.radius())?;
+        self.fine.add_body(shape, pose)
+    }
+
+    /// Circle of radius `r` at `(x, y)` with rigid velocity `(vx, vy, omega)`.
+    pub fn add_circle(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        (vx, vy, omega): (f64, f64, f64),
+    ) -> Result<usize, VpmError> {
+        let pose = Pose {
+            x,
+            y,
+            angle: 0.0,
+            vx,
+            vy,
+            omega,
+        };
+        self.add_body(Shape::Circle { r }, pose)
+    }
+
+    /// Move body `k` ([`FluidSolver::set_pose`]), keeping the clearance.
+    #[allow(clippy::too_many_arguments)]
+    pub fn set_pose(
+        &mut self,
+        k: usize,
+        x: f64,
+        y: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> Result<(), VpmError> {
+        let count = self.fine.bodies().len();
+        let r = self
+            .fine
+            .bodies()
+            .get(k)
+            .ok_or(VpmError::UnknownBody { index: k, count })?
+            .shape
+            .radius();
+        self.check_clearance(k, x, y, r)?;
+        self.fine.set_pose(k, x, y, angle, vx, vy, omega)
+    }
+
+    /// Forces on body `k` in the last step (fine level).
+    pub fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
+        self.fine.body_forces(k)
+    }
+
+    /// Total circulation `Σ ω h²` of both levels.
+    pub fn circulation(&self) -> f64 {
+        self.coarse.grid().integrate(self.coarse.vorticity())
+            + self.fine.grid().integrate(self.fine.vorticity())
+    }
+
+    /// The total vorticity on the coarse grid, `ω_c + R ω_f` (for output).
+    pub fn composite_vorticity(&self, out: &mut [f64]) -> Result<(), VpmError> {
+        let c = self.coarse.grid();
+        c.check_field("out", out)?;
+        out.copy_from_slice(self.coarse.vorticity());
+        self.patch().restrict_add(self.fine.vorticity(), out, 1.0);
+        Ok(())
+    }
+
+    /// Set the initial vorticity from `f(x, y)`: sampled on the fine nodes of the fine-owned
+    /// cells and on the coarse nodes elsewhere.
+    pub fn set_vorticity_from(&mut self, f: impl Fn(f64, f64) -> f64) -> Result<(), VpmError> {
+        let (mut wc, mut wf) = (self.coarse.grid().sample(&f), self.fine.grid().sample(&f));
+        let p = self.patch();
+        // The fine samples of the ring go, the coarse samples of the owned cells go.
+        let mut scratch = self.coarse.grid().zeros();
+        p.ring_to_coarse(&mut wf, &mut scratch, self.ring);
+        let mut drop = self.fine.grid().zeros();
+        p.owned_to_fine(&mut wc, &mut drop, self.ring);
+        self.coarse.set_vorticity(&wc)?;
+        self.fine.set_vorticity(&wf)
+    }
+
+    fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
+        let PatchedSolver {
+            coarse,
+            fine,
+            outer,
+            ring,
+        } = self;
+        par::on_worker(|| {
+            let patch = outer.patch().clone();
+            let begin = |s: &mut FluidSolver| match rule {
+                Rule::Auto => s.begin_step(None),
+                Rule::Fixed(dt) => s.begin_step(Some(dt)),
+                Rule::To(t_end) => s.begin_step_to(t_end),
+            };
+            // 1. The coarse Poisson solve sees the fine vorticity through R.
+            coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, 1.0));
+            let dt_c = begin(coarse);
+            coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
+            let dt_c = dt_c?;
+            // 2. The fine level's background: the field of the coarse level's vorticity.
+            outer.prepare(fine.vorticity());
+            outer.write(coarse.psi_ext(), fine.background_psi_mut());
+            let dt_f = begin(fine)?;
+            // 3. One common step.
+            let dt = dt_c.min(dt_f);
+            coarse.shorten_step(dt)?;
+            fine.shorten_step(dt)?;
+            // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
+            let wmax = coarse.omega_max().max(fine.omega_max());
+            coarse.set_cut_reference(wmax);
+            fine.set_cut_reference(wmax);
+            fine.finish_step()?;
+            coarse.finish_step()?;
+            // 5. Keep the ownership.
+            let ring = *ring;
+            coarse.edit_vorticity(|_, wc| {
+                fine.edit_vorticity(|_, wf| {
+                    patch.ring_to_coarse(wf, wc, ring);
+                    patch.owned_to_fine(wc, wf, ring);
+                })
+            });
+            Ok(dt)
+        })
+    }
+
+    /// One step on both levels; `dt = None` uses the adaptive step (the smaller of the levels').
+    pub fn step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        self.step_with(dt.map_or(Rule::Auto, Rule::Fixed))
+    }
+
+    /// One adaptive step towards `t_end` ([`FluidSolver::step_to`]); `Ok(None)` once reached.
+    pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
+        self.fine.check_target(t_end)?;
+        if crate::solver::reached(self.t(), t_end) {
+            return Ok(None);
+        }
+        self.step_with(Rule::To(t_end)).map(Some)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// Gaussian vortex of circulation 1 and core `s` at `(xc, yc)`.
+    fn blob(xc: f64, yc: f64, s: f64) -> impl Fn(f64, f64) -> f64 {
+        move |x, y| (-((x - xc).powi(2) + (y - yc).powi(2)) / (s * s)).exp() / (PI * s * s)
+    }
+
+    fn params(nu: f64) -> Params {
+        let mut p = Params::new(nu);
+        p.dt_max = 0.01;
+        p.rho_f = 1.0;
+        p
+    }
+
+    #[test]
+    fn bad_set_ups_name_the_parameter() {
+        let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut p = params(1e-3);
+        p.boundary = Boundary::Periodic;
+        let e = PatchedSolver::new(g, (16, 8), (32, 16), 2, p)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("boundary"), "{e}");
+        let mut s = PatchedSolver::new(g, (16, 8), (32, 16), 2, params(1e-3)).unwrap();
+        // Patch x ∈ [0.5, 1.5], y ∈ [0.25, 0.75]; clearance 2·2 + 4 = 8 fine cells = 0.125 m.
+        let e = s.add_circle(0.6, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap_err();
+        assert!(matches!(e, VpmError::BodyOutsideDomain { .. }), "{e}");
+        let k = s.add_circle(1.0, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
+        assert!(s.set_pose(k, 1.0, 0.3, 0.0, 0.0, 0.0, 0.0).is_err());
+        assert!(s.set_pose(k, 1.1, 0.5, 0.0, 0.0, 0.0, 0.0).is_ok());
+    }
+
+    /// A vortex carried by a uniform stream through the patch: its circulation is kept and it
+    /// leaves the patch where a one-level run puts it, with its peak.
+    #[test]
+    fn a_vortex_carried_through_the_patch_keeps_its_circulation_and_its_path() {
+        let (nu, u) = (5e-4, 0.5);
+        let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut s = PatchedSolver::new(g, (40, 16), (32, 32), 2, params(nu)).unwrap();
+        s.set_free_stream(u, 0.0).unwrap();
+        // Starts left of the patch (x ∈ [0.625, 1.125]), ends right of it.
+        let (x0, y0, core) = (0.45, 0.5, 0.06);
+        s.set_vorticity_from(blob(x0, y0, core)).unwrap();
+        let gam0 = s.circulation();
+        let t_end = 1.6;
+        let mut worst: f64 = 0.0;
+        while s.step_to(t_end).unwrap().is_some() {
+            worst = worst.max((s.circulation() - gam0).abs());
+        }
+        // The transfers are exact; what remains is the outer taper removing remeshed tails, as in
+        // the one-level run below (1.4e-9 there; 1e-9 here, 1.3e-2 with a band refilled from the
+        // coarse level, the first design).
+        assert!(
+            worst < 5e-9 * gam0,
+            "circulation drift {worst:.3e} of {gam0:.4}"
+        );
+        // The exact solution: a Lamb–Oseen core s² + 4νt carried to x0 + u t; the same run on the
+        // coarse grid alone for comparison.
+        let (xe, s2) = (x0 + u * t_end, core * core + 4.0 * nu * t_end);
+        let peak_exact = 1.0 / (PI * s2);
+        let centroid_and_peak = |w: &[f64]| {
+            let (mut m0, mut mx, mut peak) = (0.0, 0.0, 0.0f64);
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    let a = w[j * g.nx + i];
+                    m0 += a;
+                    mx += a * g.x(i);
+                    peak = peak.max(a);
+                }
+            }
+            (mx / m0, peak)
+        };
+        let mut w = g.zeros();
+        s.composite_vorticity(&mut w).unwrap();
+        let (xc, peak) = centroid_and_peak(&w);
+        let mut one = FluidSolver::new(g, params(nu)).unwrap();
+        one.set_free_stream(u, 0.0).unwrap();
+        one.set_vorticity(&g.sample(blob(x0, y0, core))).unwrap();
+        one.advance(t_end).unwrap();
+        let (xc1, peak1) = centroid_and_peak(one.vorticity());
+        assert!(
+            (xc - xe).abs() < 1.5 * (xc1 - xe).abs() + 0.02 * g.h,
+            "centroid two-level {xc:.5}, one-level {xc1:.5}, exact {xe:.5}"
+        );
+        let (e2, e1) = ((peak - peak_exact).abs(), (peak1 - peak_exact).abs());
+        assert!(
+            e2 < 1.5 * e1 + 1e-3 * peak_exact,
+            "peak two-level {peak:.4}, one-level {peak1:.4}, exact {peak_exact:.4}"
+        );
+    }
+}
