@@ -22,7 +22,7 @@
 //! Exact checkpoints of the coupled state are in [`crate::checkpoint`].
 
 use snake_mbs::{SnakeMbs, StepWork};
-use vpm_core::{reached, FluidSolver};
+use vpm_core::{reached, Flow, FluidSolver, Pose};
 
 use crate::current::Current;
 use crate::error::FsiError;
@@ -41,8 +41,10 @@ enum Dt {
 }
 
 /// The coupled fluid + multibody simulation. Owns both solvers; allocation-free per step.
-pub struct CoupledSim {
-    pub(crate) fluid: FluidSolver,
+/// The fluid is any [`Flow`]: the one-level `FluidSolver` (default) or the locally refined
+/// `vpm_core::PatchedSolver` (docs/refinement.md).
+pub struct CoupledSim<F: Flow = FluidSolver> {
+    pub(crate) fluid: F,
     pub(crate) snake: SnakeMbs,
     links: Vec<usize>,
     current: Current,
@@ -63,14 +65,10 @@ pub struct CoupledSim {
     pub(crate) springs: SpringBodies,
 }
 
-impl CoupledSim {
+impl<F: Flow> CoupledSim<F> {
     /// Couple `fluid` and `snake`: one ellipse body per link is added to `fluid` at the snake's
     /// current pose (existing fluid bodies, e.g. fixed obstacles, stay as they are).
-    pub fn new(
-        mut fluid: FluidSolver,
-        snake: SnakeMbs,
-        current: Current,
-    ) -> Result<Self, FsiError> {
+    pub fn new(mut fluid: F, snake: SnakeMbs, current: Current) -> Result<Self, FsiError> {
         let n = snake.n_links();
         let g = *snake.geometry();
         let (mut x, mut y, mut ang) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -79,7 +77,15 @@ impl CoupledSim {
         snake.link_velocities_into(&mut vx, &mut vy, &mut om);
         let mut links = Vec::with_capacity(n);
         for i in 0..n {
-            links.push(fluid.add_ellipse(x[i], y[i], g.a, g.b, ang[i], (vx[i], vy[i], om[i]))?);
+            let pose = Pose {
+                x: x[i],
+                y: y[i],
+                angle: ang[i],
+                vx: vx[i],
+                vy: vy[i],
+                omega: om[i],
+            };
+            links.push(fluid.add_body(Shape::Ellipse { a: g.a, b: g.b }, pose)?);
         }
         let (ux, uy) = current.at(fluid.t());
         fluid.set_free_stream(ux, uy)?;
@@ -127,12 +133,12 @@ impl CoupledSim {
     }
 
     /// The fluid solver (fields, obstacles, forces on obstacles).
-    pub fn fluid(&self) -> &FluidSolver {
+    pub fn fluid(&self) -> &F {
         &self.fluid
     }
 
     /// Mutable fluid solver (e.g. to add a fixed obstacle before the run).
-    pub fn fluid_mut(&mut self) -> &mut FluidSolver {
+    pub fn fluid_mut(&mut self) -> &mut F {
         &mut self.fluid
     }
 
@@ -456,5 +462,44 @@ pub(crate) mod tests {
         let last = c.fluid().last_dt();
         let dt_auto = c.fluid_mut().begin_step(None).unwrap();
         assert!(last > 0.5 * dt_auto, "{last} vs {dt_auto} ({n} steps)");
+    }
+
+    /// The 3-link snake of `sim_in`, straight and broadside, pushed by the current for 30 ms with
+    /// zero torques, on a fluid
+    /// built by `fluid`: the CM velocity.
+    fn drift<F: Flow>(fluid: F) -> nalgebra::Vector2<f64> {
+        let geom = LinkGeometry::new(0.03125, 0.00625, 0.01, 1000.0).unwrap();
+        let mut snake = SnakeMbs::new(3, geom, AddedMass::default()).unwrap();
+        let mut st = snake.state().clone();
+        st.p_cm = nalgebra::Vector2::new(0.5, 0.25);
+        st.theta = nalgebra::DVector::from_element(3, std::f64::consts::FRAC_PI_2);
+        snake.set_state(st).unwrap();
+        let cur = Current {
+            vx: 0.05,
+            ..Default::default()
+        };
+        let mut c = CoupledSim::new(fluid, snake, cur).unwrap();
+        c.advance(0.03, &[0.0; 2]).unwrap();
+        c.snake().state().p_cm_dot
+    }
+
+    #[test]
+    fn a_patched_fluid_reproduces_the_fine_grid_while_the_vorticity_stays_in_the_patch() {
+        // 30 ms: the vorticity the links make stays well inside the fine-owned cells, the coarse
+        // level holds none, so the patch's velocity is the fine grid's own free-space solution
+        // (same spacing, same discrete kernel) and the coupled run is the one-level fine run to
+        // rounding. The coarse grid alone (2b/h = 0.4) is unstable here.
+        let mut p = Params::new(1e-4);
+        p.dt_max = 1e-3;
+        let grid = |n: usize| Grid::new(2 * n, n, 1.0, 0.5, (0.0, 0.0)).unwrap();
+        let fine = drift(FluidSolver::new(grid(64), p).unwrap());
+        // Patch ×2 over x ∈ [0.25, 0.75], y ∈ [0.03125, 0.46875] of the 64 × 32 grid.
+        let patched =
+            drift(vpm_core::PatchedSolver::new(grid(32), (16, 2), (32, 28), 2, p).unwrap());
+        assert!(fine.norm() > 0.04, "the current moves the snake: {fine:?}");
+        assert!(
+            (patched - fine).norm() < 1e-12 * fine.norm(),
+            "v_cm fine {fine:?}, patched {patched:?}"
+        );
     }
 }

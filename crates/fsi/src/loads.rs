@@ -7,6 +7,8 @@
 //! and a moment about it, world frame, per unit depth.
 
 use snake_mbs::LinkLoads;
+use vpm_core::Flow;
+#[cfg(test)]
 use vpm_core::FluidSolver;
 
 use crate::error::FsiError;
@@ -65,7 +67,7 @@ impl HydroLoads {
     }
 
     /// Read the loads of the link bodies `links[k]` from the fluid (after `begin_step`, (53a)).
-    pub fn gather(&mut self, fluid: &FluidSolver, links: &[usize]) -> Result<(), FsiError> {
+    pub fn gather<F: Flow>(&mut self, fluid: &F, links: &[usize]) -> Result<(), FsiError> {
         for (k, &b) in links.iter().enumerate() {
             let f = fluid.body_forces(b)?;
             self.set(

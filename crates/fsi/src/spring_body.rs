@@ -24,7 +24,7 @@
 //! and the body of the transverse VIV benchmark of docs/validation.md.
 
 use nalgebra::Matrix3;
-use vpm_core::{FluidSolver, Pose, Shape};
+use vpm_core::{Flow, Pose, Shape};
 
 use crate::error::FsiError;
 use crate::loads::LinkLoad;
@@ -274,9 +274,9 @@ pub struct SpringBodies {
 impl SpringBodies {
     /// Add a body of `shape` on `mount`, placed by `at` (see [`Placement`]). It becomes a body of
     /// `fluid`; returns its index among the spring bodies. Nothing is added on error.
-    pub fn add(
+    pub fn add<F: Flow>(
         &mut self,
-        fluid: &mut FluidSolver,
+        fluid: &mut F,
         shape: Shape,
         mount: SpringMount,
         at: Placement,
@@ -344,7 +344,7 @@ impl SpringBodies {
     }
 
     /// Read each body's load from the fluid (after `begin_step`, (53a)).
-    pub fn gather(&mut self, fluid: &FluidSolver) -> Result<(), FsiError> {
+    pub fn gather<F: Flow>(&mut self, fluid: &F) -> Result<(), FsiError> {
         for b in &mut self.bodies {
             let f = fluid.body_forces(b.body)?;
             b.load = LinkLoad {
@@ -363,7 +363,7 @@ impl SpringBodies {
     }
 
     /// Give the fluid each body's pose and rigid velocity (54a).
-    pub fn push(&self, fluid: &mut FluidSolver) -> Result<(), FsiError> {
+    pub fn push<F: Flow>(&self, fluid: &mut F) -> Result<(), FsiError> {
         for b in &self.bodies {
             let p = b.fluid_pose();
             fluid.set_pose(b.body, p.x, p.y, p.angle, p.vx, p.vy, p.omega)?;

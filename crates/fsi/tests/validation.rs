@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use fsi::{CoupledSim, Current, JointPd};
 use nalgebra::Vector2;
 use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs};
-use vpm_core::{FluidSolver, Grid, Params, Precision};
+use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Precision};
 
 const RHO: f64 = 997.0;
 const NU: f64 = 1e-4;
@@ -385,12 +385,43 @@ fn swim(
     // SWIM_EPS=F / SWIM_OFFSET=F: eps_factor and surface_offset (the body representation study).
     p.eps_factor = env_f64("SWIM_EPS").unwrap_or(p.eps_factor);
     p.surface_offset = env_f64("SWIM_OFFSET").unwrap_or(p.surface_offset);
-    let f = FluidSolver::new(grid, p).unwrap();
     let mut snake = SnakeMbs::new(n, LinkGeometry::table_ii(), added).unwrap();
     let mut s = snake.state().clone();
     s.p_cm = Vector2::new(0.6, 0.5);
     snake.set_state(s).unwrap();
-    let mut c = CoupledSim::new(f, snake, Current::default()).map_err(|e| e.to_string())?;
+    // SWIM_PATCH=R: a refinement patch of ratio R (docs/refinement.md) over SWIM_PATCH_BOX =
+    // "x0,x1,y0,y1" m (default 0.25,1.9,0.3,0.7: the swimmer's path), in whole coarse cells.
+    if let Some(r) = env_f64("SWIM_PATCH") {
+        let bx: Vec<f64> = std::env::var("SWIM_PATCH_BOX")
+            .unwrap_or_else(|_| "0.25,1.9,0.3,0.7".into())
+            .split(',')
+            .map(|v| v.trim().parse().expect("SWIM_PATCH_BOX: four numbers"))
+            .collect();
+        let h = grid.h;
+        let (i0, j0) = ((bx[0] / h).floor() as usize, (bx[2] / h).floor() as usize);
+        let (mx, my) = (
+            (bx[1] / h).ceil() as usize - i0,
+            (bx[3] / h).ceil() as usize - j0,
+        );
+        let f = PatchedSolver::new(grid, (i0, j0), (mx, my), r as usize, p)
+            .map_err(|e| e.to_string())?;
+        let c = CoupledSim::new(f, snake, Current::default()).map_err(|e| e.to_string())?;
+        return run_swim(c, nx, omega, t_end, window);
+    }
+    let f = FluidSolver::new(grid, p).unwrap();
+    let c = CoupledSim::new(f, snake, Current::default()).map_err(|e| e.to_string())?;
+    run_swim(c, nx, omega, t_end, window)
+}
+
+/// The fixed-gait run of [`swim`] on a coupled simulation of either fluid.
+fn run_swim<F: Flow>(
+    mut c: CoupledSim<F>,
+    nx: usize,
+    omega: f64,
+    t_end: f64,
+    window: (f64, f64),
+) -> Result<Swim, String> {
+    let n = c.snake().n_links();
     c.set_substeps(10).unwrap();
     c.set_joint_pd(JointPd::new(n, 0.005, 100.0, 2500.0, 100.0).unwrap())
         .unwrap();

@@ -6,6 +6,11 @@
 //!   ν = 1/RE, domain LX × LY diameters, centre XC diameters behind the inflow on the centreline,
 //!   shifted by (SX, SY) cells); prints mean Cd, St, Cl amplitude over whole shedding periods in
 //!   t ≥ T_END/2 (Re ≥ 47; symmetry broken by spinning at 0.5 U/D for t < 2).
+//! * `pcyl RE D_OVER_H T_END SX SY LX LY XC RATIO [UP DOWN HALF]` — `cyl` with a refinement patch
+//!   (`PatchedSolver`, docs/refinement.md) of ratio RATIO around the cylinder: from UP diameters
+//!   upstream to DOWN downstream of its centre and HALF diameters either side (2.5, 7.5, 2.5 by
+//!   default), in whole coarse cells; ε, the offset and Δt as `cyl` on the fine level.
+//! * `pshifts RE D_OVER_H T_END LX LY XC RATIO` — `pcyl` at the shifts of `shifts`.
 //! * `shifts RE D_OVER_H T_END [LX LY XC]` — `cyl` at the shifts 0, h/4, h/2, 3h/4 in x and
 //!   h/4, h/2 in y: the table row with the spread (max − min)/mean of the mean Cd.
 //! * `link TWO_B_OVER_H ANGLE_DEG [T_END]` — Table II link (a = 31.25 mm, b = 0.2a) in a
@@ -23,7 +28,7 @@
 //! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
 //! single-precision Poisson transforms).
 use std::f64::consts::PI;
-use vpm_core::{FluidSolver, Grid, Params};
+use vpm_core::{FluidSolver, Grid, Params, PatchedSolver};
 
 fn env(name: &str) -> Option<f64> {
     std::env::var(name).ok().map(|s| s.parse().expect(name))
@@ -89,6 +94,45 @@ fn cylinder(
     s.set_free_stream(1.0, 0.0).unwrap();
     let (x, y) = (xc + sx * h, ny as f64 * h / 2.0 + sy * h);
     s.add_circle(x, y, 0.5, (0.0, 0.0, 0.0)).unwrap();
+    let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut s, (x, y), t_end, re > 47.0);
+    let (cdm, st, amp) = shedding(&t, &cd, &cl, t_end / 2.0);
+    (cdm, st, amp, lab)
+}
+
+/// `cylinder` with a refinement patch of `ratio` over `[xc − up, xc + down] × [yc ± half]`
+/// diameters (whole coarse cells).
+#[allow(clippy::too_many_arguments)]
+fn patched_cylinder(
+    re: f64,
+    dh: f64,
+    t_end: f64,
+    (sx, sy): (f64, f64),
+    (lx, ly, xc): (f64, f64, f64),
+    ratio: usize,
+    (up, down, half): (f64, f64, f64),
+) -> (f64, f64, f64, String) {
+    let h = 1.0 / dh;
+    let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
+    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
+    let mut p = Params::new(1.0 / re);
+    p.dt_max = 0.02;
+    p.rho_f = 1.0;
+    let implicit = overrides(&mut p);
+    assert!(!implicit, "IMPLICIT is not supported with a patch");
+    let (x, y) = (xc + sx * h, ny as f64 * h / 2.0 + sy * h);
+    let i0 = ((x - up) / h).floor() as usize;
+    let j0 = ((y - half) / h).floor() as usize;
+    let mx = ((x + down) / h).ceil() as usize - i0;
+    let my = ((y + half) / h).ceil() as usize - j0;
+    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
+    s.set_free_stream(1.0, 0.0).unwrap();
+    s.add_circle(x, y, 0.5, (0.0, 0.0, 0.0)).unwrap();
+    let lab = format!(
+        "{} patch {mx}x{my} coarse cells x{ratio} ({}x{} fine)",
+        label(&p, false),
+        mx * ratio,
+        my * ratio
+    );
     let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut s, (x, y), t_end, re > 47.0);
     let (cdm, st, amp) = shedding(&t, &cd, &cl, t_end / 2.0);
     (cdm, st, amp, lab)
@@ -265,6 +309,39 @@ fn main() {
                 arg(3, 16.0),
                 arg(5, 0.0),
                 arg(6, 0.0),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        Some("pcyl") => {
+            let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
+            let (sx, sy) = (arg(5, 0.0), arg(6, 0.0));
+            let dom = (arg(7, 20.0), arg(8, 5.0), arg(9, 2.5));
+            let ratio = arg(10, 2.0) as usize;
+            let ext = (arg(11, 2.5), arg(12, 7.5), arg(13, 2.5));
+            let (cd, st, amp, lab) = patched_cylinder(re, dh, te, (sx, sy), dom, ratio, ext);
+            println!(
+                "pcyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}] {:.0} s",
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        Some("pshifts") => {
+            let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
+            let dom = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
+            let ratio = arg(8, 2.0) as usize;
+            let mut cds = Vec::new();
+            for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
+                let (cd, st, amp, lab) =
+                    patched_cylinder(re, dh, te, (sx, sy), dom, ratio, (2.5, 7.5, 2.5));
+                println!("pcyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
+                cds.push(cd);
+            }
+            let m = cds.iter().sum::<f64>() / cds.len() as f64;
+            let (lo, hi) = cds
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(l, h), &c| (l.min(c), h.max(c)));
+            println!(
+                "pshifts Re={re} D/h={dh} x{ratio}: mean Cd {m:.4} (spread {:.2} %), {:.0} s",
+                100.0 * (hi - lo) / m,
                 t0.elapsed().as_secs_f64()
             );
         }

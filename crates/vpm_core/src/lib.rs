@@ -16,6 +16,7 @@
 //! | [`taper`] | vorticity taper at open boundaries | |
 //! | [`body`] | shapes → mollified χ, rigid u_s | (54a) |
 //! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
+//! | [`flow`] | the `Flow` trait: what a body-coupling layer needs of a fluid solver | Alg. 1 |
 //! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
 //! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
 //! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
@@ -30,6 +31,7 @@ pub mod body;
 pub mod diffuse;
 pub mod error;
 pub mod fixtures;
+pub mod flow;
 pub mod forces;
 pub mod grid;
 pub mod memory;
@@ -51,6 +53,7 @@ pub mod velocity;
 
 pub use body::{Pose, SdfFn, Shape};
 pub use error::VpmError;
+pub use flow::Flow;
 pub use forces::drag_lift;
 pub use grid::{Field, Grid};
 pub use patched::PatchedSolver;

@@ -246,47 +246,76 @@ impl PatchedSolver {
         self.fine.set_vorticity(&wf)
     }
 
-    fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
+    /// Steps 1–3 of a two-level step (module docs); returns the common `Δt`.
+    fn begin(&mut self, rule: Rule) -> Result<f64, VpmError> {
+        let PatchedSolver {
+            coarse,
+            fine,
+            outer,
+            ..
+        } = self;
+        let patch = outer.patch();
+        let begin = |s: &mut FluidSolver| match rule {
+            Rule::Auto => s.begin_step(None),
+            Rule::Fixed(dt) => s.begin_step(Some(dt)),
+            Rule::To(t_end) => s.begin_step_to(t_end),
+        };
+        // 1. The coarse Poisson solve sees the fine vorticity through R.
+        coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, 1.0));
+        let dt_c = begin(coarse);
+        coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
+        let dt_c = dt_c?;
+        // 2. The fine level's background: the field of the coarse level's vorticity.
+        outer.prepare(fine.vorticity());
+        outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        let dt_f = begin(fine)?;
+        // 3. One common step.
+        let dt = dt_c.min(dt_f);
+        coarse.shorten_step(dt)?;
+        fine.shorten_step(dt)
+    }
+
+    /// First half of a step on both levels (Poisson (51) with the levels coupled, the common
+    /// `Δt`, projection momenta (52) on the fine level); `dt = None` is the adaptive step.
+    /// Bodies may be moved with [`Self::set_pose`] before [`Self::finish_step`].
+    pub fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        self.begin(dt.map_or(Rule::Auto, Rule::Fixed))
+    }
+
+    /// [`Self::begin_step`] with the adaptive step cut to land on `t_end`.
+    pub fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
+        self.begin(Rule::To(t_end))
+    }
+
+    /// Second half of a step: steps 4–5 (module docs).
+    pub fn finish_step(&mut self) -> Result<(), VpmError> {
         let PatchedSolver {
             coarse,
             fine,
             outer,
             ring,
         } = self;
+        // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
+        let wmax = coarse.omega_max().max(fine.omega_max());
+        coarse.set_cut_reference(wmax);
+        fine.set_cut_reference(wmax);
+        fine.finish_step()?;
+        coarse.finish_step()?;
+        // 5. Keep the ownership.
+        let (patch, ring) = (outer.patch(), *ring);
+        coarse.edit_vorticity(|_, wc| {
+            fine.edit_vorticity(|_, wf| {
+                patch.ring_to_coarse(wf, wc, ring);
+                patch.owned_to_fine(wc, wf, ring);
+            })
+        });
+        Ok(())
+    }
+
+    fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
         par::on_worker(|| {
-            let patch = outer.patch().clone();
-            let begin = |s: &mut FluidSolver| match rule {
-                Rule::Auto => s.begin_step(None),
-                Rule::Fixed(dt) => s.begin_step(Some(dt)),
-                Rule::To(t_end) => s.begin_step_to(t_end),
-            };
-            // 1. The coarse Poisson solve sees the fine vorticity through R.
-            coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, 1.0));
-            let dt_c = begin(coarse);
-            coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
-            let dt_c = dt_c?;
-            // 2. The fine level's background: the field of the coarse level's vorticity.
-            outer.prepare(fine.vorticity());
-            outer.write(coarse.psi_ext(), fine.background_psi_mut());
-            let dt_f = begin(fine)?;
-            // 3. One common step.
-            let dt = dt_c.min(dt_f);
-            coarse.shorten_step(dt)?;
-            fine.shorten_step(dt)?;
-            // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
-            let wmax = coarse.omega_max().max(fine.omega_max());
-            coarse.set_cut_reference(wmax);
-            fine.set_cut_reference(wmax);
-            fine.finish_step()?;
-            coarse.finish_step()?;
-            // 5. Keep the ownership.
-            let ring = *ring;
-            coarse.edit_vorticity(|_, wc| {
-                fine.edit_vorticity(|_, wf| {
-                    patch.ring_to_coarse(wf, wc, ring);
-                    patch.owned_to_fine(wc, wf, ring);
-                })
-            });
+            let dt = self.begin(rule)?;
+            self.finish_step()?;
             Ok(dt)
         })
     }
@@ -296,13 +325,57 @@ impl PatchedSolver {
         self.step_with(dt.map_or(Rule::Auto, Rule::Fixed))
     }
 
+    /// Whether `t_end` is a valid target ([`FluidSolver::check_target`]).
+    pub fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
+        self.fine.check_target(t_end)
+    }
+
     /// One adaptive step towards `t_end` ([`FluidSolver::step_to`]); `Ok(None)` once reached.
     pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
-        self.fine.check_target(t_end)?;
+        self.check_target(t_end)?;
         if crate::solver::reached(self.t(), t_end) {
             return Ok(None);
         }
         self.step_with(Rule::To(t_end)).map(Some)
+    }
+}
+
+impl crate::flow::Flow for PatchedSolver {
+    fn t(&self) -> f64 {
+        PatchedSolver::t(self)
+    }
+    fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError> {
+        PatchedSolver::set_free_stream(self, ux, uy)
+    }
+    fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
+        PatchedSolver::add_body(self, shape, pose)
+    }
+    fn set_pose(
+        &mut self,
+        k: usize,
+        x: f64,
+        y: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> Result<(), VpmError> {
+        PatchedSolver::set_pose(self, k, x, y, angle, vx, vy, omega)
+    }
+    fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
+        PatchedSolver::body_forces(self, k)
+    }
+    fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
+        PatchedSolver::begin_step(self, dt)
+    }
+    fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
+        PatchedSolver::begin_step_to(self, t_end)
+    }
+    fn finish_step(&mut self) -> Result<(), VpmError> {
+        PatchedSolver::finish_step(self)
+    }
+    fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
+        PatchedSolver::check_target(self, t_end)
     }
 }
 
