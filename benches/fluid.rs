@@ -1,5 +1,7 @@
 //! Criterion benchmarks of the fluid core: Poisson solve, advect + remesh, and a full step
-//! (fixed cylinder in a stream, developed flow: `vpm_core::fixtures`) at four grid sizes.
+//! (fixed cylinder in a stream, developed flow: `vpm_core::fixtures`) at four grid sizes, and the
+//! step of the locally refined solver (`PatchedSolver`, docs/refinement.md) at 512×256 with a
+//! patch of ratio 2 and 4 over the cylinder and its near wake.
 //!
 //! `cargo bench -p vpm_core --bench fluid` (two cores), and
 //! `RAYON_NUM_THREADS=1 cargo bench -p vpm_core --bench fluid` (one core).
@@ -7,7 +9,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::time::Duration;
-use vpm_core::fixtures::{advect_remesh_step, developed_wake};
+use vpm_core::fixtures::{advect_remesh_step, developed_wake, developed_wake_patched};
 use vpm_core::{Grid, PoissonSolver};
 
 const SIZES: [(usize, usize); 4] = [(256, 128), (512, 256), (1024, 512), (2048, 1024)];
@@ -38,6 +40,13 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("step", &id), |b| {
             b.iter(|| s.step(Some(1e-3)).unwrap())
         });
+    }
+    for ratio in [2, 4] {
+        let mut s = developed_wake_patched(512, 256, ratio);
+        group.bench_function(
+            BenchmarkId::new("patched_step", format!("512x256_x{ratio}")),
+            |b| b.iter(|| s.step(Some(1e-3)).unwrap()),
+        );
     }
     group.finish();
 }

@@ -185,8 +185,9 @@ def test_the_fluid_free_stream_is_the_controllers_current():
 
 
 def test_every_rust_class_has_its_typed_python_wrapper():
-    """FluidSolver and SnakeMBS wrap the core by composition (they add Python-side conveniences:
-    callable free streams, coordinates, named tuples); CoupledSim by subclassing, so the stub is its
+    """FluidSolver, PatchedSolver and SnakeMBS wrap the core by composition (they add Python-side
+    conveniences: callable free streams, coordinates, named tuples, the patch in metres); CoupledSim
+    by subclassing, so the stub is its
     only statement of the core's API. build_sim returns the wrapper."""
     import inspect
 
@@ -196,7 +197,14 @@ def test_every_rust_class_has_its_typed_python_wrapper():
     from usr_rs.mbs import SnakeMBS
 
     core_classes = {n for n, v in vars(_core).items() if inspect.isclass(v)}
-    assert core_classes == {"FluidSolver", "SnakeMBS", "CoupledSim", "SpringMount", "SpringSim"}
+    assert core_classes == {
+        "FluidSolver",
+        "PatchedSolver",
+        "SnakeMBS",
+        "CoupledSim",
+        "SpringMount",
+        "SpringSim",
+    }
     assert issubclass(CoupledSim, _core.CoupledSim)
     from usr_rs.spring import SpringMount, SpringSim
 
@@ -205,6 +213,10 @@ def test_every_rust_class_has_its_typed_python_wrapper():
     assert type(sim) is CoupledSim and repr(sim).startswith("CoupledSim(64x32")
     assert isinstance(FluidSolver(64, 32, 2.0, 1.0, 1e-3)._s, _core.FluidSolver)
     assert isinstance(SnakeMBS(3, 0.03, 0.006, 0.01, 1000.0)._core, _core.SnakeMBS)
+    from usr_rs.patched import PatchedSolver
+
+    ps = PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.5, 1.5, 0.25, 0.75), ratio=2)
+    assert isinstance(ps._core, _core.PatchedSolver)
 
 
 def test_coupled_sim_takes_its_parts_and_they_are_moved_in():

@@ -150,6 +150,71 @@ class FluidSolver:
     def chi(self) -> npt.NDArray[np.float64]: ...
     def forces(self, k: int) -> dict[str, float]: ...
 
+class PatchedSolver:
+    """Two-level VPM solver (crate ``vpm_core``, docs/refinement.md): the coarse grid ``nx × ny``
+    on the whole domain and a patch over coarse cells ``cells`` … ``cells + size`` refined
+    ``ratio`` times, coupled by superposition. Use :class:`usr_rs.patched.PatchedSolver`."""
+
+    def __init__(
+        self,
+        nx: int,
+        ny: int,
+        lx: float,
+        ly: float,
+        nu: float,
+        *,
+        cells: tuple[int, int],
+        size: tuple[int, int],
+        ratio: int,
+        origin: tuple[float, float] = (0.0, 0.0),
+        free_stream: tuple[float, float] = (0.0, 0.0),
+        dt_max: float = 1e-3,
+        lcfl: float = 0.1,
+        lambda_f: float = 1e4,
+        rho_f: float = 1000.0,
+        threshold: float = 1e-6,
+        taper_cells: int = 8,
+        eps_factor: float = 2.8284271247461903,
+        surface_offset: float = 0.35,
+        precision: str = "f64",
+    ) -> None: ...
+    def add_circle(
+        self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0
+    ) -> int: ...
+    def add_ellipse(
+        self,
+        x: float,
+        y: float,
+        a: float,
+        b: float,
+        angle: float = 0.0,
+        vx: float = 0.0,
+        vy: float = 0.0,
+        omega: float = 0.0,
+    ) -> int: ...
+    def set_pose(
+        self, k: int, pose: tuple[float, float, float], velocity: tuple[float, float, float]
+    ) -> None: ...
+    def set_free_stream(self, ux: float, uy: float) -> None: ...
+    def step(self, dt: float | None = None) -> float: ...
+    def step_to(self, t_end: float) -> float | None: ...
+    @property
+    def t(self) -> float: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def coarse_grid(self) -> tuple[int, int, float]: ...
+    @property
+    def fine_grid(self) -> tuple[int, int, float, float, float]: ...
+    @property
+    def ratio(self) -> int: ...
+    @property
+    def body_clearance(self) -> int: ...
+    def circulation(self) -> float: ...
+    def vorticity(self) -> npt.NDArray[np.float64]: ...
+    def fine_vorticity(self) -> npt.NDArray[np.float64]: ...
+    def forces(self, k: int) -> dict[str, float]: ...
+
 class CoupledSim:
     """VPM fluid + N-link snake stepped together in Rust (Algorithm 1; crates/fsi).
 

@@ -50,6 +50,13 @@ def _cells(name: str, value: int) -> int:
     return int(value)
 
 
+def drag_lift(forces: dict[str, float], rho_f: float, u_ref: float, length: float) -> tuple[float, float]:
+    """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` of the penalization force in ``forces`` (a solver's
+    ``forces(body)``) for the fluid density ``rho_f``, speed ``u_ref`` and length ``length``."""
+    q = 0.5 * rho_f * _finite("u_ref", u_ref, positive=True) ** 2 * _finite("length", length, positive=True)
+    return forces["fx_pen"] / q, forces["fy_pen"] / q
+
+
 class FluidSolver:
     """VPM fluid solver on a uniform grid of ``nx × ny`` square cells covering ``lx × ly`` (m).
 
@@ -295,14 +302,7 @@ class FluidSolver:
 
     def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
         """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
-        f = self.forces(body)
-        q = (
-            0.5
-            * self.rho_f
-            * _finite("u_ref", u_ref, positive=True) ** 2
-            * _finite("length", length, positive=True)
-        )
-        return f["fx_pen"] / q, f["fy_pen"] / q
+        return drag_lift(self.forces(body), self.rho_f, u_ref, length)
 
     def __repr__(self) -> str:
         return (

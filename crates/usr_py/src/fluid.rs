@@ -11,6 +11,40 @@ use pyo3::types::PyDict;
 use crate::convert::{self, vpm as err, ArrayIn, Values};
 use vpm_core::{Boundary, FluidSolver, Grid, Params, Pose, Precision, Shape};
 
+/// The solver numerics the Python constructors take by keyword (`FluidSolver`, `PatchedSolver`):
+/// one conversion to `vpm_core::Params`.
+pub(crate) struct Numerics {
+    pub dt_max: f64,
+    pub lcfl: f64,
+    pub lambda_f: f64,
+    pub rho_f: f64,
+    pub threshold: f64,
+    pub taper_cells: usize,
+    pub eps_factor: f64,
+    pub surface_offset: f64,
+}
+
+impl Numerics {
+    /// `Params` for viscosity `nu` with these numerics and the Poisson `precision` name.
+    pub(crate) fn params(&self, nu: f64, precision: &str) -> PyResult<Params> {
+        let mut p = Params::new(nu);
+        p.dt_max = self.dt_max;
+        p.lcfl = self.lcfl;
+        p.lambda_f = self.lambda_f;
+        p.rho_f = self.rho_f;
+        p.threshold = self.threshold;
+        p.taper_cells = self.taper_cells;
+        p.eps_factor = self.eps_factor;
+        p.surface_offset = self.surface_offset;
+        p.precision = Precision::from_name(precision).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "invalid precision = {precision:?}: allowed \"f64\" or \"f32\""
+            ))
+        })?;
+        Ok(p)
+    }
+}
+
 /// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
 #[pyclass(name = "FluidSolver", module = "usr_rs._core")]
 pub struct PyFluidSolver {
@@ -54,20 +88,17 @@ impl PyFluidSolver {
         periodic: bool,
     ) -> PyResult<Self> {
         let grid = Grid::new(nx, ny, lx, ly, origin).map_err(err)?;
-        let mut p = Params::new(nu);
-        p.dt_max = dt_max;
-        p.lcfl = lcfl;
-        p.lambda_f = lambda_f;
-        p.rho_f = rho_f;
-        p.threshold = threshold;
-        p.taper_cells = taper_cells;
-        p.eps_factor = eps_factor;
-        p.surface_offset = surface_offset;
-        p.precision = Precision::from_name(precision).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "invalid precision = {precision:?}: allowed \"f64\" or \"f32\""
-            ))
-        })?;
+        let n = Numerics {
+            dt_max,
+            lcfl,
+            lambda_f,
+            rho_f,
+            threshold,
+            taper_cells,
+            eps_factor,
+            surface_offset,
+        };
+        let mut p = n.params(nu, precision)?;
         p.boundary = if periodic {
             Boundary::Periodic
         } else {
@@ -289,6 +320,15 @@ impl PyFluidSolver {
     /// projection (52a–b) force (N/m) and moment about the body centre (N·m/m).
     fn forces<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
         let f = self.s()?.body_forces(k).map_err(err)?;
+        forces_dict(py, &f)
+    }
+}
+
+/// A body's forces as the dict of `FluidSolver.forces` / `PatchedSolver.forces`.
+pub(crate) fn forces_dict<'py>(
+    py: Python<'py>,
+    f: &vpm_core::BodyForces,
+) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("fx_pen", f.penalization[0])?;
         d.set_item("fy_pen", f.penalization[1])?;
@@ -297,7 +337,6 @@ impl PyFluidSolver {
         d.set_item("fy_proj", f.projection[1])?;
         d.set_item("m_proj", f.projection[2])?;
         Ok(d)
-    }
 }
 
 /// Register the fluid classes in `usr_rs._core`.

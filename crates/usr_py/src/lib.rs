@@ -6,6 +6,7 @@ mod coupled;
 mod fluid;
 mod fluid_view;
 mod mbs;
+mod patched;
 mod spring;
 
 use numpy::{PyArray2, ToPyArray};
@@ -46,6 +47,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mbs::register(m)?;
     coupled::register(m)?;
     fluid::register(m)?;
+    patched::register(m)?;
     spring::register(m)?;
     Ok(())
 }

@@ -19,6 +19,10 @@
 //!   t ∈ [T_END/3, T_END] (T_END = 1.5 s by default) and Cd on the chord 2a.
 //! * `links [T_END]` — `link` at 0°, 45°, 90° for 2b/h = 2, 3.2 (the paper's grid), 4, 6 and the
 //!   references 12, 16 (the grid-converged value is the Richardson extrapolation of 12 and 16).
+//! * `plinks RATIO [T_END]` — `link` at the paper's 3.2 cells with a refinement patch of RATIO
+//!   around the link and its near wake, at 0°, 45°, 90°, against the `links` references.
+//! * `pcross ANGLE_DEG RATIO` — `cross` (NX = 256) with a refinement patch over the link's path;
+//!   amplitudes at the coarse and the fine crossing frequencies.
 //! * `cross ANGLE_DEG [NX]` — the link *moving* at 0.16 m/s along x through fluid at rest on the
 //!   paper's grid spacing h = 2/512 m (`set_pose` every step); prints the amplitude of the force
 //!   at the cell-crossing frequency U/h relative to the mean, after a quadratic detrend.
@@ -205,6 +209,44 @@ fn link(two_b_over_h: f64, angle_deg: f64, t_end: f64) -> (f64, String) {
     (sum / w, lab)
 }
 
+/// `link` with a refinement patch of `ratio` around the link and its near wake (0.09 m upstream,
+/// 0.3 m downstream, ±0.09 m), in whole coarse cells.
+fn patched_link(two_b_over_h: f64, angle_deg: f64, t_end: f64, ratio: usize) -> (f64, String) {
+    let h = 2.0 * B / two_b_over_h;
+    let (lx, ly) = (0.625, 0.3125);
+    let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
+    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
+    let mut p = Params::new(NU);
+    assert!(!overrides(&mut p), "IMPLICIT is not supported with a patch");
+    let (x, y) = (0.1875 + 0.37 * h, ny as f64 * h / 2.0 + 0.21 * h);
+    let i0 = ((x - 0.09) / h).floor() as usize;
+    let j0 = ((y - 0.09) / h).floor() as usize;
+    let (mx, my) = (
+        ((x + 0.3) / h).ceil() as usize - i0,
+        ((y + 0.09) / h).ceil() as usize - j0,
+    );
+    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
+    let lab = format!("{} patch {mx}x{my} x{ratio}", label(&p, false));
+    s.set_free_stream(U, 0.0).unwrap();
+    let pose = vpm_core::Pose {
+        x,
+        y,
+        angle: angle_deg.to_radians(),
+        ..Default::default()
+    };
+    s.add_body(vpm_core::Shape::Ellipse { a: A, b: B }, pose)
+        .unwrap();
+    let (mut sum, mut w) = (0.0, 0.0);
+    while s.t() < t_end {
+        let dt = s.step_to(t_end).unwrap().unwrap();
+        if s.t() > t_end / 3.0 {
+            sum += s.body_forces(0).unwrap().penalization[0] * dt;
+            w += dt;
+        }
+    }
+    (sum / w, lab)
+}
+
 /// Relative amplitude of the force along the motion at the cell-crossing frequency, moving link.
 fn cross(angle_deg: f64, nx: usize) -> (f64, f64, f64, String) {
     let h = H_PAPER;
@@ -230,6 +272,53 @@ fn cross(angle_deg: f64, nx: usize) -> (f64, f64, f64, String) {
     }
     let (mean, a1, a2) = crossing_amplitude(&t, &f, period);
     (mean, a1 / mean, a2 / mean, lab)
+}
+
+/// `cross` with a refinement patch of `ratio` over the link's path and wake (x ∈ [0.1, 0.55] m,
+/// ±0.09 m); amplitudes at the coarse (U/h) and fine (U/h_f = r U/h) crossing frequencies.
+fn patched_cross(angle_deg: f64, nx: usize, ratio: usize) -> (f64, f64, f64, String) {
+    let h = H_PAPER;
+    let ny = nx / 2;
+    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
+    let mut p = Params::new(NU);
+    assert!(!overrides(&mut p), "IMPLICIT is not supported with a patch");
+    let lx = nx as f64 * h;
+    let (x0, y) = (0.2 * lx, ny as f64 * h / 2.0 + 0.3 * h);
+    let (i0, j0) = (
+        (0.1 / h).floor() as usize,
+        ((y - 0.09) / h).floor() as usize,
+    );
+    let (mx, my) = (
+        (0.55 / h).ceil() as usize - i0,
+        ((y + 0.09) / h).ceil() as usize - j0,
+    );
+    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
+    let lab = format!("{} patch {mx}x{my} x{ratio}", label(&p, false));
+    let th = angle_deg.to_radians();
+    let pose = vpm_core::Pose {
+        x: x0,
+        y,
+        angle: th,
+        vx: U,
+        ..Default::default()
+    };
+    s.add_body(vpm_core::Shape::Ellipse { a: A, b: B }, pose)
+        .unwrap();
+    let period = h / U;
+    let t_rec = 0.5;
+    let t_end = t_rec + (0.5 / period).round() * period;
+    let (mut t, mut f) = (Vec::new(), Vec::new());
+    while s.t() < t_end {
+        s.set_pose(0, x0 + U * s.t(), y, th, U, 0.0, 0.0).unwrap();
+        s.step_to(t_end).unwrap();
+        if s.t() > t_rec {
+            t.push(s.t());
+            f.push(-s.body_forces(0).unwrap().penalization[0]);
+        }
+    }
+    let (mean, a1, _) = crossing_amplitude(&t, &f, period);
+    let (_, af, _) = crossing_amplitude(&t, &f, period / ratio as f64);
+    (mean, a1 / mean, af / mean, lab)
 }
 
 /// Mean of `f`, and the amplitudes at the frequencies 1/period and 2/period of `f` minus its
@@ -371,6 +460,29 @@ fn main() {
             let (fx, lab) = link(tb, ang, te);
             let cd = fx / (0.5 * 1000.0 * U * U * 2.0 * A);
             println!("link 2b/h={tb} angle={ang}: drag {fx:.5} N/m Cd(2a) {cd:.4} [{lab}]");
+        }
+        Some("pcross") => {
+            let (ang, ratio) = (arg(2, 90.0), arg(3, 2.0) as usize);
+            let (mean, r1, rf, lab) = patched_cross(ang, 256, ratio);
+            println!(
+                "pcross angle={ang} x{ratio}: mean drag {mean:.5} N/m, amplitude at U/h {:.2} %, at U/h_f {:.2} % [{lab}] {:.0} s",
+                100.0 * r1,
+                100.0 * rf,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        Some("plinks") => {
+            // The paper's 3.2 cells with a patch of RATIO, against the grid-converged references
+            // of `links` (docs/fluid.md).
+            let (ratio, te) = (arg(2, 2.0) as usize, arg(3, 1.5));
+            for (ang, fref) in [(0.0, 0.39141), (45.0, 1.13649), (90.0, 1.56088)] {
+                let (fx, lab) = patched_link(3.2, ang, te, ratio);
+                println!(
+                    "plink 2b/h=3.2 x{ratio} angle={ang}: drag {fx:.5} N/m, {:+.1} % of {fref} [{lab}] {:.0} s",
+                    100.0 * (fx / fref - 1.0),
+                    t0.elapsed().as_secs_f64()
+                );
+            }
         }
         Some("links") => {
             let te = arg(2, 1.5);

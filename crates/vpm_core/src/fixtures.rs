@@ -50,6 +50,35 @@ pub fn developed_wake_in(nx: usize, ny: usize, precision: crate::Precision) -> F
     s
 }
 
+/// [`developed_wake`] on a coarse `nx × ny` grid with a refinement patch of `ratio` over the
+/// cylinder and its near wake, x ∈ [0.3, 1.0] m, y ∈ [0.3, 0.7] m (docs/refinement.md); the
+/// street sampled on both levels, 20 warm-up steps of 1 ms.
+pub fn developed_wake_patched(nx: usize, ny: usize, ratio: usize) -> crate::PatchedSolver {
+    let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
+    let h = g.h;
+    let (i0, j0) = ((0.3 / h).floor() as usize, (0.3 / h).floor() as usize);
+    let (mx, my) = (
+        (1.0 / h).ceil() as usize - i0,
+        (0.7 / h).ceil() as usize - j0,
+    );
+    let mut s = crate::PatchedSolver::new(g, (i0, j0), (mx, my), ratio, Params::new(NU))
+        .expect("fixture patch");
+    s.set_free_stream(U_INF, 0.0).expect("fixture stream");
+    s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0))
+        .expect("fixture cylinder");
+    let street = vortex_street(&g);
+    let sample = |x: f64, y: f64| {
+        let i = (((x - g.x0) / h) as usize).min(g.nx - 1);
+        let j = (((y - g.y0) / h) as usize).min(g.ny - 1);
+        street[j * g.nx + i]
+    };
+    s.set_vorticity_from(sample).expect("fixture field");
+    for _ in 0..20 {
+        s.step(Some(1e-3)).expect("fixture warm-up");
+    }
+    s
+}
+
 /// The advect + remesh call the benchmarks and examples time on the fixture: free space, the
 /// CFL bound `umax` = 0.3 m/s and Δt = 1 ms, with the particle cut-off `cut` of the caller.
 pub fn advect_remesh_step(g: &Grid, w: &[f64], u: &[f64], v: &[f64], cut: f64, out: &mut [f64]) {

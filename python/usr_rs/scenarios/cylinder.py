@@ -24,6 +24,7 @@ import numpy as np
 from usr_rs.fluid import FluidSolver
 from usr_rs.params.base import override, param
 from usr_rs.params.parts import FluidNumerics
+from usr_rs.patched import PatchedSolver
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
@@ -52,6 +53,17 @@ class CylinderParams(FluidNumerics):
     kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
     impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
     snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
+    patch_ratio: int = param(
+        0,
+        "",
+        "local refinement around the cylinder (docs/refinement.md): 0 off, or the ratio 2…16",
+        ge=0,
+        le=16,
+        integer=True,
+    )
+    patch_up: float = param(1.5, "diameters", "refinement patch: extent upstream of the centre", gt=0.5)
+    patch_down: float = param(7.5, "diameters", "refinement patch: extent downstream of the centre", gt=0.5)
+    patch_half: float = param(1.5, "diameters", "refinement patch: half-width across the stream", gt=0.5)
 
     def validate(self) -> None:
         if self.x_cyl + 1.0 > self.length:
@@ -62,6 +74,21 @@ class CylinderParams(FluidNumerics):
         self.check_body_flow(*cells, self.duration, self.d, self.u)
         nx, ny = self.grid
         self.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
+        if self.patch_ratio == 1:
+            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")
+        if self.patch_ratio:
+            margin = 2.0 / self.d_over_h  # 2 coarse cells, in diameters
+            if self.x_cyl - self.patch_up < margin or self.x_cyl + self.patch_down > self.length - margin:
+                raise ValueError(
+                    f"invalid patch_up = {self.patch_up}, patch_down = {self.patch_down}: allowed "
+                    f"x_cyl - patch_up >= {margin:.4g} and "
+                    f"x_cyl + patch_down <= length - {margin:.4g} diameters"
+                )
+            if self.patch_half > self.width / 2 - margin:
+                raise ValueError(
+                    f"invalid patch_half = {self.patch_half}: allowed <= width/2 - {margin:.4g} = "
+                    f"{self.width / 2 - margin:.4g} diameters"
+                )
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -116,8 +143,27 @@ def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     h = p.d / p.d_over_h
     nx, ny = p.grid
     ny += ny % 2
-    fs = FluidSolver(nx, ny, nx * h, ny * h, p.nu, free_stream=(p.u, 0.0), **p.solver_numerics())
     xc, yc = p.x_cyl * p.d, ny * h / 2
+    if p.patch_ratio:
+        box = (
+            xc - p.patch_up * p.d,
+            xc + p.patch_down * p.d,
+            yc - p.patch_half * p.d,
+            yc + p.patch_half * p.d,
+        )
+        fs = PatchedSolver(
+            nx,
+            ny,
+            nx * h,
+            ny * h,
+            p.nu,
+            patch=box,
+            ratio=p.patch_ratio,
+            free_stream=(p.u, 0.0),
+            **p.solver_numerics(),
+        )
+    else:
+        fs = FluidSolver(nx, ny, nx * h, ny * h, p.nu, free_stream=(p.u, 0.0), **p.solver_numerics())
     k = fs.add_circle(xc, yc, p.d / 2)
     kick = 0.0 if p.impulsive else p.kick
     bar = None
@@ -143,7 +189,7 @@ def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     return np.array(ts), np.array(cds), np.array(cls), fs, wall
 
 
-def _figures(p: CylinderParams, t, cd, cl, fs: FluidSolver):
+def _figures(p: CylinderParams, t, cd, cl, fs: FluidSolver | PatchedSolver):
     import matplotlib
 
     matplotlib.use("Agg")

@@ -1,0 +1,209 @@
+//! Bindings for `vpm_core::PatchedSolver` as `usr_rs._core.PatchedSolver` (local refinement,
+//! docs/refinement.md): conversion and GIL release only. Errors as `FluidSolver`'s: `ValueError`
+//! naming the parameter and its range, `RuntimeError` for a diverged step.
+
+use numpy::PyArray2;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{self, vpm as err};
+use crate::fluid::Numerics;
+use vpm_core::{Grid, PatchedSolver, Pose, Shape};
+
+/// Two-level VPM solver: the coarse grid on the whole domain and a fine patch around the bodies.
+#[pyclass(name = "PatchedSolver", module = "usr_rs._core")]
+pub struct PyPatchedSolver {
+    inner: PatchedSolver,
+}
+
+#[pymethods]
+impl PyPatchedSolver {
+    /// Coarse grid `nx × ny` over `lx × ly` (m); the patch over coarse cells `cells = (i0, j0)`
+    /// … `+ size = (mx, my)`, refined `ratio` times; the numerics as `FluidSolver`'s (each level
+    /// with its own h; the fine level has no taper).
+    #[new]
+    #[pyo3(signature = (nx, ny, lx, ly, nu, *, cells, size, ratio, origin = (0.0, 0.0),
+                        free_stream = (0.0, 0.0), dt_max = 1e-3, lcfl = 0.1, lambda_f = 1e4,
+                        rho_f = 1000.0, threshold = 1e-6, taper_cells = 8,
+                        eps_factor = 2.8284271247461903, surface_offset = 0.35,
+                        precision = "f64"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        nx: usize,
+        ny: usize,
+        lx: f64,
+        ly: f64,
+        nu: f64,
+        cells: (usize, usize),
+        size: (usize, usize),
+        ratio: usize,
+        origin: (f64, f64),
+        free_stream: (f64, f64),
+        dt_max: f64,
+        lcfl: f64,
+        lambda_f: f64,
+        rho_f: f64,
+        threshold: f64,
+        taper_cells: usize,
+        eps_factor: f64,
+        surface_offset: f64,
+        precision: &str,
+    ) -> PyResult<Self> {
+        let grid = Grid::new(nx, ny, lx, ly, origin).map_err(err)?;
+        let n = Numerics {
+            dt_max,
+            lcfl,
+            lambda_f,
+            rho_f,
+            threshold,
+            taper_cells,
+            eps_factor,
+            surface_offset,
+        };
+        let p = n.params(nu, precision)?;
+        p.validate(&grid).map_err(err)?;
+        let mut inner = PatchedSolver::new(grid, cells, size, ratio, p).map_err(err)?;
+        inner
+            .set_free_stream(free_stream.0, free_stream.1)
+            .map_err(err)?;
+        Ok(Self { inner })
+    }
+
+    /// Circle of radius `r` (m) at `(x, y)` with rigid velocity; returns the body index. It must
+    /// keep `body_clearance` fine cells from the patch edge.
+    #[pyo3(signature = (x, y, r, vx = 0.0, vy = 0.0, omega = 0.0))]
+    fn add_circle(
+        &mut self,
+        x: f64,
+        y: f64,
+        r: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<usize> {
+        self.inner
+            .add_circle(x, y, r, (vx, vy, omega))
+            .map_err(err)
+    }
+
+    /// Ellipse with semi-axes `a`, `b` (m), rotated by `angle` (rad); returns the body index.
+    #[pyo3(signature = (x, y, a, b, angle = 0.0, vx = 0.0, vy = 0.0, omega = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_ellipse(
+        &mut self,
+        x: f64,
+        y: f64,
+        a: f64,
+        b: f64,
+        angle: f64,
+        vx: f64,
+        vy: f64,
+        omega: f64,
+    ) -> PyResult<usize> {
+        let pose = Pose {
+            x,
+            y,
+            angle,
+            vx,
+            vy,
+            omega,
+        };
+        self.inner
+            .add_body(Shape::Ellipse { a, b }, pose)
+            .map_err(err)
+    }
+
+    /// Move body `k` to `pose = (x, y, angle)` and set its rigid `velocity = (vx, vy, omega)`.
+    fn set_pose(
+        &mut self,
+        k: usize,
+        pose: (f64, f64, f64),
+        velocity: (f64, f64, f64),
+    ) -> PyResult<()> {
+        let ((x, y, angle), (vx, vy, omega)) = (pose, velocity);
+        self.inner
+            .set_pose(k, x, y, angle, vx, vy, omega)
+            .map_err(err)
+    }
+
+    /// Free stream U∞ (m/s) on both levels.
+    fn set_free_stream(&mut self, ux: f64, uy: f64) -> PyResult<()> {
+        self.inner.set_free_stream(ux, uy).map_err(err)
+    }
+
+    /// One step on both levels (GIL released); `dt=None` adaptive. Returns Δt (s).
+    #[pyo3(signature = (dt = None))]
+    fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(dt)).map_err(err)
+    }
+
+    /// One adaptive step towards `t_end` (no sliver before it); `None` once reached.
+    fn step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<Option<f64>> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.step_to(t_end)).map_err(err)
+    }
+
+    /// Simulation time (s).
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.t()
+    }
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.fine().steps()
+    }
+    /// `(nx, ny, h)` of the coarse grid.
+    #[getter]
+    fn coarse_grid(&self) -> (usize, usize, f64) {
+        let g = self.inner.coarse().grid();
+        (g.nx, g.ny, g.h)
+    }
+    /// `(nx, ny, h, x0, y0)` of the fine grid (the patch).
+    #[getter]
+    fn fine_grid(&self) -> (usize, usize, f64, f64, f64) {
+        let g = self.inner.fine().grid();
+        (g.nx, g.ny, g.h, g.x0, g.y0)
+    }
+    /// Refinement ratio.
+    #[getter]
+    fn ratio(&self) -> usize {
+        self.inner.patch().ratio()
+    }
+    /// Fine cells a body keeps from the patch edge.
+    #[getter]
+    fn body_clearance(&self) -> usize {
+        self.inner.body_clearance()
+    }
+    /// Total circulation of both levels (m²/s).
+    fn circulation(&self) -> f64 {
+        self.inner.circulation()
+    }
+
+    /// The total vorticity `ω_c + R ω_f` on the coarse grid (1/s), shape (ny, nx), a copy.
+    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let g = *self.inner.coarse().grid();
+        let mut w = g.zeros();
+        self.inner.composite_vorticity(&mut w).map_err(err)?;
+        convert::field_out(py, &g, &w)
+    }
+
+    /// The fine level's vorticity (1/s), shape (ny_f, nx_f), a copy.
+    fn fine_vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let f = self.inner.fine();
+        convert::field_out(py, f.grid(), f.vorticity())
+    }
+
+    /// Forces on body `k` in the last step, as `FluidSolver.forces`.
+    fn forces<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+        let f = self.inner.body_forces(k).map_err(err)?;
+        crate::fluid::forces_dict(py, &f)
+    }
+}
+
+/// Register the class in `usr_rs._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPatchedSolver>()?;
+    Ok(())
+}

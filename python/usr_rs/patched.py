@@ -1,0 +1,188 @@
+"""Local refinement: the VPM solver with a fine patch around the bodies (docs/refinement.md).
+
+Thin typed wrapper over ``usr_rs._core.PatchedSolver`` (crate ``vpm_core``): the coarse grid covers
+the domain (the paper's grid), a patch of whole coarse cells around the bodies is refined ``ratio``
+times; the two levels are coupled by superposition (each advects its own vorticity, the velocity
+by a Biot–Savart split) and take one common step. Bodies live on the fine level and must keep
+``body_clearance`` fine cells from the patch's edge.
+
+Example::
+
+    from usr_rs.patched import PatchedSolver
+    ps = PatchedSolver(256, 128, 2.0, 1.0, nu=1e-4, patch=(0.3, 1.0, 0.3, 0.7), ratio=2,
+                       free_stream=(0.1, 0.0))
+    k = ps.add_circle(0.5, 0.5, 0.05)
+    ps.advance(0.5)
+    ps.forces(k)["fx_pen"]          # drag per unit depth (N/m), from the fine level
+
+Errors: ``ValueError`` naming the parameter and its allowed range; ``RuntimeError`` for a diverged
+step (naming the step and the time).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from usr_rs import _core
+from usr_rs.fluid import drag_lift
+
+
+class PatchedSolver:
+    """Coarse grid ``nx × ny`` over ``lx × ly`` (m) with a refinement patch.
+
+    Args:
+        nx, ny, lx, ly, nu, origin, free_stream (a constant), and the numerics keywords: as
+            :class:`usr_rs.fluid.FluidSolver` (each level with its own h; no taper on the fine one).
+        patch: ``(x0, x1, y0, y1)`` (m): the patch is the smallest block of whole coarse cells that
+            covers it; it must keep 2 coarse cells from the domain's edge.
+        ratio: refinement ratio h_coarse / h_fine, an integer in [2, 16].
+    """
+
+    def __init__(
+        self,
+        nx: int,
+        ny: int,
+        lx: float,
+        ly: float,
+        nu: float,
+        *,
+        patch: tuple[float, float, float, float],
+        ratio: int,
+        origin: tuple[float, float] = (0.0, 0.0),
+        free_stream: tuple[float, float] = (0.0, 0.0),
+        **numerics: float | int | str,
+    ) -> None:
+        if len(patch) != 4 or not all(math.isfinite(float(v)) for v in patch):
+            raise ValueError(f"invalid patch = {patch!r}: allowed four finite numbers (x0, x1, y0, y1) in m")
+        x0, x1, y0, y1 = (float(v) for v in patch)
+        if not (x1 > x0 and y1 > y0):
+            raise ValueError(f"invalid patch = {patch!r}: allowed x0 < x1 and y0 < y1")
+        if isinstance(ratio, bool) or not isinstance(ratio, (int, np.integer)):
+            raise ValueError(f"invalid ratio = {ratio!r}: allowed an integer in [2, 16]")
+        h = lx / nx
+        i0 = math.floor((x0 - origin[0]) / h + 1e-9)
+        j0 = math.floor((y0 - origin[1]) / h + 1e-9)
+        mx = math.ceil((x1 - origin[0]) / h - 1e-9) - i0
+        my = math.ceil((y1 - origin[1]) / h - 1e-9) - j0
+        if i0 < 2 or j0 < 2 or i0 + mx + 2 > nx or j0 + my + 2 > ny:
+            lo, hi = (origin[0] + 2 * h, origin[1] + 2 * h), (origin[0] + lx - 2 * h, origin[1] + ly - 2 * h)
+            raise ValueError(
+                f"invalid patch = {patch!r}: allowed inside x in [{lo[0]:.6g}, {hi[0]:.6g}], "
+                f"y in [{lo[1]:.6g}, {hi[1]:.6g}] m (2 coarse cells from the domain's edge)"
+            )
+        self._core = _core.PatchedSolver(
+            nx,
+            ny,
+            lx,
+            ly,
+            nu,
+            cells=(i0, j0),
+            size=(mx, my),
+            ratio=int(ratio),
+            origin=origin,
+            free_stream=free_stream,
+            **numerics,
+        )
+        self.nx, self.ny, self.h = self._core.coarse_grid
+        self.origin = origin
+        self.rho_f = float(numerics.get("rho_f", 1000.0))
+
+    @property
+    def t(self) -> float:
+        """Simulation time (s)."""
+        return self._core.t
+
+    @property
+    def steps(self) -> int:
+        """Steps taken."""
+        return self._core.steps
+
+    @property
+    def ratio(self) -> int:
+        """Refinement ratio."""
+        return self._core.ratio
+
+    @property
+    def fine_grid(self) -> tuple[int, int, float, float, float]:
+        """``(nx, ny, h, x0, y0)`` of the patch's fine grid."""
+        return self._core.fine_grid
+
+    @property
+    def body_clearance(self) -> int:
+        """Fine cells a body keeps from the patch's edge."""
+        return self._core.body_clearance
+
+    def add_circle(
+        self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0
+    ) -> int:
+        """Circle of radius ``r`` (m) at ``(x, y)`` with rigid velocity; returns its index."""
+        return self._core.add_circle(x, y, r, vx, vy, omega)
+
+    def add_ellipse(
+        self,
+        x: float,
+        y: float,
+        a: float,
+        b: float,
+        angle: float = 0.0,
+        vx: float = 0.0,
+        vy: float = 0.0,
+        omega: float = 0.0,
+    ) -> int:
+        """Ellipse with semi-axes ``a``, ``b`` (m) rotated by ``angle`` (rad); returns its index."""
+        return self._core.add_ellipse(x, y, a, b, angle, vx, vy, omega)
+
+    def set_pose(self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float) -> None:
+        """Move body ``k`` and set its rigid velocity (it keeps the clearance)."""
+        self._core.set_pose(k, (x, y, angle), (vx, vy, omega))
+
+    def set_free_stream(self, ux: float, uy: float) -> None:
+        """Free stream U∞ (m/s) on both levels."""
+        self._core.set_free_stream(ux, uy)
+
+    def step(self, dt: float | None = None) -> float:
+        """One step on both levels; ``dt=None`` adaptive. Returns Δt (s)."""
+        return self._core.step(dt)
+
+    def step_until(self, t_end: float) -> float:
+        """One adaptive step towards ``t_end`` (no sliver); 0.0 once it is reached."""
+        dt = self._core.step_to(t_end)
+        return 0.0 if dt is None else dt
+
+    def advance(self, t_end: float) -> int:
+        """Adaptive steps up to ``t_end``; returns the number of steps."""
+        n = 0
+        while self._core.step_to(t_end) is not None:
+            n += 1
+        return n
+
+    @property
+    def vorticity(self) -> np.ndarray:
+        """The total vorticity on the coarse grid (1/s), (ny, nx): coarse level + restricted fine."""
+        return self._core.vorticity()
+
+    @property
+    def fine_vorticity(self) -> np.ndarray:
+        """The fine level's vorticity (1/s) on the patch, (ny_f, nx_f)."""
+        return self._core.fine_vorticity()
+
+    def circulation(self) -> float:
+        """Total circulation of both levels (m²/s)."""
+        return self._core.circulation()
+
+    def forces(self, body: int) -> dict[str, float]:
+        """Forces on ``body`` in the last step: penalization (55c–d) and projection (52a–b)."""
+        return self._core.forces(body)
+
+    def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
+        """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
+        return drag_lift(self.forces(body), self.rho_f, u_ref, length)
+
+    def __repr__(self) -> str:
+        nxf, nyf = self.fine_grid[:2]
+        return (
+            f"PatchedSolver({self.nx}x{self.ny}, h={self.h:.4g}; "
+            f"patch {nxf}x{nyf} x{self.ratio}, t={self.t:.4g})"
+        )

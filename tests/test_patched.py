@@ -1,0 +1,45 @@
+"""Local refinement from Python (``usr_rs.patched.PatchedSolver``, docs/refinement.md): the cylinder
+with a patch follows the fine grid, and bad set-ups are refused with the parameter named."""
+
+import numpy as np
+import pytest
+from usr_rs.patched import PatchedSolver
+from usr_rs.scenarios.cylinder import CylinderParams, simulate_cylinder
+
+
+def _mean_cd(**kw) -> float:
+    # Impulsive start at Re = 100, mean Cd over t* in [2, 4] (the drag has peaked and settles).
+    p = CylinderParams(impulsive=True, duration=4.0, window_start=2.0, snapshot=False, **kw)
+    t, cd, _, _, _ = simulate_cylinder(p)
+    w = t >= 2.0
+    return float(np.trapezoid(cd[w], t[w]) / (t[w][-1] - t[w][0]))
+
+
+def test_a_patch_gives_the_drag_of_the_fine_grid():
+    # Within 4 D/U the vorticity made at the cylinder stays in the patch (7.5 D downstream), so the
+    # patch's velocity is the fine grid's own free-space solution and the drag is the fine grid's
+    # (measured: 1.464056 both, to 7 digits; the coarse grid alone 1.5204).
+    coarse = _mean_cd(d_over_h=12)
+    fine = _mean_cd(d_over_h=24)
+    patched = _mean_cd(d_over_h=12, patch_ratio=2)
+    assert abs(patched - fine) < 1e-5 * fine, (coarse, fine, patched)
+    assert abs(coarse - fine) > 0.03 * fine, (coarse, fine)
+
+
+def test_bad_patches_name_the_parameter():
+    with pytest.raises(ValueError, match="patch_ratio"):
+        CylinderParams(patch_ratio=1).validate()
+    with pytest.raises(ValueError, match="patch_half"):
+        CylinderParams(patch_ratio=2, patch_half=2.5).validate()
+    with pytest.raises(ValueError, match="patch_up"):
+        CylinderParams(patch_ratio=2, patch_up=2.5).validate()
+    with pytest.raises(ValueError, match="patch"):
+        PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.0, 1.0, 0.25, 0.75), ratio=2)
+    with pytest.raises(ValueError, match="ratio"):
+        PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.5, 1.5, 0.25, 0.75), ratio=1)
+    ps = PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.5, 1.5, 0.25, 0.75), ratio=2)
+    with pytest.raises(ValueError, match="body 0"):
+        ps.add_circle(0.55, 0.5, 0.05)  # closer to the patch edge than the clearance
+    k = ps.add_circle(1.0, 0.5, 0.05)
+    assert ps.forces(k)["fx_pen"] == 0.0
+    assert ps.fine_grid[:2] == (64, 32)
