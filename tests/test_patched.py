@@ -43,3 +43,42 @@ def test_bad_patches_name_the_parameter():
     k = ps.add_circle(1.0, 0.5, 0.05)
     assert ps.forces(k)["fx_pen"] == 0.0
     assert ps.fine_grid[:2] == (64, 32)
+
+
+def test_the_coupled_snake_runs_on_a_patch_and_resumes_exactly():
+    """``TableII.patch_ratio`` puts the swimmer's fluid on a patch (``CoupledSim`` over a
+    ``PatchedSolver``); a checkpoint (composite ω, MBS state, ``export_state`` with both levels'
+    fields) resumes it bit for bit."""
+    from usr_rs.hifi.run import build_sim
+    from usr_rs.params.hifi import TableII
+
+    p = TableII(nx=128, ny=64, patch_ratio=2, patch_x0=0.05, patch_y0=0.25, patch_y1=0.8)
+    p.validate()
+    a = build_sim(p)
+    for k in range(3):
+        a.advance_pd((k + 1) * 0.01)
+    w, st, s = a.vorticity(), a.export_state(), a.state()
+    assert w.shape == (64, 128) and a.chi().shape == (64, 128)
+    b = build_sim(p)
+    b.set_state(*s)
+    b.set_vorticity(w, a.t)
+    b.import_state(st)
+    for k in range(3, 6):
+        a.advance_pd((k + 1) * 0.01)
+        b.advance_pd((k + 1) * 0.01)
+    assert np.array_equal(a.link_poses(), b.link_poses())
+    # The same snake on one level moves differently (the patch is not a no-op).
+    one = build_sim(p.replace(patch_ratio=0))
+    one.advance_pd(0.06)
+    assert not np.allclose(one.link_poses(), a.link_poses(), rtol=0, atol=1e-9)
+
+
+def test_bad_hifi_patches_name_the_field():
+    from usr_rs.params.hifi import TableII
+
+    with pytest.raises(ValueError, match="patch_ratio"):
+        TableII(patch_ratio=1).validate()
+    with pytest.raises(ValueError, match="patch_x1"):
+        TableII(patch_ratio=2, patch_x1=2.5).validate()
+    with pytest.raises(ValueError, match="patch_y0"):
+        TableII(patch_ratio=2, patch_y0=0.0).validate()

@@ -223,7 +223,7 @@ class CoupledSim:
 
     def __init__(
         self,
-        fluid: FluidSolver,
+        fluid: FluidSolver | PatchedSolver,
         snake: SnakeMBS,
         *,
         vx: float = 0.0,

@@ -40,15 +40,25 @@ class CoupledSim(_core.CoupledSim):
         """The coupled solver for ``p``, swimmer straight at (x0, y0) moving with the current.
 
         Everything the Rust constructor is given is decided here: the fluid (grid, the numerics of
-        ``p``'s :class:`~usr_rs.params.parts.FluidNumerics`, the fixed circular ``obstacles`` (x, y,
-        r), fluid bodies 0..len-1 before the links), the snake and its initial state — a straight
-        chain, CM at (x0, y0), every link at the heading eta0, moving with the current's constant
-        part Vx (Vy(0) = 0) — the current ``SinusoidalCurrent(Vx, vy_amp, vy_freq)``, the same numbers
-        the controller's current model uses, and the in-loop joint law (13) with ``p``'s gains.
+        ``p``'s :class:`~usr_rs.params.parts.FluidNumerics`, a refinement patch of ``patch_ratio``
+        over ``patch_x0 … patch_y1`` when ``patch_ratio`` is set (docs/refinement.md), the fixed
+        circular ``obstacles`` (x, y, r), fluid bodies 0..len-1 before the links), the snake and its
+        initial state — a straight chain, CM at (x0, y0), every link at the heading eta0, moving
+        with the current's constant part Vx (Vy(0) = 0) — the current ``SinusoidalCurrent(Vx,
+        vy_amp, vy_freq)``, the same numbers the controller's current model uses, and the in-loop
+        joint law (13) with ``p``'s gains.
         """
         n = p.n_links
         current = p.current()
-        fluid = _core.FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, **p.solver_numerics())
+        if p.patch_ratio:  # local refinement around the swimmer (docs/refinement.md)
+            from usr_rs.patched import PatchedSolver
+
+            box = (p.patch_x0, p.patch_x1, p.patch_y0, p.patch_y1)
+            fluid = PatchedSolver(
+                p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=p.patch_ratio, **p.solver_numerics()
+            )._core
+        else:
+            fluid = _core.FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, **p.solver_numerics())
         for x, y, r in obstacles:  # fluid bodies 0..len-1, before the links
             fluid.add_circle(x, y, r)
         snake = _core.SnakeMBS(

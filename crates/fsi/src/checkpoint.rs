@@ -9,15 +9,17 @@
 //! the fluid's, an MBS clock ahead of it) and changing nothing when it refuses.
 //!
 //! Layout: `[fluid state…, MBS aux (1 + 3N), work (2), loads (6N), spring bodies (15 each)]`,
-//! the fluid part from `FluidSolver::export_state`, the MBS part from `SnakeMbs::export_aux`, the
+//! the fluid part from `Flow::export_state` (`FluidSolver`'s, or both levels' with their vorticity
+//! for a `PatchedSolver`), the MBS part from `SnakeMbs::export_aux`, the
 //! loads per link as `[projection (3), penalization (3)]`, the spring bodies' from
 //! `SpringBodies::export_state` (none without spring bodies).
 
 use crate::coupled::CoupledSim;
 use crate::error::FsiError;
 use crate::loads::LinkLoad;
+use vpm_core::Flow;
 
-impl CoupledSim {
+impl<F: Flow> CoupledSim<F> {
     /// The coupled state besides ω and the MBS [`snake_mbs::State`], for exact checkpoints:
     /// `[fluid state…, MBS aux…, work (2), loads (6 N)]` with the fluid part from
     /// `FluidSolver::export_state` and the MBS part from `SnakeMbs::export_aux`.

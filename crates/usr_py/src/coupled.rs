@@ -17,14 +17,115 @@ use crate::convert::{self, fsi as err, mbs as me, vpm as e, ArrayIn};
 use crate::fluid::PyFluidSolver;
 use crate::fluid_view;
 use crate::mbs::PySnakeMbs;
+use crate::patched::PyPatchedSolver;
 use crate::spring::{self, PySpringMount};
-use fsi::{CoupledSim, Current, JointPd};
+use fsi::{CoupledSim, Current, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
 use pyo3::types::PyDict;
+use snake_mbs::SnakeMbs;
+use vpm_core::{Flow, Shape};
+
+/// What the bindings use of `fsi::CoupledSim<F>`, for either fluid (`FluidSolver` or the locally
+/// refined `PatchedSolver`): one forwarding implementation for every `F: Flow`.
+trait Coupled: Send {
+    fn snake(&self) -> &SnakeMbs;
+    fn snake_mut(&mut self) -> &mut SnakeMbs;
+    fn fluid(&self) -> &dyn Flow;
+    fn fluid_mut(&mut self) -> &mut dyn Flow;
+    fn t(&self) -> f64;
+    fn free_stream(&self, t: f64) -> (f64, f64);
+    fn sync_bodies(&mut self) -> Result<(), FsiError>;
+    fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError>;
+    fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError>;
+    fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError>;
+    fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError>;
+    fn joint_pd_mut(&mut self) -> Option<&mut JointPd>;
+    fn last_torques(&self) -> &[f64];
+    fn loads(&self) -> &[LinkLoad];
+    fn add_spring_body(
+        &mut self,
+        shape: Shape,
+        mount: SpringMount,
+        at: Placement,
+    ) -> Result<usize, FsiError>;
+    fn spring_bodies(&self) -> &SpringBodies;
+    fn total_work(&self) -> (f64, f64);
+    fn export_state(&self) -> Vec<f64>;
+    fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError>;
+    fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError>;
+}
+
+impl<F: Flow + 'static> Coupled for CoupledSim<F> {
+    fn snake(&self) -> &SnakeMbs {
+        CoupledSim::snake(self)
+    }
+    fn snake_mut(&mut self) -> &mut SnakeMbs {
+        CoupledSim::snake_mut(self)
+    }
+    fn fluid(&self) -> &dyn Flow {
+        CoupledSim::<F>::fluid(self)
+    }
+    fn fluid_mut(&mut self) -> &mut dyn Flow {
+        CoupledSim::<F>::fluid_mut(self)
+    }
+    fn t(&self) -> f64 {
+        CoupledSim::t(self)
+    }
+    fn free_stream(&self, t: f64) -> (f64, f64) {
+        CoupledSim::free_stream(self, t)
+    }
+    fn sync_bodies(&mut self) -> Result<(), FsiError> {
+        CoupledSim::sync_bodies(self)
+    }
+    fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
+        CoupledSim::step(self, u, dt)
+    }
+    fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
+        CoupledSim::advance(self, t_end, u)
+    }
+    fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError> {
+        CoupledSim::advance_pd(self, t_end)
+    }
+    fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError> {
+        CoupledSim::set_joint_pd(self, pd)
+    }
+    fn joint_pd_mut(&mut self) -> Option<&mut JointPd> {
+        CoupledSim::joint_pd_mut(self)
+    }
+    fn last_torques(&self) -> &[f64] {
+        CoupledSim::last_torques(self)
+    }
+    fn loads(&self) -> &[LinkLoad] {
+        CoupledSim::loads(self)
+    }
+    fn add_spring_body(
+        &mut self,
+        shape: Shape,
+        mount: SpringMount,
+        at: Placement,
+    ) -> Result<usize, FsiError> {
+        CoupledSim::add_spring_body(self, shape, mount, at)
+    }
+    fn spring_bodies(&self) -> &SpringBodies {
+        CoupledSim::spring_bodies(self)
+    }
+    fn total_work(&self) -> (f64, f64) {
+        CoupledSim::total_work(self)
+    }
+    fn export_state(&self) -> Vec<f64> {
+        CoupledSim::export_state(self)
+    }
+    fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
+        CoupledSim::import_state(self, s)
+    }
+    fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
+        CoupledSim::set_substeps(self, n_sub)
+    }
+}
 
 /// Fluid (VPM, Algorithm 1) + N-link snake (eqs. 57–62), stepped together in Rust.
 #[pyclass(name = "CoupledSim", module = "usr_rs._core", unsendable, subclass)]
 pub struct PyCoupledSim {
-    inner: CoupledSim,
+    inner: Box<dyn Coupled>,
 }
 
 #[pymethods]
@@ -37,7 +138,7 @@ impl PyCoupledSim {
     #[new]
     #[pyo3(signature = (fluid, snake, *, vx = 0.0, vy_amp = 0.0, vy_freq = 0.0, n_sub = 1))]
     fn new(
-        fluid: &Bound<'_, PyFluidSolver>,
+        fluid: &Bound<'_, PyAny>,
         snake: &Bound<'_, PySnakeMbs>,
         vx: f64,
         vy_amp: f64,
@@ -49,8 +150,19 @@ impl PyCoupledSim {
             vy_amp,
             vy_freq,
         };
-        let (mut f, mut m) = (fluid.try_borrow_mut()?, snake.try_borrow_mut()?);
-        let mut inner = CoupledSim::new(f.take()?, m.take()?, current).map_err(err)?;
+        let mut m = snake.try_borrow_mut()?;
+        let mut inner: Box<dyn Coupled> = if let Ok(f) = fluid.cast::<PyFluidSolver>() {
+            let f = f.try_borrow_mut()?.take()?;
+            Box::new(CoupledSim::new(f, m.take()?, current).map_err(err)?)
+        } else if let Ok(f) = fluid.cast::<PyPatchedSolver>() {
+            let f = f.try_borrow_mut()?.take()?;
+            Box::new(CoupledSim::new(f, m.take()?, current).map_err(err)?)
+        } else {
+            return Err(PyValueError::new_err(format!(
+                "invalid fluid = {}: allowed a FluidSolver or a PatchedSolver",
+                fluid.get_type().name()?
+            )));
+        };
         inner.set_substeps(n_sub).map_err(err)?;
         Ok(Self { inner })
     }

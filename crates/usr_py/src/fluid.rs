@@ -329,14 +329,14 @@ pub(crate) fn forces_dict<'py>(
     py: Python<'py>,
     f: &vpm_core::BodyForces,
 ) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        d.set_item("fx_pen", f.penalization[0])?;
-        d.set_item("fy_pen", f.penalization[1])?;
-        d.set_item("m_pen", f.penalization[2])?;
-        d.set_item("fx_proj", f.projection[0])?;
-        d.set_item("fy_proj", f.projection[1])?;
-        d.set_item("m_proj", f.projection[2])?;
-        Ok(d)
+    let d = PyDict::new(py);
+    d.set_item("fx_pen", f.penalization[0])?;
+    d.set_item("fy_pen", f.penalization[1])?;
+    d.set_item("m_pen", f.penalization[2])?;
+    d.set_item("fx_proj", f.projection[0])?;
+    d.set_item("fy_proj", f.projection[1])?;
+    d.set_item("m_proj", f.projection[2])?;
+    Ok(d)
 }
 
 /// Register the fluid classes in `usr_rs._core`.

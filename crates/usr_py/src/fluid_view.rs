@@ -6,36 +6,35 @@ use numpy::PyArray2;
 use pyo3::prelude::*;
 
 use crate::convert::{self, vpm as e, ArrayIn, Values};
-use vpm_core::FluidSolver;
+use vpm_core::Flow;
 
 /// Vorticity `(ny, nx)`.
-pub fn vorticity<'py>(py: Python<'py>, f: &FluidSolver) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    convert::field_out(py, f.grid(), f.vorticity())
+pub fn vorticity<'py>(py: Python<'py>, f: &dyn Flow) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let g = *f.domain_grid();
+    let mut w = g.zeros();
+    f.vorticity_into(&mut w);
+    convert::field_out(py, &g, &w)
 }
 
 /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the time `t` (finite, >= 0,
 /// within 1e9 adaptive steps); on error nothing changes.
-pub fn set_vorticity(f: &mut FluidSolver, omega: &ArrayIn<'_>, t: f64) -> PyResult<()> {
-    let g = *f.grid();
+pub fn set_vorticity(f: &mut dyn Flow, omega: &ArrayIn<'_>, t: f64) -> PyResult<()> {
+    let g = *f.domain_grid();
     let w = convert::field("vorticity", omega, &g, Values::Finite)?;
-    let t_old = f.t();
-    f.set_t(t).map_err(e)?;
-    if let Err(x) = f.set_vorticity(&w) {
-        f.set_t(t_old).map_err(e)?;
-        return Err(e(x));
-    }
-    Ok(())
+    f.set_vorticity_at(&w, t).map_err(e)
 }
 
 /// Characteristic function χ `(ny, nx)` of all bodies.
-pub fn chi<'py>(py: Python<'py>, f: &mut FluidSolver) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let g = *f.grid();
-    convert::field_out(py, &g, f.chi())
+pub fn chi<'py>(py: Python<'py>, f: &mut dyn Flow) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let g = *f.domain_grid();
+    let mut c = g.zeros();
+    f.chi_into(&mut c);
+    convert::field_out(py, &g, &c)
 }
 
 /// Grid `(nx, ny, h, x0, y0)`.
-pub fn grid(f: &FluidSolver) -> (usize, usize, f64, f64, f64) {
-    let g = f.grid();
+pub fn grid(f: &dyn Flow) -> (usize, usize, f64, f64, f64) {
+    let g = f.domain_grid();
     let x = g.extent();
     (g.nx, g.ny, g.h, x[0], x[2])
 }

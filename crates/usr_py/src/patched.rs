@@ -13,8 +13,10 @@ use vpm_core::{Grid, PatchedSolver, Pose, Shape};
 /// Two-level VPM solver: the coarse grid on the whole domain and a fine patch around the bodies.
 #[pyclass(name = "PatchedSolver", module = "usr_rs._core")]
 pub struct PyPatchedSolver {
-    inner: PatchedSolver,
+    inner: convert::Owned<PatchedSolver>,
 }
+
+convert::owned_accessors!(PyPatchedSolver, PatchedSolver);
 
 #[pymethods]
 impl PyPatchedSolver {
@@ -66,7 +68,9 @@ impl PyPatchedSolver {
         inner
             .set_free_stream(free_stream.0, free_stream.1)
             .map_err(err)?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner: convert::Owned::new(inner, "PatchedSolver"),
+        })
     }
 
     /// Circle of radius `r` (m) at `(x, y)` with rigid velocity; returns the body index. It must
@@ -81,7 +85,7 @@ impl PyPatchedSolver {
         vy: f64,
         omega: f64,
     ) -> PyResult<usize> {
-        self.inner
+        self.s_mut()?
             .add_circle(x, y, r, (vx, vy, omega))
             .map_err(err)
     }
@@ -108,7 +112,7 @@ impl PyPatchedSolver {
             vy,
             omega,
         };
-        self.inner
+        self.s_mut()?
             .add_body(Shape::Ellipse { a, b }, pose)
             .map_err(err)
     }
@@ -121,83 +125,80 @@ impl PyPatchedSolver {
         velocity: (f64, f64, f64),
     ) -> PyResult<()> {
         let ((x, y, angle), (vx, vy, omega)) = (pose, velocity);
-        self.inner
+        self.s_mut()?
             .set_pose(k, x, y, angle, vx, vy, omega)
             .map_err(err)
     }
 
     /// Free stream U∞ (m/s) on both levels.
     fn set_free_stream(&mut self, ux: f64, uy: f64) -> PyResult<()> {
-        self.inner.set_free_stream(ux, uy).map_err(err)
+        self.s_mut()?.set_free_stream(ux, uy).map_err(err)
     }
 
     /// One step on both levels (GIL released); `dt=None` adaptive. Returns Δt (s).
     #[pyo3(signature = (dt = None))]
     fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
-        let inner = &mut self.inner;
+        let inner = self.s_mut()?;
         py.detach(|| inner.step(dt)).map_err(err)
     }
 
     /// One adaptive step towards `t_end` (no sliver before it); `None` once reached.
     fn step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<Option<f64>> {
-        let inner = &mut self.inner;
+        let inner = self.s_mut()?;
         py.detach(|| inner.step_to(t_end)).map_err(err)
     }
 
     /// Simulation time (s).
     #[getter]
-    fn t(&self) -> f64 {
-        self.inner.t()
+    fn t(&self) -> PyResult<f64> {
+        Ok(self.s()?.t())
     }
     /// Steps taken.
     #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.fine().steps()
+    fn steps(&self) -> PyResult<u64> {
+        Ok(self.s()?.fine().steps())
     }
     /// `(nx, ny, h)` of the coarse grid.
     #[getter]
-    fn coarse_grid(&self) -> (usize, usize, f64) {
-        let g = self.inner.coarse().grid();
-        (g.nx, g.ny, g.h)
+    fn coarse_grid(&self) -> PyResult<(usize, usize, f64)> {
+        let g = self.s()?.coarse().grid();
+        Ok((g.nx, g.ny, g.h))
     }
     /// `(nx, ny, h, x0, y0)` of the fine grid (the patch).
     #[getter]
-    fn fine_grid(&self) -> (usize, usize, f64, f64, f64) {
-        let g = self.inner.fine().grid();
-        (g.nx, g.ny, g.h, g.x0, g.y0)
+    fn fine_grid(&self) -> PyResult<(usize, usize, f64, f64, f64)> {
+        let g = self.s()?.fine().grid();
+        Ok((g.nx, g.ny, g.h, g.x0, g.y0))
     }
     /// Refinement ratio.
     #[getter]
-    fn ratio(&self) -> usize {
-        self.inner.patch().ratio()
+    fn ratio(&self) -> PyResult<usize> {
+        Ok(self.s()?.patch().ratio())
     }
     /// Fine cells a body keeps from the patch edge.
     #[getter]
-    fn body_clearance(&self) -> usize {
-        self.inner.body_clearance()
+    fn body_clearance(&self) -> PyResult<usize> {
+        Ok(self.s()?.body_clearance())
     }
     /// Total circulation of both levels (m²/s).
-    fn circulation(&self) -> f64 {
-        self.inner.circulation()
+    fn circulation(&self) -> PyResult<f64> {
+        Ok(self.s()?.circulation())
     }
 
     /// The total vorticity `ω_c + R ω_f` on the coarse grid (1/s), shape (ny, nx), a copy.
     fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let g = *self.inner.coarse().grid();
-        let mut w = g.zeros();
-        self.inner.composite_vorticity(&mut w).map_err(err)?;
-        convert::field_out(py, &g, &w)
+        crate::fluid_view::vorticity(py, self.s()?)
     }
 
     /// The fine level's vorticity (1/s), shape (ny_f, nx_f), a copy.
     fn fine_vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let f = self.inner.fine();
+        let f = self.s()?.fine();
         convert::field_out(py, f.grid(), f.vorticity())
     }
 
     /// Forces on body `k` in the last step, as `FluidSolver.forces`.
     fn forces<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
-        let f = self.inner.body_forces(k).map_err(err)?;
+        let f = self.s()?.body_forces(k).map_err(err)?;
         crate::fluid::forces_dict(py, &f)
     }
 }

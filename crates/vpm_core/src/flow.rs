@@ -5,6 +5,7 @@
 
 use crate::body::{Pose, Shape};
 use crate::error::VpmError;
+use crate::grid::Grid;
 use crate::solver::{BodyForces, FluidSolver};
 
 /// The fluid side of a coupled step: `begin_step` (Poisson (51), Δt, projection momenta (52)),
@@ -39,6 +40,26 @@ pub trait Flow: Send {
     fn finish_step(&mut self) -> Result<(), VpmError>;
     /// Whether `t_end` is a valid target (finite, within the step budget).
     fn check_target(&self, t_end: f64) -> Result<(), VpmError>;
+    /// Steps taken.
+    fn steps(&self) -> u64;
+    /// Δt of the last step.
+    fn last_dt(&self) -> f64;
+    /// The grid of the whole domain (the coarse level of a patched solver).
+    fn domain_grid(&self) -> &Grid;
+    /// The total vorticity on [`Flow::domain_grid`] into `out`.
+    fn vorticity_into(&self, out: &mut [f64]);
+    /// Replace the vorticity by a field on [`Flow::domain_grid`] and set the time `t`; on error
+    /// nothing changes.
+    fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError>;
+    /// The bodies' composite χ on [`Flow::domain_grid`] into `out`.
+    fn chi_into(&mut self, out: &mut [f64]);
+    /// Length of [`Flow::export_state`].
+    fn state_len(&self) -> usize;
+    /// Everything besides the vorticity of [`Flow::vorticity_into`] that the next step depends
+    /// on (exact checkpoints); starts with `[t, steps, last_dt, 0]`.
+    fn export_state(&self, out: &mut Vec<f64>);
+    /// Inverse of [`Flow::export_state`], after [`Flow::set_vorticity_at`].
+    fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError>;
 }
 
 impl Flow for FluidSolver {
@@ -77,5 +98,36 @@ impl Flow for FluidSolver {
     }
     fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
         FluidSolver::check_target(self, t_end)
+    }
+    fn steps(&self) -> u64 {
+        FluidSolver::steps(self)
+    }
+    fn last_dt(&self) -> f64 {
+        FluidSolver::last_dt(self)
+    }
+    fn domain_grid(&self) -> &Grid {
+        self.grid()
+    }
+    fn vorticity_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(self.vorticity());
+    }
+    fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError> {
+        let t_old = self.t();
+        self.set_t(t)?;
+        self.set_vorticity(omega).inspect_err(|_| {
+            let _ = self.set_t(t_old);
+        })
+    }
+    fn chi_into(&mut self, out: &mut [f64]) {
+        out.copy_from_slice(self.chi());
+    }
+    fn state_len(&self) -> usize {
+        FluidSolver::state_len(self)
+    }
+    fn export_state(&self, out: &mut Vec<f64>) {
+        FluidSolver::export_state(self, out)
+    }
+    fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
+        FluidSolver::import_state(self, s)
     }
 }

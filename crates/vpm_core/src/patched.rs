@@ -225,10 +225,8 @@ impl PatchedSolver {
 
     /// The total vorticity on the coarse grid, `ω_c + R ω_f` (for output).
     pub fn composite_vorticity(&self, out: &mut [f64]) -> Result<(), VpmError> {
-        let c = self.coarse.grid();
-        c.check_field("out", out)?;
-        out.copy_from_slice(self.coarse.vorticity());
-        self.patch().restrict_add(self.fine.vorticity(), out, 1.0);
+        self.coarse.grid().check_field("out", out)?;
+        crate::flow::Flow::vorticity_into(self, out);
         Ok(())
     }
 
@@ -312,6 +310,73 @@ impl PatchedSolver {
         Ok(())
     }
 
+    /// Replace the vorticity by a field on the coarse grid and set the time: the fine-owned
+    /// cells' values go to the fine level (injection), the rest stays on the coarse level. On
+    /// error nothing changes.
+    pub fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError> {
+        self.coarse.grid().check_field("vorticity", omega)?;
+        if let Some(k) = omega.iter().position(|v| !v.is_finite()) {
+            return Err(VpmError::InvalidParameter {
+                name: "vorticity",
+                value: format!("{} at index {k}", omega[k]),
+                allowed: "finite values".into(),
+            });
+        }
+        let t_c = self.coarse.t();
+        self.coarse.set_t(t)?;
+        if let Err(e) = self.fine.set_t(t) {
+            self.coarse.set_t(t_c)?;
+            return Err(e);
+        }
+        let mut wc = omega.to_vec();
+        let mut wf = self.fine.grid().zeros();
+        self.patch().owned_to_fine(&mut wc, &mut wf, self.ring);
+        self.coarse.set_vorticity(&wc)?;
+        self.fine.set_vorticity(&wf)
+    }
+
+    /// Exact checkpoint state: `[coarse state (4), fine state (4 + 11 per body), coarse ω, fine ω]`
+    /// (each level's `FluidSolver::export_state`, then both fields: the composite of
+    /// [`crate::Flow::vorticity_into`] does not determine the split).
+    pub fn export_state(&self, out: &mut Vec<f64>) {
+        let mut v = Vec::new();
+        self.coarse.export_state(out);
+        self.fine.export_state(&mut v);
+        out.extend_from_slice(&v);
+        out.extend_from_slice(self.coarse.vorticity());
+        out.extend_from_slice(self.fine.vorticity());
+    }
+
+    /// Inverse of [`Self::export_state`] (each level's part validated by its `import_state`; the
+    /// coupling layer checks lengths and finiteness of the whole vector first).
+    pub fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
+        let (nc, nf) = (self.coarse.state_len(), self.fine.state_len());
+        let (gc, gf) = (self.coarse.grid().len(), self.fine.grid().len());
+        if s.len() != nc + nf + gc + gf {
+            return Err(VpmError::FieldSize {
+                name: "patched solver state",
+                expected: nc + nf + gc + gf,
+                given: s.len(),
+            });
+        }
+        let (sc, rest) = s.split_at(nc);
+        let (sf, rest) = rest.split_at(nf);
+        let (wc, wf) = rest.split_at(gc);
+        // Validate every part before changing anything.
+        let mut probe_c = Vec::new();
+        self.coarse.export_state(&mut probe_c);
+        self.coarse.import_state(sc)?;
+        if let Err(e) = self.fine.import_state(sf) {
+            self.coarse.import_state(&probe_c)?;
+            return Err(e);
+        }
+        self.coarse.set_vorticity(wc)?;
+        self.fine.set_vorticity(wf)?;
+        // set_vorticity drops a pending step only; the clocks are the imported ones.
+        self.coarse.import_state(sc)?;
+        self.fine.import_state(sf)
+    }
+
     fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
         par::on_worker(|| {
             let dt = self.begin(rule)?;
@@ -376,6 +441,39 @@ impl crate::flow::Flow for PatchedSolver {
     }
     fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
         PatchedSolver::check_target(self, t_end)
+    }
+    fn steps(&self) -> u64 {
+        self.fine.steps()
+    }
+    fn last_dt(&self) -> f64 {
+        self.fine.last_dt()
+    }
+    fn domain_grid(&self) -> &Grid {
+        self.coarse.grid()
+    }
+    fn vorticity_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(self.coarse.vorticity());
+        self.patch().restrict_add(self.fine.vorticity(), out, 1.0);
+    }
+    fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError> {
+        PatchedSolver::set_vorticity_at(self, omega, t)
+    }
+    fn chi_into(&mut self, out: &mut [f64]) {
+        out.fill(0.0);
+        let PatchedSolver { fine, outer, .. } = self;
+        outer.patch().restrict_into(fine.chi(), out);
+    }
+    fn state_len(&self) -> usize {
+        self.coarse.state_len()
+            + self.fine.state_len()
+            + self.coarse.grid().len()
+            + self.fine.grid().len()
+    }
+    fn export_state(&self, out: &mut Vec<f64>) {
+        PatchedSolver::export_state(self, out)
+    }
+    fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
+        PatchedSolver::import_state(self, s)
     }
 }
 
@@ -471,5 +569,34 @@ mod tests {
             e2 < 1.5 * e1 + 1e-3 * peak_exact,
             "peak two-level {peak:.4}, one-level {peak1:.4}, exact {peak_exact:.4}"
         );
+    }
+
+    #[test]
+    fn a_checkpoint_resumes_exactly() {
+        use crate::flow::Flow;
+        let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let make = || {
+            let mut s = PatchedSolver::new(g, (12, 6), (28, 20), 2, params(1e-3)).unwrap();
+            s.set_free_stream(0.2, 0.0).unwrap();
+            s.add_circle(0.7, 0.5, 0.06, (0.0, 0.0, 0.0)).unwrap();
+            s
+        };
+        let mut a = make();
+        for _ in 0..30 {
+            a.step(None).unwrap();
+        }
+        let mut w = g.zeros();
+        a.vorticity_into(&mut w);
+        let mut st = Vec::new();
+        Flow::export_state(&a, &mut st);
+        assert_eq!(st.len(), Flow::state_len(&a));
+        let mut b = make();
+        b.set_vorticity_at(&w, a.t()).unwrap();
+        Flow::import_state(&mut b, &st).unwrap();
+        for _ in 0..20 {
+            assert_eq!(a.step(None).unwrap(), b.step(None).unwrap());
+            assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
+        }
+        assert!(Flow::import_state(&mut b, &st[1..]).is_err());
     }
 }

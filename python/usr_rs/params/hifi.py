@@ -88,6 +88,14 @@ class TableII(
     checkpoint_every: float | None = param(
         5.0, "s", "interval of checkpoints in simulated seconds (None: only at the end)", gt=0.0
     )
+    # --- local refinement (docs/refinement.md) ---
+    patch_ratio: int = param(
+        0, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
+    )
+    patch_x0: float = param(0.1, "m", "refinement patch: left edge")
+    patch_x1: float = param(1.6, "m", "refinement patch: right edge")
+    patch_y0: float = param(0.3, "m", "refinement patch: lower edge")
+    patch_y1: float = param(0.75, "m", "refinement patch: upper edge")
 
     @property
     def nu(self) -> float:
@@ -115,6 +123,23 @@ class TableII(
             )
         self.check_taper(self.nx, self.ny)
         self.check_run_plan()
+        self.check_patch()
+
+    def check_patch(self) -> None:
+        """A refinement patch (``patch_ratio`` ≥ 2) lies inside the domain, 2 cells from its edge."""
+        if self.patch_ratio == 1:
+            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")
+        if not self.patch_ratio:
+            return
+        m = 2.0 * self.lx / self.nx
+        for name, lo, hi, v in (
+            ("patch_x0", m, self.patch_x1, self.patch_x0),
+            ("patch_x1", self.patch_x0, self.lx - m, self.patch_x1),
+            ("patch_y0", m, self.patch_y1, self.patch_y0),
+            ("patch_y1", self.patch_y0, self.ly - m, self.patch_y1),
+        ):
+            if not lo <= v <= hi:
+                raise ValueError(f"invalid {name} = {v}: allowed [{lo:.6g}, {hi:.6g}] m (inside the domain)")
 
     def check_run_plan(self) -> None:
         """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
