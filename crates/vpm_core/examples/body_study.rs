@@ -32,7 +32,7 @@
 //! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
 //! single-precision Poisson transforms).
 use std::f64::consts::PI;
-use vpm_core::{FluidSolver, Grid, Params, PatchedSolver};
+use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Pose, Shape};
 
 fn env(name: &str) -> Option<f64> {
     std::env::var(name).ok().map(|s| s.parse().expect(name))
@@ -73,47 +73,67 @@ fn label(p: &Params, implicit: bool) -> String {
     )
 }
 
-/// Mean Cd, St and Cl amplitude of one cylinder run.
-#[allow(clippy::too_many_arguments)]
-fn cylinder(
-    re: f64,
-    dh: f64,
-    t_end: f64,
-    sx: f64,
-    sy: f64,
-    lx: f64,
-    ly: f64,
-    xc: f64,
-) -> (f64, f64, f64, String) {
-    let h = 1.0 / dh;
-    let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
-    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
-    let mut p = Params::new(1.0 / re);
-    p.dt_max = 0.02;
-    p.rho_f = 1.0;
-    let implicit = overrides(&mut p);
-    let lab = label(&p, implicit);
-    let mut s = FluidSolver::new(g, p).unwrap();
-    s.set_implicit_penalization(implicit);
-    s.set_free_stream(1.0, 0.0).unwrap();
-    let (x, y) = (xc + sx * h, ny as f64 * h / 2.0 + sy * h);
-    s.add_circle(x, y, 0.5, (0.0, 0.0, 0.0)).unwrap();
-    let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut s, (x, y), t_end, re > 47.0);
-    let (cdm, st, amp) = shedding(&t, &cd, &cl, t_end / 2.0);
-    (cdm, st, amp, lab)
+/// A study's refinement patch: the box `[x0, x1] × [y0, y1]` (m, extended to whole coarse
+/// cells) refined `ratio` times (docs/refinement.md).
+#[derive(Debug, Clone, Copy)]
+struct PatchBox {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    ratio: usize,
 }
 
-/// `cylinder` with a refinement patch of `ratio` over `[xc − up, xc + down] × [yc ± half]`
-/// diameters (whole coarse cells).
-#[allow(clippy::too_many_arguments)]
-fn patched_cylinder(
+/// The study's solver on `g` with `p` (after the environment's overrides): one level, or two
+/// with `patch`; and its label.
+fn solver_on(g: Grid, mut p: Params, patch: Option<PatchBox>) -> (Box<dyn Flow>, String) {
+    let implicit = overrides(&mut p);
+    let lab = label(&p, implicit);
+    let Some(b) = patch else {
+        let mut s = FluidSolver::new(g, p).unwrap();
+        s.set_implicit_penalization(implicit);
+        return (Box::new(s), lab);
+    };
+    assert!(!implicit, "IMPLICIT is not supported with a patch");
+    let h = g.h;
+    let (i0, j0) = (
+        ((b.x0 - g.x0) / h).floor() as usize,
+        ((b.y0 - g.y0) / h).floor() as usize,
+    );
+    let (mx, my) = (
+        ((b.x1 - g.x0) / h).ceil() as usize - i0,
+        ((b.y1 - g.y0) / h).ceil() as usize - j0,
+    );
+    let s = PatchedSolver::new(g, (i0, j0), (mx, my), b.ratio, p).unwrap();
+    let lab = format!(
+        "{lab} patch {mx}x{my} coarse cells x{} ({}x{} fine)",
+        b.ratio,
+        mx * b.ratio,
+        my * b.ratio
+    );
+    (Box::new(s), lab)
+}
+
+/// A body at rest or in rigid motion, as the studies add it.
+fn pose(x: f64, y: f64, angle: f64, vx: f64) -> Pose {
+    Pose {
+        x,
+        y,
+        angle,
+        vx,
+        ..Default::default()
+    }
+}
+
+/// Mean Cd, St and Cl amplitude of one cylinder run; `patch = (ratio, up, down, half)` puts a
+/// refinement patch over `[xc − up, xc + down] × [yc ± half]` diameters.
+fn cylinder(
     re: f64,
     dh: f64,
     t_end: f64,
     (sx, sy): (f64, f64),
     (lx, ly, xc): (f64, f64, f64),
-    ratio: usize,
-    (up, down, half): (f64, f64, f64),
+    patch: Option<(usize, f64, f64, f64)>,
 ) -> (f64, f64, f64, String) {
     let h = 1.0 / dh;
     let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
@@ -121,23 +141,19 @@ fn patched_cylinder(
     let mut p = Params::new(1.0 / re);
     p.dt_max = 0.02;
     p.rho_f = 1.0;
-    let implicit = overrides(&mut p);
-    assert!(!implicit, "IMPLICIT is not supported with a patch");
     let (x, y) = (xc + sx * h, ny as f64 * h / 2.0 + sy * h);
-    let i0 = ((x - up) / h).floor() as usize;
-    let j0 = ((y - half) / h).floor() as usize;
-    let mx = ((x + down) / h).ceil() as usize - i0;
-    let my = ((y + half) / h).ceil() as usize - j0;
-    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
+    let patch = patch.map(|(ratio, up, down, half)| PatchBox {
+        x0: x - up,
+        x1: x + down,
+        y0: y - half,
+        y1: y + half,
+        ratio,
+    });
+    let (mut s, lab) = solver_on(g, p, patch);
     s.set_free_stream(1.0, 0.0).unwrap();
-    s.add_circle(x, y, 0.5, (0.0, 0.0, 0.0)).unwrap();
-    let lab = format!(
-        "{} patch {mx}x{my} coarse cells x{ratio} ({}x{} fine)",
-        label(&p, false),
-        mx * ratio,
-        my * ratio
-    );
-    let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut s, (x, y), t_end, re > 47.0);
+    s.add_body(Shape::Circle { r: 0.5 }, pose(x, y, 0.0, 0.0))
+        .unwrap();
+    let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut *s, (x, y), t_end, re > 47.0);
     let (cdm, st, amp) = shedding(&t, &cd, &cl, t_end / 2.0);
     (cdm, st, amp, lab)
 }
@@ -175,70 +191,30 @@ const U: f64 = 0.16;
 const NU: f64 = 1e-4;
 const H_PAPER: f64 = 2.0 / 512.0;
 
-/// The link studies' solver on `nx × ny` cells of `h` (ν = NU, the environment's overrides) and
-/// its label.
-fn link_solver(nx: usize, ny: usize, h: f64) -> (FluidSolver, String) {
-    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
-    let mut p = Params::new(NU);
-    let implicit = overrides(&mut p);
-    let lab = label(&p, implicit);
-    let mut s = FluidSolver::new(g, p).unwrap();
-    s.set_implicit_penalization(implicit);
-    (s, lab)
-}
-
-/// Mean drag per unit depth of the fixed link in a stream along +x over t ∈ [t_end/3, t_end].
-fn link(two_b_over_h: f64, angle_deg: f64, t_end: f64) -> (f64, String) {
+/// Mean drag per unit depth of the fixed link in a stream along +x over t ∈ [t_end/3, t_end];
+/// `ratio`: a refinement patch around the link and its near wake (0.09 m upstream, 0.3 m
+/// downstream, ±0.09 m).
+fn link(two_b_over_h: f64, angle_deg: f64, t_end: f64, ratio: Option<usize>) -> (f64, String) {
     let h = 2.0 * B / two_b_over_h;
     // 10 chords × 5 chords, link 3 chords behind the inflow: ≥ 3.5 chords of wake at t_end.
     let (lx, ly) = (0.625, 0.3125);
     let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
-    let (mut s, lab) = link_solver(nx, ny, h);
-    s.set_free_stream(U, 0.0).unwrap();
-    let (x, y) = (0.1875 + 0.37 * h, ny as f64 * h / 2.0 + 0.21 * h);
-    s.add_ellipse(x, y, A, B, angle_deg.to_radians(), (0.0, 0.0, 0.0))
-        .unwrap();
-    let (mut sum, mut w) = (0.0, 0.0);
-    while s.t() < t_end {
-        let dt = s.step_to(t_end).unwrap().unwrap();
-        if s.t() > t_end / 3.0 {
-            sum += s.body_forces(0).unwrap().penalization[0] * dt;
-            w += dt;
-        }
-    }
-    (sum / w, lab)
-}
-
-/// `link` with a refinement patch of `ratio` around the link and its near wake (0.09 m upstream,
-/// 0.3 m downstream, ±0.09 m), in whole coarse cells.
-fn patched_link(two_b_over_h: f64, angle_deg: f64, t_end: f64, ratio: usize) -> (f64, String) {
-    let h = 2.0 * B / two_b_over_h;
-    let (lx, ly) = (0.625, 0.3125);
-    let (nx, ny) = ((lx / h).round() as usize, (ly / h).round() as usize);
     let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
-    let mut p = Params::new(NU);
-    assert!(!overrides(&mut p), "IMPLICIT is not supported with a patch");
     let (x, y) = (0.1875 + 0.37 * h, ny as f64 * h / 2.0 + 0.21 * h);
-    let i0 = ((x - 0.09) / h).floor() as usize;
-    let j0 = ((y - 0.09) / h).floor() as usize;
-    let (mx, my) = (
-        ((x + 0.3) / h).ceil() as usize - i0,
-        ((y + 0.09) / h).ceil() as usize - j0,
-    );
-    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
-    let lab = format!("{} patch {mx}x{my} x{ratio}", label(&p, false));
+    let patch = ratio.map(|ratio| PatchBox {
+        x0: x - 0.09,
+        x1: x + 0.3,
+        y0: y - 0.09,
+        y1: y + 0.09,
+        ratio,
+    });
+    let (mut s, lab) = solver_on(g, Params::new(NU), patch);
     s.set_free_stream(U, 0.0).unwrap();
-    let pose = vpm_core::Pose {
-        x,
-        y,
-        angle: angle_deg.to_radians(),
-        ..Default::default()
-    };
-    s.add_body(vpm_core::Shape::Ellipse { a: A, b: B }, pose)
+    let th = angle_deg.to_radians();
+    s.add_body(Shape::Ellipse { a: A, b: B }, pose(x, y, th, 0.0))
         .unwrap();
     let (mut sum, mut w) = (0.0, 0.0);
-    while s.t() < t_end {
-        let dt = s.step_to(t_end).unwrap().unwrap();
+    while let Some(dt) = s.step_towards(t_end).unwrap() {
         if s.t() > t_end / 3.0 {
             sum += s.body_forces(0).unwrap().penalization[0] * dt;
             w += dt;
@@ -247,15 +223,26 @@ fn patched_link(two_b_over_h: f64, angle_deg: f64, t_end: f64, ratio: usize) -> 
     (sum / w, lab)
 }
 
-/// Relative amplitude of the force along the motion at the cell-crossing frequency, moving link.
-fn cross(angle_deg: f64, nx: usize) -> (f64, f64, f64, String) {
+/// The link *moving* at U along x through fluid at rest on h = H_PAPER: the mean drag and the
+/// relative amplitudes of the force at the cell-crossing frequency U/h and at `ratio`·U/h (the
+/// fine level's, with a refinement patch over the path and wake, x ∈ [0.1, 0.55] m, ±0.09 m).
+fn cross(angle_deg: f64, nx: usize, ratio: Option<usize>) -> (f64, f64, f64, String) {
     let h = H_PAPER;
     let ny = nx / 2;
-    let (mut s, lab) = link_solver(nx, ny, h);
+    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
     let lx = nx as f64 * h;
     let (x0, y) = (0.2 * lx, ny as f64 * h / 2.0 + 0.3 * h);
+    let patch = ratio.map(|ratio| PatchBox {
+        x0: 0.1,
+        x1: 0.55,
+        y0: y - 0.09,
+        y1: y + 0.09,
+        ratio,
+    });
+    let (mut s, lab) = solver_on(g, Params::new(NU), patch);
     let th = angle_deg.to_radians();
-    s.add_ellipse(x0, y, A, B, th, (U, 0.0, 0.0)).unwrap();
+    s.add_body(Shape::Ellipse { a: A, b: B }, pose(x0, y, th, U))
+        .unwrap();
     // Record 0.5 s after a 0.5 s start-up, over a whole number of crossings.
     let period = h / U;
     let t_rec = 0.5;
@@ -263,61 +250,15 @@ fn cross(angle_deg: f64, nx: usize) -> (f64, f64, f64, String) {
     let (mut t, mut f) = (Vec::new(), Vec::new());
     while s.t() < t_end {
         s.set_pose(0, x0 + U * s.t(), y, th, U, 0.0, 0.0).unwrap();
-        s.step_to(t_end).unwrap();
+        s.step_towards(t_end).unwrap();
         if s.t() > t_rec {
             t.push(s.t());
             // Drag on the body moving along +x: the force on it is along −x.
             f.push(-s.body_forces(0).unwrap().penalization[0]);
         }
     }
-    let (mean, a1, a2) = crossing_amplitude(&t, &f, period);
-    (mean, a1 / mean, a2 / mean, lab)
-}
-
-/// `cross` with a refinement patch of `ratio` over the link's path and wake (x ∈ [0.1, 0.55] m,
-/// ±0.09 m); amplitudes at the coarse (U/h) and fine (U/h_f = r U/h) crossing frequencies.
-fn patched_cross(angle_deg: f64, nx: usize, ratio: usize) -> (f64, f64, f64, String) {
-    let h = H_PAPER;
-    let ny = nx / 2;
-    let g = Grid::new(nx, ny, nx as f64 * h, ny as f64 * h, (0.0, 0.0)).unwrap();
-    let mut p = Params::new(NU);
-    assert!(!overrides(&mut p), "IMPLICIT is not supported with a patch");
-    let lx = nx as f64 * h;
-    let (x0, y) = (0.2 * lx, ny as f64 * h / 2.0 + 0.3 * h);
-    let (i0, j0) = (
-        (0.1 / h).floor() as usize,
-        ((y - 0.09) / h).floor() as usize,
-    );
-    let (mx, my) = (
-        (0.55 / h).ceil() as usize - i0,
-        ((y + 0.09) / h).ceil() as usize - j0,
-    );
-    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), ratio, p).unwrap();
-    let lab = format!("{} patch {mx}x{my} x{ratio}", label(&p, false));
-    let th = angle_deg.to_radians();
-    let pose = vpm_core::Pose {
-        x: x0,
-        y,
-        angle: th,
-        vx: U,
-        ..Default::default()
-    };
-    s.add_body(vpm_core::Shape::Ellipse { a: A, b: B }, pose)
-        .unwrap();
-    let period = h / U;
-    let t_rec = 0.5;
-    let t_end = t_rec + (0.5 / period).round() * period;
-    let (mut t, mut f) = (Vec::new(), Vec::new());
-    while s.t() < t_end {
-        s.set_pose(0, x0 + U * s.t(), y, th, U, 0.0, 0.0).unwrap();
-        s.step_to(t_end).unwrap();
-        if s.t() > t_rec {
-            t.push(s.t());
-            f.push(-s.body_forces(0).unwrap().penalization[0]);
-        }
-    }
     let (mean, a1, _) = crossing_amplitude(&t, &f, period);
-    let (_, af, _) = crossing_amplitude(&t, &f, period / ratio as f64);
+    let (_, af, _) = crossing_amplitude(&t, &f, period / ratio.unwrap_or(2) as f64);
     (mean, a1 / mean, af / mean, lab)
 }
 
@@ -386,11 +327,9 @@ fn main() {
                 arg(2, 100.0),
                 arg(3, 16.0),
                 arg(4, 60.0),
-                arg(5, 0.0),
-                arg(6, 0.0),
-                arg(7, 20.0),
-                arg(8, 5.0),
-                arg(9, 2.5),
+                (arg(5, 0.0), arg(6, 0.0)),
+                (arg(7, 20.0), arg(8, 5.0), arg(9, 2.5)),
+                None,
             );
             println!(
                 "cyl Re={} D/h={} shift=({},{})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}] {:.0} s",
@@ -405,9 +344,13 @@ fn main() {
             let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
             let (sx, sy) = (arg(5, 0.0), arg(6, 0.0));
             let dom = (arg(7, 20.0), arg(8, 5.0), arg(9, 2.5));
-            let ratio = arg(10, 2.0) as usize;
-            let ext = (arg(11, 2.5), arg(12, 7.5), arg(13, 2.5));
-            let (cd, st, amp, lab) = patched_cylinder(re, dh, te, (sx, sy), dom, ratio, ext);
+            let patch = (
+                arg(10, 2.0) as usize,
+                arg(11, 2.5),
+                arg(12, 7.5),
+                arg(13, 2.5),
+            );
+            let (cd, st, amp, lab) = cylinder(re, dh, te, (sx, sy), dom, Some(patch));
             println!(
                 "pcyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}] {:.0} s",
                 t0.elapsed().as_secs_f64()
@@ -420,7 +363,7 @@ fn main() {
             let mut cds = Vec::new();
             for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
                 let (cd, st, amp, lab) =
-                    patched_cylinder(re, dh, te, (sx, sy), dom, ratio, (2.5, 7.5, 2.5));
+                    cylinder(re, dh, te, (sx, sy), dom, Some((ratio, 2.5, 7.5, 2.5)));
                 println!("pcyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
                 cds.push(cd);
             }
@@ -439,7 +382,7 @@ fn main() {
             let (lx, ly, xc) = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
             let mut cds = Vec::new();
             for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
-                let (cd, st, amp, lab) = cylinder(re, dh, te, sx, sy, lx, ly, xc);
+                let (cd, st, amp, lab) = cylinder(re, dh, te, (sx, sy), (lx, ly, xc), None);
                 println!("cyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
                 cds.push((cd, st));
             }
@@ -457,13 +400,13 @@ fn main() {
         }
         Some("link") => {
             let (tb, ang, te) = (arg(2, 3.2), arg(3, 90.0), arg(4, 1.5));
-            let (fx, lab) = link(tb, ang, te);
+            let (fx, lab) = link(tb, ang, te, None);
             let cd = fx / (0.5 * 1000.0 * U * U * 2.0 * A);
             println!("link 2b/h={tb} angle={ang}: drag {fx:.5} N/m Cd(2a) {cd:.4} [{lab}]");
         }
         Some("pcross") => {
             let (ang, ratio) = (arg(2, 90.0), arg(3, 2.0) as usize);
-            let (mean, r1, rf, lab) = patched_cross(ang, 256, ratio);
+            let (mean, r1, rf, lab) = cross(ang, 256, Some(ratio));
             println!(
                 "pcross angle={ang} x{ratio}: mean drag {mean:.5} N/m, amplitude at U/h {:.2} %, at U/h_f {:.2} % [{lab}] {:.0} s",
                 100.0 * r1,
@@ -476,7 +419,7 @@ fn main() {
             // of `links` (docs/fluid.md).
             let (ratio, te) = (arg(2, 2.0) as usize, arg(3, 1.5));
             for (ang, fref) in [(0.0, 0.39141), (45.0, 1.13649), (90.0, 1.56088)] {
-                let (fx, lab) = patched_link(3.2, ang, te, ratio);
+                let (fx, lab) = link(3.2, ang, te, Some(ratio));
                 println!(
                     "plink 2b/h=3.2 x{ratio} angle={ang}: drag {fx:.5} N/m, {:+.1} % of {fref} [{lab}] {:.0} s",
                     100.0 * (fx / fref - 1.0),
@@ -490,7 +433,7 @@ fn main() {
                 let mut row = Vec::new();
                 let mut lab = String::new();
                 for tb in [2.0, 3.2, 4.0, 6.0, 12.0, 16.0] {
-                    let (fx, l) = link(tb, ang, te);
+                    let (fx, l) = link(tb, ang, te, None);
                     row.push(fx);
                     lab = l;
                 }
@@ -509,7 +452,7 @@ fn main() {
         }
         Some("cross") => {
             let (ang, nx) = (arg(2, 90.0), arg(3, 256.0) as usize);
-            let (mean, r1, r2, lab) = cross(ang, nx);
+            let (mean, r1, r2, lab) = cross(ang, nx, None);
             println!(
                 "cross angle={ang}: mean drag {mean:.5} N/m, amplitude at U/h {:.2} %, at 2U/h {:.2} % [{lab}] {:.0} s",
                 100.0 * r1,

@@ -107,66 +107,24 @@ pub fn trapezoid_mean(t: &[f64], y: &[f64], a: usize, b: usize) -> f64 {
     s / w
 }
 
-/// What [`cylinder_history`] needs of a solver: one body (index 0) moved, stepped, its force.
-pub trait CylinderFlow {
-    /// Simulation time.
-    fn time(&self) -> f64;
-    /// Body 0 at `(x, y)` spinning at `omega`.
-    fn hold_body(&mut self, x: f64, y: f64, omega: f64);
-    /// One adaptive step.
-    fn step_once(&mut self);
-    /// Penalization force on body 0 in the last step (eqs. 55c–d).
-    fn force(&self) -> [f64; 3];
-}
-
-impl CylinderFlow for FluidSolver {
-    fn time(&self) -> f64 {
-        self.t()
-    }
-    fn hold_body(&mut self, x: f64, y: f64, omega: f64) {
-        self.set_pose(0, x, y, 0.0, 0.0, 0.0, omega)
-            .expect("cylinder inside the domain");
-    }
-    fn step_once(&mut self) {
-        self.step(None).expect("finite step");
-    }
-    fn force(&self) -> [f64; 3] {
-        self.body_forces(0).expect("body 0").penalization
-    }
-}
-
-impl CylinderFlow for crate::PatchedSolver {
-    fn time(&self) -> f64 {
-        self.t()
-    }
-    fn hold_body(&mut self, x: f64, y: f64, omega: f64) {
-        self.set_pose(0, x, y, 0.0, 0.0, 0.0, omega)
-            .expect("cylinder inside the patch");
-    }
-    fn step_once(&mut self) {
-        self.step(None).expect("finite step");
-    }
-    fn force(&self) -> [f64; 3] {
-        self.body_forces(0).expect("body 0").penalization
-    }
-}
-
 /// Step a unit-stream solver with its cylinder (body 0, D = 1) at `(x, y)` to `t_end`, spinning it
 /// at 0.5 rad for t < 2 when `kick` (breaks the symmetry); returns t, Cd and Cl of every step
 /// (penalization force, eqs. 55c–d).
-pub fn cylinder_history<S: CylinderFlow>(
+pub fn cylinder_history<S: crate::Flow + ?Sized>(
     s: &mut S,
     (x, y): (f64, f64),
     t_end: f64,
     kick: bool,
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let (mut t, mut cd, mut cl) = (Vec::new(), Vec::new(), Vec::new());
-    while s.time() < t_end {
-        let om = if kick && s.time() < 2.0 { 0.5 } else { 0.0 };
-        s.hold_body(x, y, om);
-        s.step_once();
-        let (d, l) = crate::drag_lift(s.force(), 1.0, 1.0, 1.0);
-        t.push(s.time());
+    while s.t() < t_end {
+        let om = if kick && s.t() < 2.0 { 0.5 } else { 0.0 };
+        s.set_pose(0, x, y, 0.0, 0.0, 0.0, om)
+            .expect("cylinder inside the domain");
+        s.step_adaptive().expect("finite step");
+        let f = s.body_forces(0).expect("body 0").penalization;
+        let (d, l) = crate::drag_lift(f, 1.0, 1.0, 1.0);
+        t.push(s.t());
         cd.push(d);
         cl.push(l);
     }

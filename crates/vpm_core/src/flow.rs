@@ -60,6 +60,25 @@ pub trait Flow: Send {
     fn export_state(&self, out: &mut Vec<f64>);
     /// Inverse of [`Flow::export_state`], after [`Flow::set_vorticity_at`].
     fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError>;
+
+    /// One whole adaptive step (both halves, no body moved between them); returns Δt.
+    fn step_adaptive(&mut self) -> Result<f64, VpmError> {
+        let dt = self.begin_step(None)?;
+        self.finish_step()?;
+        Ok(dt)
+    }
+
+    /// One whole adaptive step cut to land on `t_end` (no sliver before it); `Ok(None)` and no
+    /// step once `t_end` is reached.
+    fn step_towards(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
+        self.check_target(t_end)?;
+        if crate::solver::reached(self.t(), t_end) {
+            return Ok(None);
+        }
+        let dt = self.begin_step_to(t_end)?;
+        self.finish_step()?;
+        Ok(Some(dt))
+    }
 }
 
 impl Flow for FluidSolver {
