@@ -370,11 +370,10 @@ impl PatchedSolver {
             self.coarse.import_state(&probe_c)?;
             return Err(e);
         }
+        // set_vorticity replaces ω only (and drops a pending step): the imported clocks and body
+        // histories stay.
         self.coarse.set_vorticity(wc)?;
-        self.fine.set_vorticity(wf)?;
-        // set_vorticity drops a pending step only; the clocks are the imported ones.
-        self.coarse.import_state(sc)?;
-        self.fine.import_state(sf)
+        self.fine.set_vorticity(wf)
     }
 
     fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
