@@ -132,11 +132,33 @@ enum Pipe {
 pub struct PoissonSolver {
     grid: Grid,
     boundary: Boundary,
-    /// Padded row length (2nx free space, nx periodic).
+    /// Padded row length ([`fft_len`]`(2nx)` free space, nx periodic).
     px: usize,
-    /// Padded column length (2ny free space, ny periodic).
+    /// Padded column length ([`fft_len`]`(2ny)` free space, ny periodic).
     py: usize,
     pipe: Pipe,
+}
+
+/// The padded FFT length of a free-space axis that needs at least `n` (= 2 × cells) points: the
+/// smallest even `m ≥ n` with no prime factor above 7. Any `m ≥ 2·cells` gives the same
+/// (Hockney–Eastwood) convolution, the displacements of index `p` being `p` or `p − m`
+/// ([`padded_displacement`]); a 7-smooth length keeps rustfft on its fast mixed-radix butterflies,
+/// where a large prime factor (a refinement patch of 97 or 103 cells) falls back to Bluestein's
+/// algorithm at several times the cost. Powers of two (the production grids) are unchanged.
+pub fn fft_len(n: usize) -> usize {
+    let smooth = |mut m: usize| {
+        for f in [2, 3, 5, 7] {
+            while m % f == 0 {
+                m /= f;
+            }
+        }
+        m == 1
+    };
+    let mut m = n.max(2).next_multiple_of(2);
+    while !smooth(m) {
+        m += 2;
+    }
+    m
 }
 
 /// Displacement, in cells, of index `p` on a padded periodic axis of `padded` cells over `n`
@@ -336,7 +358,13 @@ impl PoissonSolver {
 
     /// Free-space (Hockney–Eastwood) solver for `grid` with transforms in `precision`.
     pub fn free_space_in(grid: Grid, precision: Precision) -> Self {
-        let (px, py, nx, ny, h) = (2 * grid.nx, 2 * grid.ny, grid.nx, grid.ny, grid.h);
+        let (px, py, nx, ny, h) = (
+            fft_len(2 * grid.nx),
+            fft_len(2 * grid.ny),
+            grid.nx,
+            grid.ny,
+            grid.h,
+        );
         // Green's function on the padded periodic grid; index p ↔ displacement p (p ≤ nx) or
         // p − px (p > nx). p = nx is used by the ghost layer only and gets G(nx h).
         let g0 =
@@ -532,8 +560,9 @@ mod tests {
     #[test]
     fn free_space_matches_direct_biot_savart_sum() {
         // Naive O(N²) sum ψ_i = Σ_j G(x_i − x_j) ω_j h², with a pseudo-random ω (fixed seed),
-        // on the grid and the ghost layer, for two grid shapes.
-        for &(nx, ny) in &[(12usize, 8usize), (16, 20)] {
+        // on the grid and the ghost layer, for grid shapes whose padded axes are exactly 2n
+        // (12×8, 16×20) and longer than 2n (11×13 → 24×28, 29×9 → 60×18, fft_len).
+        for &(nx, ny) in &[(12usize, 8usize), (16, 20), (11, 13), (29, 9)] {
             let g = Grid::new(nx, ny, nx as f64 * 0.1, ny as f64 * 0.1, (0.3, -0.2)).unwrap();
             let mut seed = 12345u64;
             let w: Vec<f64> = (0..g.len())
@@ -562,6 +591,26 @@ mod tests {
             }
             assert!(maxerr < 1e-13, "{nx}x{ny}: max |fft - direct| = {maxerr}");
         }
+    }
+
+    #[test]
+    fn fft_len_is_the_next_even_seven_smooth_length() {
+        for (n, m) in [
+            (2, 2),
+            (3, 4),
+            (22, 24),
+            (26, 28),
+            (58, 60),
+            (206, 210),
+            (208, 210),
+        ] {
+            assert_eq!(fft_len(n), m, "fft_len({n})");
+        }
+        for n in [64, 512, 1024, 720, 1536] {
+            assert_eq!(fft_len(n), n, "a smooth even length is kept");
+        }
+        // 776 = 8·97 and 464 = 16·29 (the production patch's box and fine axes) are replaced.
+        assert_eq!((fft_len(776), fft_len(464)), (784, 480));
     }
 
     #[test]
