@@ -173,7 +173,8 @@ def test_the_fluid_free_stream_is_the_controllers_current():
     -A·sin(ωt) with the platform's sin)."""
     from usr_rs.hifi.run import build_sim
 
-    p = TableII(nx=64, ny=32)  # the TableII current; a coarse grid, only the current is looked at
+    # the TableII current; a coarse grid (one level), only the current is looked at
+    p = TableII(nx=64, ny=32, patch_ratio=0)
     sim = build_sim(p)
     cur = SinusoidalCurrent(p.Vx, p.vy_amp, p.vy_freq)
     quarter = math.pi / p.vy_freq / 2
@@ -209,7 +210,7 @@ def test_every_rust_class_has_its_typed_python_wrapper():
     from usr_rs.spring import SpringMount, SpringSim
 
     assert issubclass(SpringMount, _core.SpringMount) and issubclass(SpringSim, _core.SpringSim)
-    sim = build_sim(TableII(nx=64, ny=32))
+    sim = build_sim(TableII(nx=64, ny=32, patch_ratio=0))
     assert type(sim) is CoupledSim and repr(sim).startswith("CoupledSim(64x32")
     assert isinstance(FluidSolver(64, 32, 2.0, 1.0, 1e-3)._s, _core.FluidSolver)
     assert isinstance(SnakeMBS(3, 0.03, 0.006, 0.01, 1000.0)._core, _core.SnakeMBS)

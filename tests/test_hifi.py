@@ -8,7 +8,9 @@ from usr_rs.hifi.run import resolution_warning, run_hifi
 from usr_rs.io.vtk import read_vti, write_vti
 from usr_rs.params import TableII
 
-COARSE = dict(nx=256, ny=128, Vx=-0.05)
+# The run machinery (records, checkpoints, stops) on one level: on a coarse grid the default
+# refinement patch is too tight for the swimmer (tests/test_patched.py runs the patched loop).
+COARSE = dict(nx=256, ny=128, Vx=-0.05, patch_ratio=0)
 
 
 def test_vti_round_trip(tmp_path):
@@ -20,9 +22,12 @@ def test_vti_round_trip(tmp_path):
 
 
 def test_thin_links_are_reported_with_the_cell_count():
-    msg = resolution_warning(TableII())
-    assert msg is not None and "3.2 grid cells thick" in msg
-    assert resolution_warning(TableII(nx=2048, ny=1024)) is None
+    msg = resolution_warning(TableII(patch_ratio=0))
+    assert msg is not None and "3.2 grid cells thick" in msg and "h = 3.91 mm" in msg
+    msg = resolution_warning(TableII(nx=256, ny=128))  # the ×2 patch's cells are counted
+    assert msg is not None and "3.2 grid cells thick" in msg and "h = 3.91 mm" in msg
+    assert resolution_warning(TableII()) is None  # 6.4 cells on the default patch
+    assert resolution_warning(TableII(nx=2048, ny=1024, patch_ratio=0)) is None
 
 
 def test_square_cells_are_required():
@@ -370,10 +375,14 @@ def test_plan_checks():
             dict(Vx=-0.5, x0=0.36, nx=256, ny=128),
             ["not inside the domain", "likely cause: the current Vx = -0.5"],
         ),
+        (  # the patched default: the swimmer turns out of a tight patch (as printed, KR = 200)
+            dict(nx=256, ny=128, patch_ratio=2, patch_y1=0.62),
+            ["not inside the domain", "likely cause: the swimmer reached the edge of the refinement patch"],
+        ),
     ],
 )
 def test_early_stops_name_the_likely_parameter(kw, words):
-    run = run_hifi(TableII(**{"nx": 128, "ny": 64, "Vx": -0.05, "duration": 0.3, **kw}))
+    run = run_hifi(TableII(**{"nx": 128, "ny": 64, "Vx": -0.05, "duration": 0.3, "patch_ratio": 0, **kw}))
     assert run.status.startswith("stopped at t = "), run.status
     for w in words:
         assert w in run.status, run.status

@@ -45,6 +45,25 @@ def test_bad_patches_name_the_parameter():
     assert ps.fine_grid[:2] == (64, 32)
 
 
+def test_advance_is_the_loop_of_step_to_in_one_call():
+    def solver() -> PatchedSolver:
+        box = (0.5, 1.5, 0.25, 0.75)
+        ps = PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=box, ratio=2, free_stream=(0.1, 0.0))
+        ps.add_circle(1.0, 0.5, 0.05)
+        return ps
+
+    a, b = solver(), solver()
+    n = a.advance(0.37)
+    m = 0
+    while b._core.step_to(0.37) is not None:
+        m += 1
+    assert n == m == a.steps > 1 and a.t == b.t == pytest.approx(0.37, abs=1e-12)
+    assert np.array_equal(a.vorticity, b.vorticity)
+    assert a.advance(0.37) == 0  # reached: no step
+    with pytest.raises(ValueError, match="t_end"):
+        a.advance(float("nan"))
+
+
 def test_the_coupled_snake_runs_on_a_patch_and_resumes_exactly():
     """``TableII.patch_ratio`` puts the swimmer's fluid on a patch (``CoupledSim`` over a
     ``PatchedSolver``); a checkpoint (composite ω, MBS state, ``export_state`` with both levels'

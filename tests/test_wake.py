@@ -22,7 +22,15 @@ def test_cli_end_to_end_on_a_tiny_grid(tmp_path):
     from usr_rs.cli import main
 
     out = tmp_path / "wake"
-    sets = ["nx=128", "ny=64", "duration=1", "fluid_duration=30", "fluid_dt_max=0.05", "workers=1"]
+    sets = [
+        "nx=128",
+        "ny=64",
+        "duration=1",
+        "fluid_duration=30",
+        "fluid_dt_max=0.05",
+        "workers=1",
+        "patch_ratio=0",
+    ]  # 128×64 leaves too little patch around the cylinder
     args = ["run", "wake-station-keeping", "--out", str(out), "--no-progress"]
     # 1 = stopped early (links under-resolved at 128×64: they overlap); everything is still saved
     assert main(args + [f"--set={s}" for s in sets]) in (0, 1)

@@ -152,11 +152,8 @@ class PatchedSolver:
         return 0.0 if dt is None else dt
 
     def advance(self, t_end: float) -> int:
-        """Adaptive steps up to ``t_end``; returns the number of steps."""
-        n = 0
-        while self._core.step_to(t_end) is not None:
-            n += 1
-        return n
+        """Adaptive steps up to ``t_end`` (in Rust, GIL released); returns the number of steps."""
+        return self._core.advance(t_end)
 
     @property
     def vorticity(self) -> np.ndarray:

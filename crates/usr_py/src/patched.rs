@@ -148,6 +148,13 @@ impl PyPatchedSolver {
         py.detach(|| inner.step_to(t_end)).map_err(err)
     }
 
+    /// Adaptive steps up to `t_end` (GIL released, one call for all of them); returns the number
+    /// of steps. `t_end` must be finite and within 1e9 adaptive steps.
+    fn advance(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
+        let inner = self.s_mut()?;
+        py.detach(|| inner.advance(t_end)).map_err(err)
+    }
+
     /// Simulation time (s).
     #[getter]
     fn t(&self) -> PyResult<f64> {

@@ -402,6 +402,16 @@ impl PatchedSolver {
         }
         self.step_with(Rule::To(t_end)).map(Some)
     }
+
+    /// Adaptive steps until `t_end` ([`Self::step_to`] until it is reached), on the worker pool
+    /// as [`FluidSolver::advance`]. Returns the number of steps.
+    pub fn advance(&mut self, t_end: f64) -> Result<u64, VpmError> {
+        let n0 = self.fine.steps();
+        par::on_worker(|| {
+            while self.step_to(t_end)?.is_some() {}
+            Ok(self.fine.steps() - n0)
+        })
+    }
 }
 
 impl crate::flow::Flow for PatchedSolver {

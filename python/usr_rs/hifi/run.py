@@ -77,12 +77,14 @@ def build_sim(p: TableII, *, obstacles: tuple[tuple[float, float, float], ...] =
 
 
 def resolution_warning(p: TableII) -> str | None:
-    """A warning when the links are thinner than the grid resolves well (< 4 cells across)."""
-    cells = 2 * p.b / p.h
+    """A warning when the links are thinner than the grid resolves well (< 4 cells across, on the
+    refinement patch when there is one)."""
+    cells = p.link_cells
     if cells < 4.0:
         return (
-            f"links are {cells:.1f} grid cells thick (2b = {2 * p.b * 1e3:.1f} mm, h = {p.h * 1e3:.2f} mm): "
-            "forces are resolution-limited; refine nx, ny for converged values"
+            f"links are {cells:.1f} grid cells thick (2b = {2 * p.b * 1e3:.1f} mm, "
+            f"h = {p.body_h * 1e3:.2f} mm): "
+            "forces are resolution-limited; refine nx, ny or set patch_ratio (docs/refinement.md)"
         )
     return None
 
@@ -134,7 +136,7 @@ def check_plan(
 def stop_hint(message: str, p: TableII) -> str | None:
     """The parameters most likely at fault for a run that stopped with ``message`` (None: unknown)."""
     if "overlap" in message:
-        cells = 2 * p.b / p.h
+        cells = p.link_cells
         return (
             f"the joint gains or the gait amplitude (k_phi1 = {p.k_phi1:g}, k_phi2 = {p.k_phi2:g}, "
             f"alpha_deg = {p.alpha_deg:g}), or the grid (nx = {p.nx}, ny = {p.ny}: {cells:.1f} cells "
@@ -151,6 +153,14 @@ def stop_hint(message: str, p: TableII) -> str | None:
                 f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ "
                 f"{SWIMMER_TOP_SPEED} m/s) and carries it out; otherwise the start (x0, y0) = "
                 f"({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m"
+            )
+        if p.patch_ratio:
+            box = f"[{p.patch_x0:g}, {p.patch_x1:g}]×[{p.patch_y0:g}, {p.patch_y1:g}] m"
+            return (
+                f"the swimmer reached the edge of the refinement patch {box} (bodies stay a few cells "
+                "inside it): widen it (patch_x0 … patch_y1), or set patch_ratio=0 for one level; "
+                f"otherwise the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = "
+                f"({p.xd:g}, {p.yd:g}) m"
             )
         return (
             f"the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m "

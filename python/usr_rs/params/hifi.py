@@ -89,13 +89,25 @@ class TableII(
         5.0, "s", "interval of checkpoints in simulated seconds (None: only at the end)", gt=0.0
     )
     # --- local refinement (docs/refinement.md) ---
+    # On by default (docs/refinement.md): at the paper's 512×256 the links are 3.2 cells thick, and
+    # only the ×2 patch (6.4 fine cells) meets the validation targets (towed link, swimmer speed).
     patch_ratio: int = param(
-        0, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
+        2, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
     )
     patch_x0: float = param(0.1, "m", "refinement patch: left edge")
     patch_x1: float = param(1.6, "m", "refinement patch: right edge")
     patch_y0: float = param(0.3, "m", "refinement patch: lower edge")
     patch_y1: float = param(0.75, "m", "refinement patch: upper edge")
+
+    @property
+    def body_h(self) -> float:
+        """Cell size of the level the bodies live on [m]: the patch's h/patch_ratio, or h."""
+        return self.h / max(1, self.patch_ratio)
+
+    @property
+    def link_cells(self) -> float:
+        """Cells across a link, 2b/body_h."""
+        return 2.0 * self.b / self.body_h
 
     @property
     def nu(self) -> float:

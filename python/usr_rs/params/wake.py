@@ -67,6 +67,11 @@ class WakeParams(TableII):
         60.0,
         doc="simulated time of each coupled run (at least 3 control periods: metrics)",
     )
+    # The bodies of a patched run live on its fine level, the cylinder too: the patch holds both.
+    patch_x0: float = override(TableII, "patch_x0", 0.25, doc="refinement patch: left edge (robot side)")
+    patch_x1: float = override(
+        TableII, "patch_x1", 1.9, doc="refinement patch: right edge (holds the cylinder)"
+    )
     # --- derived from the geometry below: must stay None ---
     xd: float | None = override(Target, "xd", None, doc="derived: x_station + ε (do not set; use distance_D)")
     yd: float | None = override(Target, "yd", None, doc="derived: y_cyl (do not set; use y_cyl)")
@@ -146,6 +151,22 @@ class WakeParams(TableII):
                 f"y_cyl must keep the cylinder inside the domain [0, {self.ly:g}] m: allowed "
                 f"[{margin + R:.4g}, {self.ly - margin - R:.4g}], got {self.y_cyl!r}"
             )
+        if self.patch_ratio:
+            # The solver keeps bodies (2·ratio + 4) fine cells + ε/2 + one cell inside the patch, at
+            # most 6 coarse cells for any ratio ≥ 2: checked here before any run starts.
+            m6 = 6.0 * self.h
+            for name, ok, need in (
+                ("patch_x0", self.patch_x0 <= self.x_cyl - R - m6, f"<= {self.x_cyl - R - m6:.4g}"),
+                ("patch_x1", self.patch_x1 >= self.x_cyl + R + m6, f">= {self.x_cyl + R + m6:.4g}"),
+                ("patch_y0", self.patch_y0 <= self.y_cyl - R - m6, f"<= {self.y_cyl - R - m6:.4g}"),
+                ("patch_y1", self.patch_y1 >= self.y_cyl + R + m6, f">= {self.y_cyl + R + m6:.4g}"),
+            ):
+                if not ok:
+                    raise ValueError(
+                        f"{name} must be {need} m: the refinement patch must hold the cylinder (x_cyl = "
+                        f"{self.x_cyl:g}, y_cyl = {self.y_cyl:g}, D = {self.D:g} m) 6 cells inside its edge, "
+                        f"got {getattr(self, name)!r} (or set patch_ratio=0)"
+                    )
         # at station the robot lies along x, head upstream: [x_station - L/2, x_station + L/2]
         head = self.x_station + L / 2
         if head > self.x_cyl - R - c:

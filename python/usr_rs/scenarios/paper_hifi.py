@@ -77,7 +77,7 @@ def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, re
                         target=(params.xd, params.yd))  # fmt: skip
     metrics = hifi_metrics(a, params)
     metrics.update({"status": run.status, "fluid_steps": run.steps, "sim_wall_time_s": run.wall_time_s,
-                    "cells_across_link": 2 * params.b / params.h * max(1, params.patch_ratio),
+                    "cells_across_link": params.link_cells,
                     "patch_ratio": params.patch_ratio})  # fmt: skip
     warnings += run.warnings
     need = abs(params.Vx)

@@ -219,8 +219,9 @@ def wake_station_keeping(
         "controller_target": [p.hifi().xd, p.hifi().yd],
         "grid": [p.nx, p.ny],
         "h": p.h,
-        "cells_per_D": p.D / p.h,
-        "cells_across_link": 2 * p.b / p.h,
+        "cells_per_D": p.D / p.body_h,
+        "cells_across_link": p.link_cells,
+        "patch_ratio": p.patch_ratio,
         "tail_fraction": p.tail_fraction,
         # for the sweep table (usr_rs.sweep reads metrics["status"])
         "status": "ok" if wake.status == free.status == "ok" else f"wake: {wake.status}; free: {free.status}",
