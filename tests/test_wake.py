@@ -78,6 +78,8 @@ def test_strouhal_of_the_cylinder_alone_at_reduced_cost():
         (dict(xd=1.0), "xd"),  # derived from the geometry
         (dict(Vx=0.05), "Vx"),  # the cylinder must be upstream: Vx < 0
         (dict(D=-0.1), "D"),
+        (dict(patch_x1=1.8), "patch_x1"),  # the refinement patch must hold the cylinder
+        (dict(patch_y0=0.45), "patch_y0"),
     ],
 )
 def test_bad_geometry_is_a_value_error_naming_the_parameter(kw, name):
@@ -94,6 +96,16 @@ def test_geometry_and_sweep_points():
     for d in (3.0, 4.0, 5.0):  # the documented sweep grid is valid
         assert WakeParams(distance_D=d).x_station == pytest.approx(1.75 - d * 0.125 - 0.33)
     assert WakeParams(D=0.1, distance_D=3).Re_D == pytest.approx(125.0)
+
+
+def test_the_default_patch_holds_the_cylinder_and_the_robot():
+    from usr_rs.coupled import CoupledSim
+
+    p = WakeParams(nx=256, ny=128)
+    assert p.patch_ratio == 2 and p.link_cells == pytest.approx(3.2) and p.D / p.body_h == pytest.approx(32.0)
+    sim = CoupledSim.from_params(p.hifi(), obstacles=((p.x_cyl, p.y_cyl, p.D / 2),))  # accepted by Rust
+    assert sim.link_poses().shape == (p.n_links, 3)
+    WakeParams(patch_ratio=0, patch_x1=1.0).validate()  # one level: the patch box is not used
 
 
 def test_coupled_shedding_recovers_a_synthetic_lift_under_a_gait_ripple():

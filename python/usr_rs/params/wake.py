@@ -23,7 +23,9 @@ well above the shedding onset (≈ 47), inside Williamson's fit (49–180) and b
 (≈ 190) where a 2-D simulation stops being physical; no cross current (vy_amp = 0: the wake stays on
 its centreline); the controller of ``paper-hifi-weak-current`` (kx = ky = 0.1 1/s, KR = Kθ = 5,
 ε = -0.2 m: geometry gain ky|ε|/|Vx| = 0.4 near the target). Grid 512×256 (the coupling needs ≥ ~3
-cells across a link) and 60 s per coupled run.
+cells across a link) with TableII's ×2 refinement patch, here over x ∈ [0.25, 1.9] m so that it
+holds the cylinder as well as the robot (bodies live on the fine level; ``validate`` checks the
+cylinder keeps 6 coarse cells from the patch edge), and 60 s per coupled run.
 """
 
 from __future__ import annotations

@@ -53,7 +53,8 @@ def fig8(arrays: dict[str, np.ndarray], p: Any, *, zoom: float = 50.0) -> Figure
     for a in ax.flat:
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="best")
-    fig.suptitle(f"High-fidelity study: {p.n_links} links, {p.nx}×{p.ny} grid, Vx = {p.Vx} m/s")
+    patch = f" + ×{p.patch_ratio} patch" if getattr(p, "patch_ratio", 0) else ""
+    fig.suptitle(f"High-fidelity study: {p.n_links} links, {p.nx}×{p.ny} grid{patch}, Vx = {p.Vx} m/s")
     return fig
 
 
