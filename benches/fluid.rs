@@ -9,7 +9,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::time::Duration;
-use vpm_core::fixtures::{advect_remesh_step, developed_wake, developed_wake_patched};
+use vpm_core::fixtures::{
+    advect_remesh_step, developed_wake, developed_wake_patched, NEAR_WAKE_BOX, TABLEII_BOX,
+};
 use vpm_core::{Grid, PoissonSolver};
 
 const SIZES: [(usize, usize); 4] = [(256, 128), (512, 256), (1024, 512), (2048, 1024)];
@@ -41,12 +43,17 @@ fn bench(c: &mut Criterion) {
             b.iter(|| s.step(Some(1e-3)).unwrap())
         });
     }
-    for ratio in [2, 4] {
-        let mut s = developed_wake_patched(512, 256, ratio);
-        group.bench_function(
-            BenchmarkId::new("patched_step", format!("512x256_x{ratio}")),
-            |b| b.iter(|| s.step(Some(1e-3)).unwrap()),
-        );
+    // the near-wake patch (0.7 × 0.4 m) at ×2 and ×4, and the coupled runs' default patch
+    // (TableII's 1.5 × 0.45 m box) at ×2
+    for (name, ratio, bx) in [
+        ("512x256_x2", 2, NEAR_WAKE_BOX),
+        ("512x256_x4", 4, NEAR_WAKE_BOX),
+        ("512x256_x2_tableii", 2, TABLEII_BOX),
+    ] {
+        let mut s = developed_wake_patched(512, 256, ratio, bx);
+        group.bench_function(BenchmarkId::new("patched_step", name), |b| {
+            b.iter(|| s.step(Some(1e-3)).unwrap())
+        });
     }
     group.finish();
 }

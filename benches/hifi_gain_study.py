@@ -34,6 +34,7 @@ def tail_stats(d: Path, tail: float) -> dict[str, float]:
     cm_y = a["py"][m] - p["yd"]
     return {
         "ky": p["ky"], "Vx": p["Vx"], "status": s["metrics"]["status"], "t_end": float(t[-1]),
+        "grid": f"{p['nx']}×{p['ny']}" + (f" + ×{p['patch_ratio']} patch" if p.get("patch_ratio") else ""),
         "max_abs_ey": float(np.max(np.abs(a["ey"][m]))), "rms_ey": float(np.sqrt(np.mean(a["ey"][m] ** 2))),
         "max_abs_cm_y": float(np.max(np.abs(cm_y))), "rms_cm_y": float(np.sqrt(np.mean(cm_y**2))),
         "mean_ex": float(np.mean(a["ex"][m])),
@@ -70,7 +71,9 @@ def figure(dirs: list[Path], rows: list[dict[str, float]], tail: float) -> Figur
     ax["bound"].xaxis.set_minor_formatter(NullFormatter())
     ax["bound"].grid(alpha=0.3, which="both")
     ax["bound"].legend(fontsize=8)
-    fig.suptitle(f"High fidelity, 512×256: the lateral bound shrinks as ky grows (Vx = {rows[0]['Vx']} m/s)")
+    fig.suptitle(
+        f"High fidelity, {rows[0]['grid']}: the lateral bound shrinks as ky grows (Vx = {rows[0]['Vx']} m/s)"
+    )
     return fig
 
 

@@ -50,16 +50,26 @@ pub fn developed_wake_in(nx: usize, ny: usize, precision: crate::Precision) -> F
     s
 }
 
-/// [`developed_wake`] on a coarse `nx × ny` grid with a refinement patch of `ratio` over the
-/// cylinder and its near wake, x ∈ [0.3, 1.0] m, y ∈ [0.3, 0.7] m (docs/refinement.md); the
-/// street sampled on both levels, 20 warm-up steps of 1 ms.
-pub fn developed_wake_patched(nx: usize, ny: usize, ratio: usize) -> crate::PatchedSolver {
+/// Patch over the cylinder and its near wake, `(x0, x1, y0, y1)` in m.
+pub const NEAR_WAKE_BOX: (f64, f64, f64, f64) = (0.3, 1.0, 0.3, 0.7);
+/// The default patch of the coupled runs (`TableII.patch_x0 … patch_y1`), `(x0, x1, y0, y1)` in m.
+pub const TABLEII_BOX: (f64, f64, f64, f64) = (0.1, 1.6, 0.3, 0.75);
+
+/// [`developed_wake`] on a coarse `nx × ny` grid with a refinement patch of `ratio` over `bx`
+/// (`(x0, x1, y0, y1)` in m, widened to whole coarse cells; e.g. [`NEAR_WAKE_BOX`] or
+/// [`TABLEII_BOX`], docs/refinement.md); the street sampled on both levels, 20 warm-up steps of 1 ms.
+pub fn developed_wake_patched(
+    nx: usize,
+    ny: usize,
+    ratio: usize,
+    bx: (f64, f64, f64, f64),
+) -> crate::PatchedSolver {
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
     let h = g.h;
-    let (i0, j0) = ((0.3 / h).floor() as usize, (0.3 / h).floor() as usize);
+    let (i0, j0) = ((bx.0 / h).floor() as usize, (bx.2 / h).floor() as usize);
     let (mx, my) = (
-        (1.0 / h).ceil() as usize - i0,
-        (0.7 / h).ceil() as usize - j0,
+        (bx.1 / h).ceil() as usize - i0,
+        (bx.3 / h).ceil() as usize - j0,
     );
     let mut s = crate::PatchedSolver::new(g, (i0, j0), (mx, my), ratio, Params::new(NU))
         .expect("fixture patch");
