@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from usr_rs.hifi.checkpoint import checksum
 from usr_rs.hifi.run import resolution_warning, run_hifi
 from usr_rs.io.vtk import read_vti, write_vti
 from usr_rs.params import TableII
@@ -218,25 +219,44 @@ def _broken(tmp_path, ckpt_dir, kind):
     elif kind == "missing-member":
         with np.load(ckpt_dir / "checkpoint.npz") as z:
             np.savez_compressed(path, **{k: z[k] for k in z.files if k != "solver_state"})
-    elif kind == "wrong-shape":
+    elif kind in TAMPERED:
         with np.load(ckpt_dir / "checkpoint.npz") as z:
             data = {k: z[k] for k in z.files}
-        data["omega"] = data["omega"][:, :-1]
-        np.savez_compressed(path, **data)
-    elif kind == "nan-state":
-        with np.load(ckpt_dir / "checkpoint.npz") as z:
-            data = {k: z[k] for k in z.files}
-        data["theta"] = np.full_like(data["theta"], np.nan)
-        np.savez_compressed(path, **data)
-    elif kind == "short-record":
-        with np.load(ckpt_dir / "checkpoint.npz") as z:
-            data = {k: z[k] for k in z.files}
-        data["rec_phi"] = data["rec_phi"][:-1]
+        TAMPERED[kind](data)
+        if not kind.startswith("unsigned"):  # a well-formed file: the checksum matches the change
+            data["checksum"] = np.asarray(checksum(data))
         np.savez_compressed(path, **data)
     else:
         raise AssertionError(kind)
     assert zipfile is not None and shutil is not None
     return d, path
+
+
+def _set(key, f):
+    return lambda data: data.__setitem__(key, f(data[key]))
+
+
+def _nan_at_end(a):
+    a = a.copy()
+    a[-1] = np.nan
+    return a
+
+
+def _drop_last_rows(data):
+    for k in [k for k in data if k.startswith("rec_")]:
+        data[k] = data[k][:-1]
+
+
+#: Changes to a valid checkpoint, saved with a matching checksum unless the name says "unsigned".
+TAMPERED = {
+    "wrong-shape": _set("omega", lambda a: a[:, :-1]),
+    "nan-state": _set("theta", lambda a: np.full_like(a, np.nan)),
+    "short-record": _set("rec_phi", lambda a: a[:-1]),
+    "nan-rec_px": _set("rec_px", _nan_at_end),
+    "dropped-last-rows": _drop_last_rows,
+    "unsigned-nan-rec_px": _set("rec_px", _nan_at_end),
+    "shifted-t": _set("rec_t", lambda a: a + 1e-3),
+}
 
 
 BROKEN = {
@@ -251,6 +271,10 @@ BROKEN = {
     "wrong-shape": r"omega has shape \(128, 255\)",
     "nan-state": "theta must hold finite floats",
     "short-record": "rec_phi has shape",
+    "nan-rec_px": "rec_px must hold finite floats",
+    "dropped-last-rows": "holds 9 control periods of records, its t = 0.1 s needs 10",
+    "unsigned-nan-rec_px": "checksum does not match",
+    "shifted-t": "rec_t is not the control periods",
 }
 
 
@@ -334,35 +358,49 @@ def test_checkpoint_interval_comes_from_the_parameters(tmp_path):
     seen = []
     import usr_rs.hifi.run as hr
 
-    orig = hr._checkpoint
+    orig = hr.write_checkpoint
 
     def spy(path, sim, *a, **k):
         seen.append(round(sim.t, 3))
         return orig(path, sim, *a, **k)
 
-    hr._checkpoint = spy
+    hr.write_checkpoint = spy
     try:
         run_hifi(p, out_dir=tmp_path)
     finally:
-        hr._checkpoint = orig
+        hr.write_checkpoint = orig
     assert seen == [0.05, 0.1, 0.15, 0.2, 0.2]  # periodic, then the final one
 
 
 def test_plan_checks():
-    from types import SimpleNamespace
+    from usr_rs.hifi.plan import check_plan, plan_warnings
 
-    from usr_rs.hifi.run import check_plan
-
-    with pytest.raises(ValueError, match=r"control_dt = 1 s is longer than duration = 0.5 s"):
-        check_plan(SimpleNamespace(control_dt=1.0, duration=0.5))
-    with pytest.raises(ValueError, match="checkpoint_every must be a finite number > 0"):
-        check_plan(TableII(duration=1.0), checkpoint_every=0.0)
-    with pytest.raises(ValueError, match="dump_every"):
-        check_plan(TableII(duration=1.0), dump_every=float("nan"))
-    w = check_plan(SimpleNamespace(control_dt=0.01, duration=0.105), snapshot_times=(0.05, 2.0))
+    ok = dict(checkpoint_every=None, frame_every=None, dump_every=None, has_out_dir=True)
+    with pytest.raises(ValueError, match=r"^checkpoint_every must be None or a finite number > 0"):
+        check_plan(TableII(duration=1.0), **{**ok, "checkpoint_every": 0.0})
+    with pytest.raises(ValueError, match="^dump_every must be a finite number > 0"):
+        check_plan(TableII(duration=1.0), **{**ok, "dump_every": float("nan")})
+    with pytest.raises(ValueError, match=r"^animation_every must be in \[control_dt, duration\]"):
+        check_plan(TableII(duration=1.0), **{**ok, "frame_every": 2.0})  # the table's own check
+    with pytest.raises(ValueError, match="^frame_every needs out_dir"):
+        check_plan(TableII(duration=1.0), **{**ok, "frame_every": 0.1, "has_out_dir": False})
+    w = plan_warnings(TableII(duration=0.105), snapshot_times=(0.05, 2.0))
     assert any("not a multiple of control_dt" in x for x in w) and any("[2.0]" in x for x in w)
+    assert plan_warnings(TableII(duration=0.1), snapshot_times=(0.05, 0.1)) == []
     with pytest.raises(ValueError, match="checkpoint_every"):
         run_hifi(TableII(**COARSE, duration=0.05), checkpoint_every=-1.0)
+
+
+def test_event_times_use_one_tolerance():
+    from usr_rs.hifi.plan import TIME_TOL, At, Every
+
+    e = Every(0.25, 0.0)
+    fired = [e.due(k * 0.01) for k in range(1, 101)]
+    assert [i for i in fired if i is not None] == [1, 2, 3, 4]  # at 0.25, 0.5, 0.75, 1.0
+    assert Every(0.25, 0.5).due(0.5 + 0.5 * TIME_TOL) is None  # resumed at an event: the next one
+    assert Every(None, 0.0).due(1e9) is None
+    a = At((0.3, 0.1, 0.2), 0.0, taken=[0.1])
+    assert [a.due(t) for t in (0.1, 0.2 - 0.5 * TIME_TOL, 0.25, 0.3)] == [False, True, False, True]
 
 
 @pytest.mark.parametrize(

@@ -8,20 +8,28 @@
 Further subcommands (``check-gains``, ``sweep``, ``roa``, ...) are contributed by the modules in
 ``_PLUGINS``: each exposes ``add_subcommands(subparsers)``.
 
-Exit status: 0 done; 1 the run stopped early (results saved, reason on stderr); 2 bad input or a
-file problem (one line ``usr-rs: error: ...``); 3 an internal error of the Rust core (a panic);
-130 interrupted.
+Exit status: 0 done; 1 the run stopped early (results saved, reason on stderr); 2 bad input, a
+plan that cannot finish (decided before the run) or a file problem (one line ``usr-rs: error:
+...``); 3 an internal error (a panic of the Rust core or an unexpected exception: one line, the
+traceback with ``--debug``); 130 interrupted (a hi-fi run keeps a checkpoint to ``--resume``).
+
+``--set`` assignments are checked as a whole before any parameter is built: each key once, no
+empty element in a list (``k_cases=0.1,,0.2``), and a ``--set duration`` equal to ``--duration``
+when both are given.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import json
 import math
 import os
 import sys
 import time
+import traceback
+import typing
 import zipfile
 import zlib
 from pathlib import Path
@@ -55,10 +63,77 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_sets(params_cls: type, sets: list[str], duration: float | None = None) -> None:
+    """Refuse what ``--set`` would otherwise guess (``ValueError`` naming the key): a key given twice
+    (also under a former name), an empty element in a list value, a ``duration`` other than
+    ``duration`` (the ``--duration`` option). Malformed assignments and bad values are left to
+    the parameter class, which names them."""
+    byname = {f.name: f for f in dataclasses.fields(params_cls)}
+    renamed = getattr(params_cls, "renamed", {})
+    hints = typing.get_type_hints(params_cls)
+    seen: dict[str, str] = {}
+    for a in sets:
+        if not isinstance(a, str) or "=" not in a:
+            continue
+        key, text = (x.strip() for x in a.split("=", 1))
+        key = renamed.get(key, key)
+        if key in seen:
+            raise ValueError(
+                f"--set {key} is given twice ({seen[key]!r} and {a!r}): give each parameter once"
+            )
+        seen[key] = a
+        if key in byname and _is_tuple(hints.get(key)) and "," in text:
+            items = text.strip().strip("()[]").split(",")
+            empty = [i + 1 for i, x in enumerate(items) if not x.strip()]
+            if empty:
+                raise ValueError(
+                    f"{key} must be a list of values separated by single commas, got {text!r} "
+                    f"(element {empty[0]} of {len(items)} is empty)"
+                )
+    if duration is not None and "duration" in seen:
+        text = seen["duration"].split("=", 1)[1].strip()
+        try:
+            same = float(text) == duration
+        except ValueError:
+            return  # not a number: the parameter class says so
+        if not same:
+            raise ValueError(
+                f"duration is given twice with different values (--set {seen['duration'].strip()} and "
+                f"--duration {duration:g}): give one"
+            )
+
+
+def _is_tuple(tp: Any) -> bool:
+    if typing.get_origin(tp) is tuple or tp is tuple:
+        return True
+    return any(_is_tuple(a) for a in typing.get_args(tp)) if typing.get_origin(tp) is not None else False
+
+
+def _params(sc, sets: list[str], overrides: dict[str, Any] | None = None):
+    """The scenario's parameters with ``sets`` applied; an error that names none of the keys the
+    user gave says which assignments it comes from (a cross-field check may name the other field)."""
+    from usr_rs import scenarios
+
+    try:
+        return scenarios.make_params(sc.name, overrides, sets)
+    except (ValueError, TypeError) as e:
+        raise _naming_sets(e, sets) from None
+
+
+def _naming_sets(e: Exception, sets: list[str]) -> Exception:
+    given = [a for a in sets if isinstance(a, str) and "=" in a]
+    keys = [a.split("=", 1)[0].strip() for a in given]
+    if not given or any(k and k in str(e) for k in keys):
+        return e
+    return type(e)(f"{e} (with --set {' --set '.join(a.strip() for a in given)})")
+
+
 def _cmd_params(args: argparse.Namespace) -> int:
     from usr_rs import scenarios
 
-    p = scenarios.make_params(args.scenario, sets=args.set)
+    sc = scenarios.get(args.scenario)
+    check_sets(sc.params_cls, args.set)
+    p = _params(sc, args.set)
     if args.json:
         print(p.to_json())
         return 0
@@ -85,15 +160,21 @@ def resume_params(sc, out: Path, sets: list[str], duration: float | None):
             stored_name = None
         if stored_name not in (None, sc.name):
             raise ValueError(f"--resume {out}: the run there is scenario {stored_name!r}, not {sc.name!r}")
+    from usr_rs.results import changed_parameters
+
     try:
         stored = sc.params_cls.from_json(pj.read_text())
     except json.JSONDecodeError as e:
         raise ValueError(f"--resume {out}: params.json is not valid JSON ({e})") from None
-    requested = stored.with_overrides(list(sets)) if sets else stored
-    old, new = stored.to_dict(), requested.to_dict()
-    differ = [k for k in old if k != "duration" and old[k] != new[k]]
+    check_sets(sc.params_cls, list(sets), duration)
+    try:
+        requested = stored.with_overrides(list(sets)) if sets else stored
+    except (ValueError, TypeError) as e:
+        raise _naming_sets(e, list(sets)) from None
+    new = requested.to_dict()
+    differ = changed_parameters(stored.to_dict(), new)
     if differ:
-        listing = "; ".join(f"{k}: {old[k]!r} in params.json, {new[k]!r} requested" for k in differ)
+        listing = "; ".join(f"{k}: {a!r} in params.json, {b!r} requested" for k, a, b in differ)
         raise ValueError(
             f"--resume {out}: --set changes parameters of the stored run ({listing}); "
             "a resumed run keeps its parameters: start a new run with --out instead"
@@ -142,7 +223,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     sc = scenarios.get(args.scenario)
     kwargs: dict[str, Any] = {}
-    if args.resume is not None:
+    resume = args.resume is not None
+    if resume:
         if not sc.resumable:
             raise ValueError(
                 f"scenario {args.scenario!r} does not support --resume (it keeps no checkpoint); "
@@ -154,16 +236,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
         p = resume_params(sc, out, args.set, args.duration)
         kwargs["resume"] = True
     else:
+        check_sets(sc.params_cls, args.set, args.duration)
         overrides = {"duration": args.duration} if args.duration is not None else {}
-        p = scenarios.make_params(args.scenario, overrides, args.set)
+        p = _params(sc, args.set, overrides)
         out = Path(args.out)
         prepare_out_dir(out, overwrite=args.overwrite)
-    remove_stale_temporaries(out)
-    atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
+        remove_stale_temporaries(out)
+        atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
     if sc.writes_out_dir:
         kwargs["out_dir"] = out
     t0 = time.perf_counter()
-    res = sc.fn(p, progress=not args.no_progress, **kwargs)
+    try:
+        res = sc.fn(p, progress=not args.no_progress, **kwargs)
+    except KeyboardInterrupt as e:
+        from usr_rs.hifi.interrupt import Interrupted
+
+        if resume and isinstance(e, Interrupted):  # stopped after the checkpoint was accepted
+            atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
+        raise
+    if resume:  # only now: a resume the run refused (its checkpoint, its parameters) changes no file
+        remove_stale_temporaries(out)
+        atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
     res.metrics.setdefault("wall_time_s", time.perf_counter() - t0)
     res.save(out)
     for w in res.warnings:
@@ -188,6 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     from usr_rs import __version__
 
     ap.add_argument("--version", action="version", version=f"usr_rs {__version__}")
+    ap.add_argument("--debug", action="store_true", help="print the traceback of an internal error")
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("list", help="list scenarios")
@@ -197,6 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--json", action="store_true", help="print as JSON")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     p.set_defaults(func=_cmd_params)
 
     p = sub.add_parser("run", help="run a scenario and write result.npz, summary.json, figures")
@@ -218,6 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--duration", type=float, default=None, help="simulated time [s] (with --resume: extend the run)"
     )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     p.set_defaults(func=_cmd_run)
 
     for mod in _PLUGINS:
@@ -253,26 +349,33 @@ def _error_text(e: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
+    debug = bool(getattr(args, "debug", False))
     try:
         return int(args.func(args) or 0)
     except BrokenPipeError:  # e.g. `usr-rs check-gains | head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except USER_ERRORS as e:
+        if debug:
+            traceback.print_exc()
         print(f"usr-rs: error: {_error_text(e)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("usr-rs: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        print(f"usr-rs: interrupted{': ' + _one_line(str(e)) if str(e) else ''}", file=sys.stderr)
         return 130
-    except BaseException as e:
-        # a Rust panic surfaces as pyo3_runtime.PanicException (a BaseException): the last guard
-        if type(e).__name__ == "PanicException":
-            print(
-                f"usr-rs: internal error (panic in the Rust core): {_one_line(str(e))}; please report it",
-                file=sys.stderr,
-            )
-            return 3
+    except SystemExit:
         raise
+    except BaseException as e:
+        # a Rust panic surfaces as pyo3_runtime.PanicException (a BaseException)
+        if debug:
+            traceback.print_exc()
+        if type(e).__name__ == "PanicException":
+            what = f"panic in the Rust core: {_one_line(str(e))}"
+        else:
+            what = f"{type(e).__name__}: {_one_line(str(e))}"
+        more = "" if debug else "; rerun with --debug for the traceback"
+        print(f"usr-rs: internal error ({what}){more}; please report it", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -47,22 +47,50 @@ RUN_OUTPUTS = (
 )
 _RUN_OUTPUT_SUFFIXES = (".png",)
 
+#: The parameters a resumed run may change: a run continues with the parameters it started with.
+RESUMABLE_CHANGES = ("duration",)
+
+
+def changed_parameters(saved: dict[str, Any], requested: dict[str, Any]) -> list[tuple[str, Any, Any]]:
+    """The resume rule: ``(name, saved value, requested value)`` of every parameter that differs
+    between a stored run and the one resuming it, but :data:`RESUMABLE_CHANGES` (a name missing on
+    one side counts as ``"<missing>"``). Empty: the run may resume."""
+    out = []
+    for k in sorted(set(saved) | set(requested)):
+        a, b = saved.get(k, "<missing>"), requested.get(k, "<missing>")
+        if k not in RESUMABLE_CHANGES and a != b:
+            out.append((k, a, b))
+    return out
+
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see either the old or the new file, never a mix."""
+    """Write ``data`` to ``path`` so that readers see either the old or the new file, never a mix.
+    A failed write (full disk, file size limit, permissions) is an ``OSError`` naming ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise _naming(e, path) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise _naming(e, path) from None
         raise
+
+
+def _naming(e: OSError, path: Path) -> OSError:
+    """``e`` with ``path`` as its file name when it names none (or only the hidden temporary)."""
+    if e.filename is not None and not is_stale_temporary(Path(str(e.filename)).name):
+        return e
+    return type(e)(e.errno, e.strerror or str(e), str(path))
 
 
 def is_stale_temporary(name: str) -> bool:

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from usr_rs.params.base import override, param
+from usr_rs.params.budget import check_work_budget, swimmer_step_limits
 from usr_rs.params.parts import (
     MAX_CELLS,
     MAX_CELLS_AXIS,
@@ -168,7 +169,7 @@ class TableII(
             )
         why = " (each control period is at least one fluid step)"
         check_at_most("dt_max", self.dt_max, "control_dt", self.control_dt, why)
-        check_step_cap("duration", self.duration, "dt_max", self.dt_max)
+        check_work_budget(self.duration, swimmer_step_limits(self), MAX_FLUID_STEPS)
         if self.animation_every is not None:
             if not self.control_dt / tol <= self.animation_every <= self.duration * tol:
                 raise ValueError(

@@ -38,10 +38,13 @@ import numpy as np
 
 from usr_rs import _core
 from usr_rs.params.base import override, param
+from usr_rs.params.budget import check_period_resolved, check_work_budget, fluid_step_limits
+from usr_rs.params.hifi import MAX_FLUID_STEPS
 from usr_rs.params.parts import FluidNumerics
 from usr_rs.results import Result, atomic_savez, atomic_write_bytes
 from usr_rs.scenarios import register
 from usr_rs.spring import SpringMount, SpringSim
+from usr_rs.stationarity import drift_warning, halves
 
 #: U_red of the reference points.
 REFERENCE_U_RED = (3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
@@ -85,6 +88,11 @@ class VivParams(FluidNumerics):
         nx, ny = self.grid
         self.check_body_flow(nx, ny, self.duration, self.d, self.u)
         self.check_taper(nx, ny)
+        h = self.d / self.d_over_h
+        limits = fluid_step_limits(lcfl=self.lcfl, velocity=self.u, thickness=self.d, h=h, nu=self.nu,
+                                   dt_max=self.dt_max, viscosity_name="re", thickness_name="d")  # fmt: skip
+        check_work_budget(self.duration, limits, MAX_FLUID_STEPS)
+        check_period_resolved(self.u_red * self.d / self.u, limits, "u_red", "u_red·d/u")
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -164,6 +172,24 @@ def viv_metrics(arrays: dict[str, np.ndarray], p: VivParams) -> dict[str, float]
     return out
 
 
+#: Absolute tolerance [D] between the window's halves of the amplitude (the references' digitisation).
+AMPLITUDE_ATOL = 0.01
+
+
+def window_warning(arrays: dict[str, np.ndarray], p: VivParams) -> str | None:
+    """A warning when the amplitude drifts inside the window: max |Y − Ȳ| (Ȳ the window's mean) over
+    its first half against its second half (:func:`usr_rs.stationarity.drift_warning`)."""
+    t, y = arrays["t"], arrays["y"] / p.d
+    first, second = halves(t, p.window_start)
+    if first.sum() < 2 or second.sum() < 2:
+        return None
+    ybar = float(y[first | second].mean())
+    a1, a2 = (float(np.abs(y[m] - ybar).max()) for m in (first, second))
+    return drift_warning(
+        "amplitude_max", a1, a2, (p.window_start, float(t[-1])), atol=AMPLITUDE_ATOL, unit="D"
+    )
+
+
 def _series_figure(p: VivParams, arrays, sim, figs: dict) -> None:
     import matplotlib
 
@@ -213,6 +239,9 @@ def viv_cylinder(params: VivParams, *, progress: bool = False, out_dir=None) -> 
             f"no periodic oscillation in the window t >= {params.window_start:g} s (fewer than 3 upward "
             "zero crossings of y - mean y): frequency_ratio and amplitude_mean are undefined; run longer"
         )
+    drift = window_warning(arrays, params)
+    if drift is not None:
+        warnings.append(drift)
     return Result(
         scenario="viv-cylinder",
         params=params.to_dict(),
