@@ -185,9 +185,7 @@ def window_warning(arrays: dict[str, np.ndarray], p: VivParams) -> str | None:
         return None
     ybar = float(y[first | second].mean())
     a1, a2 = (float(np.abs(y[m] - ybar).max()) for m in (first, second))
-    return drift_warning(
-        "amplitude_max", a1, a2, (p.window_start, float(t[-1])), atol=AMPLITUDE_ATOL, unit="D"
-    )
+    return drift_warning("amplitude_max", a1, a2, (p.window_start, p.duration), atol=AMPLITUDE_ATOL, unit="D")
 
 
 def _series_figure(p: VivParams, arrays, sim, figs: dict) -> None:
