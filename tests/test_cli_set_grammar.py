@@ -120,14 +120,16 @@ def assignment_lists(draw):
     return name, [sets[i] for i in order], key, kind
 
 
+def _counts_line() -> str:
+    return f"test_cli_set_grammar: {sum(COUNTS.values())} --set lists tried {dict(sorted(COUNTS.items()))}"
+
+
 @pytest.fixture(scope="module", autouse=True)
-def _report_counts(request):
-    yield
-    capman = request.config.pluginmanager.getplugin("capturemanager")
-    if capman is not None:
-        with capman.global_and_fixture_disabled():
-            counts = dict(sorted(COUNTS.items()))
-            print(f"\ntest_cli_set_grammar: {sum(COUNTS.values())} --set lists tried {counts}")
+def _print_counts(request):
+    """The case counts on the terminal when the module is done (past the output capture)."""
+    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        request.addfinalizer(lambda: reporter.write_line("\n" + _counts_line()))
 
 
 def _main(argv: list[str]) -> tuple[int, str, str]:

@@ -1,11 +1,12 @@
 """Hi-fi runs survive ``kill -9``: the installed ``usr-rs`` console script is SIGKILLed at a random
 moment after its first checkpoint, ``usr-rs run paper-hifi --resume DIR`` finishes it, and the result
-is bit-identical to the uninterrupted run; a kill during a checkpoint write never leaves an unreadable
-checkpoint. Also the default-grid smoke run of ``paper-hifi``.
+is bit-identical to the uninterrupted run (a refused resume before it changes no file); a kill during a
+checkpoint write never leaves an unreadable checkpoint. Also the default-grid smoke run of ``paper-hifi``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import random
@@ -89,6 +90,11 @@ def _kill_after_first_checkpoint(out: Path, cwd: Path, rng: random.Random, wall:
     pytest.fail("the run always finished before the kill")
 
 
+def _hashes(d: Path) -> dict[str, str]:
+    return {str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(d.rglob("*"))
+            if p.is_file()}  # fmt: skip
+
+
 def _assert_identical(full: Path, resumed: Path) -> None:
     with np.load(full / "result.npz") as a, np.load(resumed / "result.npz") as b:
         assert sorted(a.files) == sorted(b.files)
@@ -110,7 +116,12 @@ def _kill_and_resume(tmp_path: Path, uninterrupted, seed: int) -> None:
     rng = random.Random(seed)
     out = tmp_path / f"killed{seed}"
     delay = _kill_after_first_checkpoint(out, tmp_path, rng, wall)
-    ck = read_checkpoint(out / "checkpoint.npz")  # what the kill left is a readable checkpoint
+    ck = read_checkpoint(out / "checkpoint.npz")  # what the kill left is readable, its checksum holds
+    before = _hashes(out)
+    argv = [USR_RS, "run", "paper-hifi", "--resume", str(out), "--no-progress", "--set", "ky=0.3"]
+    refused = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "ky" in refused.stderr, refused.stderr
+    assert _hashes(out) == before  # a refused resume changes no file (stale temporaries included)
     proc = _resume(out, tmp_path)
     assert proc.returncode == 0, (
         f"seed {seed}, killed {delay:.2f} s after the first checkpoint: {proc.stderr}"

@@ -117,15 +117,18 @@ def _params(sc, sets: list[str], overrides: dict[str, Any] | None = None):
     try:
         return scenarios.make_params(sc.name, overrides, sets)
     except (ValueError, TypeError) as e:
-        raise _naming_sets(e, sets) from None
+        raise _naming_sets(e, sets, tuple(overrides or ())) from None
 
 
-def _naming_sets(e: Exception, sets: list[str]) -> Exception:
+def _naming_sets(e: Exception, sets: list[str], options: tuple[str, ...] = ()) -> Exception:
+    """``e``, or ``e`` with the ``--set`` assignments appended when it names none of their keys
+    (nor one of the ``options`` given beside them, such as ``duration``)."""
     given = [a for a in sets if isinstance(a, str) and "=" in a]
-    keys = [a.split("=", 1)[0].strip() for a in given]
+    keys = [a.split("=", 1)[0].strip() for a in given] + list(options)
     if not given or any(k and k in str(e) for k in keys):
         return e
-    return type(e)(f"{e} (with --set {' --set '.join(a.strip() for a in given)})")
+    kind = TypeError if isinstance(e, TypeError) else ValueError
+    return kind(f"{e} (with --set {' --set '.join(a.strip() for a in given)})")
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
