@@ -126,10 +126,14 @@ def _counts_line() -> str:
 
 @pytest.fixture(scope="module", autouse=True)
 def _print_counts(request):
-    """The case counts on the terminal when the module is done (past the output capture)."""
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is not None:
-        request.addfinalizer(lambda: reporter.write_line("\n" + _counts_line()))
+    """The case counts on the terminal when the module is done (with the output capture off)."""
+    capture = request.config.pluginmanager.getplugin("capturemanager")
+
+    def report() -> None:
+        with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
+            print("\n" + _counts_line())
+
+    request.addfinalizer(report)
 
 
 def _main(argv: list[str]) -> tuple[int, str, str]:
