@@ -158,7 +158,8 @@ class TableII(
         """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
         fewer than two control periods in ``duration`` (no metrics, no figures), a control period
         shorter than one fluid step (``dt_max``: the requested fluid step would never be used),
-        more than :data:`MAX_FLUID_STEPS` fluid steps, animation frames outside [control_dt, duration]
+        more than :data:`MAX_FLUID_STEPS` fluid steps of the step every limit allows (the work budget,
+        :mod:`usr_rs.params.budget`: CFL, diffusion, dt_max), animation frames outside [control_dt, duration]
         (frames are written at most once per control period) and more than :data:`MAX_FRAMES` of them.
         """
         tol = 1.0 + 1e-9

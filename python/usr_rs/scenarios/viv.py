@@ -277,7 +277,8 @@ def _point(args: tuple[dict, str | None]) -> dict:
     d, path = args
     p = VivParams.from_dict(d)
     arrays, sim, wall = simulate_viv(p)
-    m = {**viv_metrics(arrays, p), "u_red": p.u_red, "wall_seconds": wall, "steps": sim.steps}
+    m = {**viv_metrics(arrays, p), "u_red": p.u_red, "wall_seconds": wall, "steps": sim.steps,
+         "window_warning": window_warning(arrays, p)}  # fmt: skip
     if path is not None:
         atomic_savez(Path(path + ".npz"), arrays)  # the series first: a .json means both are complete
         atomic_write_bytes(Path(path + ".json"), json.dumps({"params": d, "metrics": m}, indent=1).encode())
@@ -366,7 +367,8 @@ def viv_response(
             saved = json.loads(Path(path + ".json").read_text())
             if saved["params"] == d and Path(path + ".npz").exists():  # metrics from the saved series
                 with np.load(path + ".npz") as z:
-                    m = viv_metrics(dict(z), VivParams.from_dict(d))
+                    series, pp = dict(z), VivParams.from_dict(d)
+                    m = {**viv_metrics(series, pp), "window_warning": window_warning(series, pp)}
                 rows[float(ur)] = {**saved["metrics"], **m}
                 continue
         todo.append((d, path))
@@ -418,5 +420,12 @@ def viv_response(
     )
     arrays = {k: np.array([r[k] for r in ordered], dtype=float) for k in keys}
     return Result(
-        scenario="viv-response", params=params.to_dict(), arrays=arrays, metrics=metrics, figures=figs
+        scenario="viv-response",
+        params=params.to_dict(),
+        arrays=arrays,
+        metrics=metrics,
+        figures=figs,
+        warnings=[
+            f"U_red = {r['u_red']:g}: {r['window_warning']}" for r in ordered if r.get("window_warning")
+        ],
     )
