@@ -162,6 +162,7 @@ def test_sigint_ends_the_run_with_130_and_a_checkpoint_that_resumes_bit_identica
             proc.wait()
     assert rc == 130, err
     assert "interrupted at t = " in err and "checkpoint.npz written" in err, err
+    assert f"continue with: usr-rs run paper-hifi --resume {out}" in err, err
     assert "Traceback" not in err
     assert waited < 5.0, f"the run took {waited:.2f} s to stop"  # one control period at most (loaded host)
     resumed = subprocess.run([USR_RS, "run", "paper-hifi", "--resume", str(out), "--no-progress"],

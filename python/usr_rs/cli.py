@@ -254,9 +254,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt as e:
         from usr_rs.hifi.interrupt import Interrupted
 
-        if resume and isinstance(e, Interrupted):  # stopped after the checkpoint was accepted
+        if not isinstance(e, Interrupted):
+            raise
+        if resume:  # stopped at a period's end, after the checkpoint was accepted
             atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
-        raise
+        raise Interrupted(f"{e}; continue with: usr-rs run {sc.name} --resume {out}") from None
     if resume:  # only now: a resume the run refused (its checkpoint, its parameters) changes no file
         remove_stale_temporaries(out)
         atomic_write_bytes(out / "params.json", p.to_json().encode("utf-8"))
@@ -364,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"usr-rs: error: {_error_text(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
-        print(f"usr-rs: interrupted{': ' + _one_line(str(e)) if str(e) else ''}", file=sys.stderr)
+        print(f"usr-rs: {_one_line(str(e)) or 'interrupted'}", file=sys.stderr)
         return 130
     except SystemExit:
         raise
