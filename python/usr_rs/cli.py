@@ -114,8 +114,11 @@ def _params(sc, sets: list[str], overrides: dict[str, Any] | None = None):
     user gave says which assignments it comes from (a cross-field check may name the other field)."""
     from usr_rs import scenarios
 
+    given = {a.split("=", 1)[0].strip() for a in sets if isinstance(a, str) and "=" in a}
+    # options such as --duration join the assignments, so that every check sees the final values
+    every = [*sets, *(f"{k}={v!r}" for k, v in (overrides or {}).items() if k not in given)]
     try:
-        return scenarios.make_params(sc.name, overrides, sets)
+        return scenarios.make_params(sc.name, sets=every)
     except (ValueError, TypeError) as e:
         raise _naming_sets(e, sets, tuple(overrides or ())) from None
 
