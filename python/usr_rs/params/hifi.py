@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from usr_rs.params.base import override, param
+from usr_rs.params.budget import check_work_budget, swimmer_step_limits
 from usr_rs.params.parts import (
     MAX_CELLS,
     MAX_CELLS_AXIS,
@@ -157,7 +158,8 @@ class TableII(
         """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
         fewer than two control periods in ``duration`` (no metrics, no figures), a control period
         shorter than one fluid step (``dt_max``: the requested fluid step would never be used),
-        more than :data:`MAX_FLUID_STEPS` fluid steps, animation frames outside [control_dt, duration]
+        more than :data:`MAX_FLUID_STEPS` fluid steps of the step every limit allows (the work budget,
+        :mod:`usr_rs.params.budget`: CFL, diffusion, dt_max), animation frames outside [control_dt, duration]
         (frames are written at most once per control period) and more than :data:`MAX_FRAMES` of them.
         """
         tol = 1.0 + 1e-9
@@ -168,7 +170,7 @@ class TableII(
             )
         why = " (each control period is at least one fluid step)"
         check_at_most("dt_max", self.dt_max, "control_dt", self.control_dt, why)
-        check_step_cap("duration", self.duration, "dt_max", self.dt_max)
+        check_work_budget(self.duration, swimmer_step_limits(self), MAX_FLUID_STEPS)
         if self.animation_every is not None:
             if not self.control_dt / tol <= self.animation_every <= self.duration * tol:
                 raise ValueError(

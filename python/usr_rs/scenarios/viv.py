@@ -38,10 +38,13 @@ import numpy as np
 
 from usr_rs import _core
 from usr_rs.params.base import override, param
+from usr_rs.params.budget import check_period_resolved, check_work_budget, fluid_step_limits
+from usr_rs.params.hifi import MAX_FLUID_STEPS
 from usr_rs.params.parts import FluidNumerics
 from usr_rs.results import Result, atomic_savez, atomic_write_bytes
 from usr_rs.scenarios import register
 from usr_rs.spring import SpringMount, SpringSim
+from usr_rs.stationarity import drift_warning, halves
 
 #: U_red of the reference points.
 REFERENCE_U_RED = (3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
@@ -85,6 +88,11 @@ class VivParams(FluidNumerics):
         nx, ny = self.grid
         self.check_body_flow(nx, ny, self.duration, self.d, self.u)
         self.check_taper(nx, ny)
+        h = self.d / self.d_over_h
+        limits = fluid_step_limits(lcfl=self.lcfl, velocity=self.u, thickness=self.d, h=h, nu=self.nu,
+                                   dt_max=self.dt_max, viscosity_name="re", thickness_name="d")  # fmt: skip
+        check_work_budget(self.duration, limits, MAX_FLUID_STEPS)
+        check_period_resolved(self.u_red * self.d / self.u, limits, "u_red", "u_red·d/u")
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -164,6 +172,22 @@ def viv_metrics(arrays: dict[str, np.ndarray], p: VivParams) -> dict[str, float]
     return out
 
 
+#: Absolute tolerance [D] between the window's halves of the amplitude (the references' digitisation).
+AMPLITUDE_ATOL = 0.01
+
+
+def window_warning(arrays: dict[str, np.ndarray], p: VivParams) -> str | None:
+    """A warning when the amplitude drifts inside the window: max |Y − Ȳ| (Ȳ the window's mean) over
+    its first half against its second half (:func:`usr_rs.stationarity.drift_warning`)."""
+    t, y = arrays["t"], arrays["y"] / p.d
+    first, second = halves(t, p.window_start)
+    if first.sum() < 2 or second.sum() < 2:
+        return None
+    ybar = float(y[first | second].mean())
+    a1, a2 = (float(np.abs(y[m] - ybar).max()) for m in (first, second))
+    return drift_warning("amplitude_max", a1, a2, (p.window_start, p.duration), atol=AMPLITUDE_ATOL, unit="D")
+
+
 def _series_figure(p: VivParams, arrays, sim, figs: dict) -> None:
     import matplotlib
 
@@ -213,6 +237,9 @@ def viv_cylinder(params: VivParams, *, progress: bool = False, out_dir=None) -> 
             f"no periodic oscillation in the window t >= {params.window_start:g} s (fewer than 3 upward "
             "zero crossings of y - mean y): frequency_ratio and amplitude_mean are undefined; run longer"
         )
+    drift = window_warning(arrays, params)
+    if drift is not None:
+        warnings.append(drift)
     return Result(
         scenario="viv-cylinder",
         params=params.to_dict(),
@@ -250,7 +277,8 @@ def _point(args: tuple[dict, str | None]) -> dict:
     d, path = args
     p = VivParams.from_dict(d)
     arrays, sim, wall = simulate_viv(p)
-    m = {**viv_metrics(arrays, p), "u_red": p.u_red, "wall_seconds": wall, "steps": sim.steps}
+    m = {**viv_metrics(arrays, p), "u_red": p.u_red, "wall_seconds": wall, "steps": sim.steps,
+         "window_warning": window_warning(arrays, p)}  # fmt: skip
     if path is not None:
         atomic_savez(Path(path + ".npz"), arrays)  # the series first: a .json means both are complete
         atomic_write_bytes(Path(path + ".json"), json.dumps({"params": d, "metrics": m}, indent=1).encode())
@@ -339,7 +367,8 @@ def viv_response(
             saved = json.loads(Path(path + ".json").read_text())
             if saved["params"] == d and Path(path + ".npz").exists():  # metrics from the saved series
                 with np.load(path + ".npz") as z:
-                    m = viv_metrics(dict(z), VivParams.from_dict(d))
+                    series, pp = dict(z), VivParams.from_dict(d)
+                    m = {**viv_metrics(series, pp), "window_warning": window_warning(series, pp)}
                 rows[float(ur)] = {**saved["metrics"], **m}
                 continue
         todo.append((d, path))
@@ -391,5 +420,12 @@ def viv_response(
     )
     arrays = {k: np.array([r[k] for r in ordered], dtype=float) for k in keys}
     return Result(
-        scenario="viv-response", params=params.to_dict(), arrays=arrays, metrics=metrics, figures=figs
+        scenario="viv-response",
+        params=params.to_dict(),
+        arrays=arrays,
+        metrics=metrics,
+        figures=figs,
+        warnings=[
+            f"U_red = {r['u_red']:g}: {r['window_warning']}" for r in ordered if r.get("window_warning")
+        ],
     )
