@@ -31,13 +31,14 @@ from hypothesis import strategies as st
 from usr_rs.ideal import simulate
 from usr_rs.params import TableI, TableII, TableIIWeakCurrent, parts
 from usr_rs.params.base import INT_MAX, _class_specs, _Spec
+from usr_rs.params.compose import is_composite
 from usr_rs.params.ideal import MAX_STEPS
 from usr_rs.params.wake import WakeParams
 from usr_rs.scenarios.cylinder import CylinderParams
 from usr_rs.sweep.toy import ToyParams
 
-#: The parts the classes are composed of, each a parameter class of its own (LinkChain, only an int,
-#: is in SwimmerGeometry and ModelCoefficients).
+#: The parts the classes are composed of, each a parameter class of its own (LinkChain and
+#: Refinement, one int each, are drawn through the composed classes).
 PARTS = (
     parts.SwimmerGeometry, parts.ModelCoefficients, parts.Gait, parts.HifiGains, parts.CurrentParams,
     parts.Target, parts.Domain, parts.FluidNumerics, parts.CouplingNumerics,
@@ -70,8 +71,29 @@ def _report_counts(request):
 
 
 def _no_cross(cls):
-    """``cls`` without its cross-field ``validate`` (only the per-field checks run)."""
-    return type(f"{cls.__name__}PerField", (cls,), {"validate": lambda self: None})
+    """``cls`` without its cross-field ``validate`` (only the per-field checks run), and a composed
+    class with parts of that kind."""
+    plain = type(f"{cls.__name__}PerField", (cls,), {"validate": lambda self: None})
+    if not is_composite(cls):
+        return plain
+    parts = [(f.name, f.type, dataclasses.field(default=None, metadata={**f.metadata, **_per_field_part(
+        f.metadata)})) for f in dataclasses.fields(cls)]  # fmt: skip
+    return dataclasses.make_dataclass(plain.__name__, parts, bases=(plain,), frozen=True)
+
+
+def _per_field_part(meta):
+    """A part without its cross-field checks; a derived part falls back to its defaults where the
+    unchecked others derive no valid one (a cylinder of 1e300 m puts the wake's target at -inf)."""
+    if "derive" not in meta:
+        return {"part": _no_cross(meta["part"])}
+
+    def rule(p, derive=meta["derive"], default=meta["part"]):
+        try:
+            return derive(p)
+        except (TypeError, ValueError):
+            return default()
+
+    return {"derive": rule}
 
 
 NO_CROSS = {cls: _no_cross(cls) for cls in CLASSES}
@@ -412,7 +434,8 @@ def test_nan_and_unknown_keys_in_json_are_refused(cls, data):
     with pytest.raises(ValueError) as e:
         cls.from_json(f'{{"{name}": {lit}}}')
     assert _names_field(str(e.value), name)
-    key = data.draw(st.text(min_size=1, max_size=8).filter(lambda k: k not in cls.__dataclass_fields__))
+    names = {f.name for f in (*cls.flat_fields(), *cls.derived_fields())} | set(cls.__dataclass_fields__)
+    key = data.draw(st.text(min_size=1, max_size=8).filter(lambda k: k not in names))
     with pytest.raises(ValueError, match="unknown parameter"):
         cls.from_dict({key: 1.0})
 

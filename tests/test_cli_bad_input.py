@@ -28,7 +28,7 @@ GARBAGE = st.sampled_from(["abc", "", "nan", "inf", "-inf", "1e999", "[1, 2]", "
 
 
 def _fields(name: str) -> list[dataclasses.Field]:
-    return list(dataclasses.fields(scenarios.get(name).params_cls))
+    return list(scenarios.get(name).params_cls.flat_fields())
 
 
 def _bad_value(f: dataclasses.Field, draw) -> str:

@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ DURATION = "1.5"
 
 needs_cli = pytest.mark.skipif(USR_RS is None, reason="the usr-rs console script is not on PATH")
 needs_interval = pytest.mark.skipif(
-    "checkpoint_every" not in {f.name for f in fields(TableII)},
+    "checkpoint_every" not in {f.name for f in TableII.flat_fields()},
     reason="TableII has no checkpoint_every parameter yet (--set checkpoint_every=...)",
 )
 

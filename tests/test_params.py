@@ -5,6 +5,7 @@ import math
 
 import pytest
 from usr_rs.params import TableI
+from usr_rs.params.wake import WakeParams
 
 
 def test_epsilon_table_i():
@@ -276,64 +277,81 @@ def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
 
 
 def test_shared_fields_are_declared_once_in_their_part():
-    from usr_rs.params import parts
+    from usr_rs.params.compose import schema
 
-    owners = {}
-    for part in (parts.LinkChain, parts.SwimmerGeometry, parts.ModelCoefficients, parts.Gait, parts.HifiGains,
-                 parts.CurrentParams, parts.Target, parts.Domain, parts.FluidNumerics,
-                 parts.CouplingNumerics):  # fmt: skip
-        for f in dataclasses.fields(part):
-            owners.setdefault(f.name, part)
     for cls in _composed():
-        for f in dataclasses.fields(cls):
-            part = owners.get(f.name)
-            if part is None or not issubclass(cls, part):
-                continue
-            pf = part.__dataclass_fields__[f.name]
-            # an inherited field keeps its part's range: a class restates only default, unit or doc
+        sch = schema(cls)
+        for name, ff in sch.flat.items():
+            pf = dataclasses.fields(sch.parts[ff.part].metadata["part"])
+            own = {f.name: f for f in pf}[name]
+            # a composed class restates only default, unit or doc of its part's field
             keep = ("gt", "ge", "lt", "le", "choices", "integer", "min_len", "max_len")
-            if not (cls.__name__ == "WakeParams" and f.name == "Vx"):  # the wake needs a current toward -x
-                assert {k: f.metadata[k] for k in keep} == {k: pf.metadata[k] for k in keep}, (cls, f.name)
+            if not (cls.__name__ == "WakeParams" and name == "Vx"):  # the wake needs a current toward -x
+                assert {k: ff.field.metadata[k] for k in keep} == {k: own.metadata[k] for k in keep}, (
+                    cls,
+                    name,
+                )
+    with pytest.raises(ValueError, match=r"^Vx must be a finite number < 0, got 0.1"):
+        WakeParams(Vx=0.1)
 
 
-def test_composed_classes_keep_flat_names_and_new_fluid_numerics():
-    from usr_rs.params import TableII, TableIIWeakCurrent
-    from usr_rs.params.parts import CouplingNumerics, FluidNumerics, SwimmerGeometry
-    from usr_rs.params.wake import WakeParams
-    from usr_rs.scenarios.cylinder import CylinderParams
+def test_parameters_hold_their_parts_and_read_flat():
+    from usr_rs.params import TableII
+    from usr_rs.params.hifi import PatchBox
+    from usr_rs.params.parts import CurrentParams, FluidNumerics, LinkChain, SwimmerGeometry
 
-    assert issubclass(TableII, (SwimmerGeometry, FluidNumerics, CouplingNumerics))
-    assert (
-        TableII(ky=0.3).ky == 0.3
-        and TableII().with_overrides(["eps_factor=1", "taper_cells=4"]).taper_cells == 4
+    p = TableII(ky=0.3, precision="f32")
+    assert not issubclass(TableII, (SwimmerGeometry, FluidNumerics))
+    assert isinstance(p.numerics, FluidNumerics) and isinstance(p.chain, LinkChain)
+    assert p.numerics.precision == p.precision == "f32" and p.gains.ky == p.ky == 0.3
+    assert isinstance(p.stream, CurrentParams) and p.current() == p.stream.current()
+    # flat names in the order of the parts, each in exactly one part
+    flat = [n for part in p.parts().values() for n in part.to_dict()]
+    assert list(p.to_dict()) == flat and len(set(flat)) == len(flat)
+    # built from parts, flat names or both; replace likewise
+    q = TableII(numerics=FluidNumerics(threshold=1e-8, rho_f=997.0, precision="f32"), ky=0.3)
+    assert q == p and p.replace(ky=0.2).gains.ky == 0.2 and p.replace(ky=0.2).numerics is p.numerics
+    assert TableII().replace(patch=PatchBox(patch_x0=0.2)).patch_x0 == 0.2
+    with pytest.raises(AttributeError, match="TableII has no parameter 'kyy'"):
+        _ = p.kyy
+    with pytest.raises(TypeError, match=r"unknown parameter\(s\) kyy for TableII"):
+        TableII(kyy=1.0)
+    with pytest.raises(TypeError, match="numerics must be a FluidNumerics"):
+        TableII(numerics=LinkChain())
+
+
+def test_the_wake_target_is_derived_from_the_station():
+    import json
+
+    p = WakeParams()
+    t = p.target
+    assert (t.xd, t.yd, t.x0, t.y0, t.eta0_deg) == (
+        p.x_station + p.epsilon,
+        p.y_cyl,
+        p.x_station - p.start_dx,
+        p.y_cyl + p.start_dy,
+        0.0,
     )
-    # the numbers production runs use today (build_sim's threshold, vpm_core's taper and ε)
-    for cls in (TableII, TableIIWeakCurrent, WakeParams):
-        p = cls()
-        assert (p.threshold, p.taper_cells, p.eps_factor) == (1e-8, 8, 2.8284271247461903)
-        assert (p.lcfl, p.dt_max, p.lambda_f, p.rho_f) == (0.1, 0.001, 1e4, 997.0)
-        d = p.to_dict()
-        for k in ("threshold", "taper_cells", "eps_factor"):  # JSON written before the fields existed
-            del d[k]
-        assert cls.from_dict(d) == p and cls.from_json(p.to_json()) == p
-        assert p.surface_offset == 0.35
-    # one body representation for validation and production (docs/fluid.md "Body representation"):
-    # the cylinder keeps only its own step bound (0.0028 D/U, the production step) and density
-    c = CylinderParams()
-    assert (c.threshold, c.taper_cells, c.eps_factor, c.surface_offset) == (1e-6, 8, 2.8284271247461903, 0.35)
-    assert (c.dt_max, c.rho_f) == (0.0028, 1000.0)
-    assert WakeParams().hifi().eps_factor == WakeParams().eps_factor
+    assert p.hifi().target == t and WakeParams(distance_D=3.0).xd == pytest.approx(t.xd + p.D)
+    # files written when the target was stored as None, and files with the derived values, load
+    old = {**p.to_dict(), "xd": None, "yd": None, "x0": None, "y0": None}
+    assert WakeParams.from_dict(old) == p == WakeParams.from_json(p.to_json())
+    assert json.loads(p.to_json())["xd"] == t.xd
+    for bad in (["xd=0.5"], ["eta0_deg=10"]):
+        with pytest.raises(ValueError, match="must stay None: it is derived"):
+            p.with_overrides(bad)
+    assert {r["name"]: r["range"] for r in WakeParams.describe()}["x0"] == "derived"
 
 
 def test_parts_validate_on_their_own_and_in_the_composed_classes():
     from usr_rs.params import TableII
-    from usr_rs.params.parts import Domain, ModelCoefficients
+    from usr_rs.params.parts import Domain, LinkChain, ModelCoefficients, check_model_epsilon
     from usr_rs.scenarios.cylinder import CylinderParams
 
     with pytest.raises(ValueError, match="^grid cells must be square"):
         Domain(nx=100)
     with pytest.raises(ValueError, match="^n_links, cp, m, lambda2 must give a finite"):
-        ModelCoefficients(m=1e-200, lambda2=1e-200)
+        check_model_epsilon(LinkChain(), ModelCoefficients(m=1e-200, lambda2=1e-200))
     with pytest.raises(ValueError, match="^n_links, cp, m, lambda2 must give a finite"):
         TableI(m=1e-200, lambda2=1e-200)
     with pytest.raises(ValueError, match="^grid cells must be square"):

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -89,7 +89,7 @@ class _Batch:
         self.B = len(plist)
         self.plist = plist
         p0 = plist[0]
-        for f in fields(TableI):
+        for f in TableI.flat_fields():
             if f.name in _COMMON or f.name in ("k_cases",):
                 setattr(self, f.name, getattr(p0, f.name))
                 continue

@@ -152,8 +152,9 @@ def _field_type(f: dataclasses.Field) -> Any:
 
 @functools.cache
 def _class_specs(cls: type) -> tuple[tuple[dataclasses.Field, _Spec], ...]:
-    hints = get_type_hints(cls)
-    return tuple((f, _spec(hints.get(f.name, Any), f.default)) for f in fields(cls))
+    """(field, what it accepts) of every settable parameter of ``cls``, flat (composed classes too)."""
+    hints = cls.field_types()
+    return tuple((f, _spec(hints.get(f.name, Any), f.default)) for f in cls.flat_fields())
 
 
 # ---- allowed ranges ------------------------------------------------------------------------------
@@ -362,6 +363,48 @@ class Params:
     def validate(self) -> None:
         """Cross-field checks; subclasses override. Raise ``ValueError`` naming the parameters."""
 
+    # ---- the flat view (composed classes, usr_rs.params.compose, give their parts' fields) ----
+    @classmethod
+    def flat_fields(cls) -> tuple[dataclasses.Field, ...]:
+        """The settable parameters, in order: what ``--set``, :meth:`replace` and JSON name."""
+        return fields(cls)
+
+    @classmethod
+    def derived_fields(cls) -> tuple[dataclasses.Field, ...]:
+        """Parameters derived from the others: read and written to JSON, never set."""
+        return ()
+
+    @classmethod
+    def _ordered_fields(cls) -> tuple[dataclasses.Field, ...]:
+        """Settable and derived parameters, in order."""
+        return cls.flat_fields()
+
+    @classmethod
+    def _renamed(cls) -> Mapping[str, str]:
+        return cls.renamed
+
+    @classmethod
+    def field_types(cls) -> dict[str, Any]:
+        """Parameter name -> its annotated type (what ``--set`` parses the value as)."""
+        return get_type_hints(cls)
+
+    def _with(self: P, changes: dict[str, Any]) -> P:
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def _names(cls) -> set[str]:
+        return {f.name for f in cls.flat_fields()}
+
+    @classmethod
+    def _unknown(cls, keys: Any) -> ValueError | None:
+        """The error for names in ``keys`` that are neither settable nor derived (None if all are)."""
+        known = cls._names() | {f.name for f in cls.derived_fields()}
+        unknown = sorted(repr(k) if not isinstance(k, str) else k for k in set(keys) - known)
+        if not unknown:
+            return None
+        valid = ", ".join(sorted(cls._names()))
+        return ValueError(f"unknown parameter(s) {', '.join(unknown)} for {cls.__name__}; valid: {valid}")
+
     # ---- round trips -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary of all parameters."""
@@ -381,13 +424,9 @@ class Params:
                 f"{cls.__name__} parameters must be a mapping of names to values, got {type(data).__name__}"
             )
         data = cls._current_names(data)
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(repr(k) if not isinstance(k, str) else k for k in set(data) - names)
-        if unknown:
-            raise ValueError(
-                f"unknown parameter(s) {', '.join(unknown)} for {cls.__name__}; "
-                f"valid: {', '.join(sorted(names))}"
-            )
+        bad = cls._unknown(data)
+        if bad is not None:
+            raise bad
         return cls(**dict(data))
 
     @classmethod
@@ -395,7 +434,7 @@ class Params:
         """``data`` with former field names (:attr:`renamed`) replaced by the current ones."""
         out: dict[Any, Any] = {}
         for k, v in data.items():
-            new = cls.renamed.get(k, k) if isinstance(k, str) else k
+            new = cls._renamed().get(k, k) if isinstance(k, str) else k
             if new != k:
                 warnings.warn(
                     f"{cls.__name__}: parameter {k!r} was renamed {new!r}; use {new!r}",
@@ -414,21 +453,17 @@ class Params:
     def replace(self: P, **changes: Any) -> P:
         """A copy with some parameters changed (validated), e.g. for sweeps."""
         changes = self._current_names(changes)
-        names = {f.name for f in fields(self)}
-        unknown = sorted(set(changes) - names)
-        if unknown:
-            raise ValueError(
-                f"unknown parameter(s) {', '.join(unknown)} for {type(self).__name__}; "
-                f"valid: {', '.join(sorted(names))}"
-            )
-        return dataclasses.replace(self, **changes)
+        bad = self._unknown(changes)
+        if bad is not None:
+            raise bad
+        return self._with(changes)
 
     def with_overrides(self: P, assignments: list[str] | tuple[str, ...]) -> P:
         """Apply CLI-style ``key=value`` strings, parsed by the field's type."""
         if isinstance(assignments, (str, bytes)) or not isinstance(assignments, (list, tuple)):
             raise TypeError(f"--set expects a list of 'key=value' strings, got {type(assignments).__name__}")
-        hints = get_type_hints(type(self))
-        byname = {f.name: f for f in fields(self)}
+        hints = self.field_types()
+        byname = {f.name: f for f in (*self.flat_fields(), *self.derived_fields())}
         changes: dict[str, Any] = {}
         for a in assignments:
             if not isinstance(a, str):
@@ -438,9 +473,8 @@ class Params:
             key, text = (s.strip() for s in a.split("=", 1))
             key = next(iter(self._current_names({key: None})))
             if key not in byname:
-                raise ValueError(
-                    f"unknown parameter {key!r} for {type(self).__name__}; valid: {', '.join(sorted(byname))}"
-                )
+                valid = ", ".join(sorted(self._names()))
+                raise ValueError(f"unknown parameter {key!r} for {type(self).__name__}; valid: {valid}")
             try:
                 changes[key] = parse_value(text, hints[key], key)
             except ValueError:
@@ -450,20 +484,19 @@ class Params:
 
     @classmethod
     def describe(cls) -> list[dict[str, Any]]:
-        """One row per parameter: name, default, unit, allowed range, description."""
-        hints = get_type_hints(cls)
+        """One row per parameter, in order: name, default, unit, allowed range, description (a derived
+        parameter's range is ``"derived"``, its default the value derived from the defaults)."""
+        hints = cls.field_types()
+        derived = {f.name for f in cls.derived_fields()}
         rows = []
-        for f in fields(cls):
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-            rows.append(
-                {
-                    "name": f.name,
-                    "default": default,
-                    "unit": f.metadata.get("unit", ""),
-                    "range": allowed_range(f, hints.get(f.name)),
-                    "doc": f.metadata.get("doc", ""),
-                }
-            )
+        for f in cls._ordered_fields():
+            if f.name in derived:
+                default, rng = getattr(cls(), f.name), "derived"
+            else:
+                default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+                rng = allowed_range(f, hints.get(f.name))
+            rows.append({"name": f.name, "default": default, "unit": f.metadata.get("unit", ""), "range": rng,
+                         "doc": f.metadata.get("doc", "")})  # fmt: skip
         return rows
 
 

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from usr_rs.params.base import override, param
+from usr_rs.params.base import Params, param
+from usr_rs.params.compose import Changed, Composite, part
 from usr_rs.params.parts import (
     MAX_CELLS,
     MAX_CELLS_AXIS,
@@ -24,9 +25,14 @@ from usr_rs.params.parts import (
     FluidNumerics,
     Gait,
     HifiGains,
+    LinkChain,
     ModelCoefficients,
+    Refinement,
     SwimmerGeometry,
     Target,
+    check_model_epsilon,
+    model_epsilon,
+    robot_length,
 )
 
 __all__ = ["MAX_CELLS", "MAX_CELLS_AXIS", "MAX_FLUID_STEPS", "MAX_FRAMES", "MAX_LINKS", "TableII",
@@ -56,26 +62,23 @@ MAX_FLUID_STEPS = 10**7
 MAX_FRAMES = 100_000
 
 
-# The parts are named last to first: a dataclass lists the fields of its last base first.
 @dataclass(frozen=True)
-class TableII(
-    CouplingNumerics, FluidNumerics, Domain, Target, CurrentParams, HifiGains, Gait, ModelCoefficients,
-    SwimmerGeometry,
-):  # fmt: skip
-    """High-fidelity parameters, defaults from Table II and Sec. VIII-A of the paper.
+class Viscosity(Params):
+    """ν = Vm·2a/Re as the paper defines Re (:func:`viscosity`)."""
 
-    Parts, in the order of the fields: :class:`~usr_rs.params.parts.SwimmerGeometry`,
-    ``ModelCoefficients``, ``Gait``, ``HifiGains``, ``CurrentParams``, ``Target``, ``Domain``,
-    ``FluidNumerics``, ``CouplingNumerics``, then the fields below."""
-
-    # --- fluid numerics with other defaults than vpm_core's ---
-    rho_f: float = override(FluidNumerics, "rho_f", 997.0)  # water at 25 °C (as rho_s), not the solver's 1000
-    # Particle threshold of every hi-fi run so far (the former CoupledSim default), not vpm_core's
-    # 1e-6: keeping it keeps the results bit for bit (docs/fluid.md: circulation is conserved for either).
-    threshold: float = override(FluidNumerics, "threshold", 1e-8)
-    # --- viscosity and run plan ---
     Re: float = param(100.0, "", "Reynolds number Vm·2a/ν as the paper defines it", gt=0.0)
     Vm: float = param(0.16, "m/s", "velocity scale of Re (maximal tangential velocity reference)", gt=0.0)
+
+
+def viscosity(visc: Viscosity, swimmer: SwimmerGeometry) -> float:
+    """Kinematic viscosity ν = Vm·2a/Re [m²/s]."""
+    return visc.Vm * 2.0 * swimmer.a / visc.Re
+
+
+@dataclass(frozen=True)
+class RunPlan(Params):
+    """Length of a coupled run and what it writes on the way."""
+
     duration: float = param(
         100.0, "s", f"simulated time (at most {MAX_FLUID_STEPS:.0e} fluid steps of dt_max)", gt=0.0
     )
@@ -88,31 +91,125 @@ class TableII(
     checkpoint_every: float | None = param(
         5.0, "s", "interval of checkpoints in simulated seconds (None: only at the end)", gt=0.0
     )
-    # --- local refinement (docs/refinement.md) ---
-    # On by default (docs/refinement.md): at the paper's 512×256 the links are 3.2 cells thick, and
-    # only the ×2 patch (6.4 fine cells) meets the validation targets (towed link, swimmer speed).
-    patch_ratio: int = param(
-        2, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
-    )
+
+
+@dataclass(frozen=True)
+class PatchBox(Params):
+    """The refinement patch's rectangle [m]: :func:`check_patch` keeps it inside the domain."""
+
     patch_x0: float = param(0.1, "m", "refinement patch: left edge")
     patch_x1: float = param(1.6, "m", "refinement patch: right edge")
     patch_y0: float = param(0.3, "m", "refinement patch: lower edge")
     patch_y1: float = param(0.75, "m", "refinement patch: upper edge")
 
+
+def check_patch(refinement: Refinement, box: PatchBox, domain: Domain) -> None:
+    """A refinement patch (``patch_ratio`` ≥ 2) lies inside the domain, 2 cells from its edge."""
+    if not refinement.patch_ratio:
+        return
+    m = 2.0 * domain.h
+    for name, lo, hi, v in (
+        ("patch_x0", m, box.patch_x1, box.patch_x0),
+        ("patch_x1", box.patch_x0, domain.lx - m, box.patch_x1),
+        ("patch_y0", m, box.patch_y1, box.patch_y0),
+        ("patch_y1", box.patch_y0, domain.ly - m, box.patch_y1),
+    ):
+        if not lo <= v <= hi:
+            raise ValueError(f"invalid {name} = {v}: allowed [{lo:.6g}, {hi:.6g}] m (inside the domain)")
+
+
+def check_run_plan(plan: RunPlan, coupling: CouplingNumerics, numerics: FluidNumerics) -> None:
+    """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
+    fewer than two control periods in ``duration`` (no metrics, no figures), a control period
+    shorter than one fluid step (``dt_max``: the requested fluid step would never be used),
+    more than :data:`MAX_FLUID_STEPS` fluid steps, animation frames outside [control_dt, duration]
+    (frames are written at most once per control period) and more than :data:`MAX_FRAMES` of them.
+    """
+    tol = 1.0 + 1e-9
+    control_dt, duration = coupling.control_dt, plan.duration
+    if 2.0 * control_dt > duration * tol:
+        raise ValueError(
+            f"control_dt must be <= duration/2 = {duration / 2:g} s (the metrics need at least two "
+            f"control periods; duration = {duration:g} s), got {control_dt!r}"
+        )
+    why = " (each control period is at least one fluid step)"
+    check_at_most("dt_max", numerics.dt_max, "control_dt", control_dt, why)
+    check_step_cap("duration", duration, "dt_max", numerics.dt_max)
+    every = plan.animation_every
+    if every is not None:
+        if not control_dt / tol <= every <= duration * tol:
+            raise ValueError(
+                f"animation_every must be in [control_dt, duration] = [{control_dt:g}, "
+                f"{duration:g}] s (frames are written once per control period; none after the "
+                f"end), got {every!r}"
+            )
+        if duration / every > MAX_FRAMES * tol:
+            raise ValueError(
+                f"animation_every must be >= {duration / MAX_FRAMES:g} s (at most {MAX_FRAMES} "
+                f"frames over duration = {duration:g} s), got {every!r}"
+            )
+    if plan.checkpoint_every is not None and plan.checkpoint_every < control_dt / tol:
+        raise ValueError(
+            f"checkpoint_every must be >= control_dt = {control_dt:g} s (checkpoints are written at "
+            f"the end of a control period) or None, got {plan.checkpoint_every!r}"
+        )
+
+
+@dataclass(frozen=True)
+class TableII(Composite):
+    """High-fidelity parameters, defaults from Table II and Sec. VIII-A of the paper.
+
+    Parts, in the order of the fields: ``chain`` (:class:`~usr_rs.params.parts.LinkChain`),
+    ``swimmer`` (``SwimmerGeometry``), ``model`` (``ModelCoefficients``), ``gait``, ``gains``
+    (``HifiGains``), ``stream`` (``CurrentParams``), ``target``, ``domain``, ``numerics`` (``FluidNumerics``),
+    ``coupling``, ``viscosity``, ``plan`` (:class:`RunPlan`), ``refinement`` and ``patch``
+    (:class:`PatchBox`)."""
+
+    chain: LinkChain = part(LinkChain)
+    swimmer: SwimmerGeometry = part(SwimmerGeometry)
+    model: ModelCoefficients = part(ModelCoefficients)
+    gait: Gait = part(Gait)
+    gains: HifiGains = part(HifiGains)
+    stream: CurrentParams = part(CurrentParams)
+    target: Target = part(Target)
+    domain: Domain = part(Domain)
+    # Fluid numerics with other defaults than vpm_core's: water at 25 °C (as rho_s), not the
+    # solver's 1000; the particle threshold of every hi-fi run so far (the former CoupledSim
+    # default), not vpm_core's 1e-6: keeping it keeps the results bit for bit (docs/fluid.md:
+    # circulation is conserved for either).
+    numerics: FluidNumerics = part(FluidNumerics, rho_f=997.0, threshold=1e-8)
+    coupling: CouplingNumerics = part(CouplingNumerics)
+    viscosity: Viscosity = part(Viscosity)
+    plan: RunPlan = part(RunPlan)
+    # On by default (docs/refinement.md): at the paper's 512×256 the links are 3.2 cells thick, and
+    # only the ×2 patch (6.4 fine cells) meets the validation targets (towed link, swimmer speed).
+    refinement: Refinement = part(Refinement)
+    patch: PatchBox = part(PatchBox)
+
     @property
     def body_h(self) -> float:
         """Cell size of the level the bodies live on [m]: the patch's h/patch_ratio, or h."""
-        return self.h / max(1, self.patch_ratio)
+        return self.domain.h / max(1, self.refinement.patch_ratio)
 
     @property
     def link_cells(self) -> float:
         """Cells across a link, 2b/body_h."""
-        return 2.0 * self.b / self.body_h
+        return 2.0 * self.swimmer.b / self.body_h
 
     @property
     def nu(self) -> float:
         """Kinematic viscosity ν = Vm·2a/Re [m²/s]."""
-        return self.Vm * 2.0 * self.a / self.Re
+        return viscosity(self.viscosity, self.swimmer)
+
+    @property
+    def robot_length(self) -> float:
+        """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
+        return robot_length(self.chain, self.swimmer)
+
+    @property
+    def model_epsilon(self) -> float:
+        """The model's position-point offset ε = -2(N-1)cp/(N m λ2) of eq. (44)."""
+        return model_epsilon(self.chain, self.model)
 
     @property
     def epsilon(self) -> float:
@@ -123,69 +220,24 @@ class TableII(
         (``usr-rs check-gains``, row ``geom``); a shorter lever arm trades the exact decoupling of
         the model for a higher admissible ky.
         """
-        return self.epsilon_pp if self.epsilon_pp is not None else self.model_epsilon
+        pp = self.gains.epsilon_pp
+        return pp if pp is not None else self.model_epsilon
 
     def validate(self) -> None:
-        super().validate()  # the parts' checks (Domain: square cells, grid size; ε of the model)
-        nu = self.Vm * 2.0 * self.a / self.Re
+        check_model_epsilon(self.chain, self.model)
+        nu = self.nu
         if not (math.isfinite(nu) and nu > 0.0):
             raise ValueError(
                 f"Vm, a, Re must give a finite viscosity ν = Vm·2a/Re > 0, got Vm = {self.Vm!r}, "
                 f"a = {self.a!r}, Re = {self.Re!r} (ν = {nu!r})"
             )
-        self.check_taper(self.nx, self.ny)
+        self.numerics.check_taper(self.domain.nx, self.domain.ny)
         self.check_run_plan()
-        self.check_patch()
-
-    def check_patch(self) -> None:
-        """A refinement patch (``patch_ratio`` ≥ 2) lies inside the domain, 2 cells from its edge."""
-        if self.patch_ratio == 1:
-            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")
-        if not self.patch_ratio:
-            return
-        m = 2.0 * self.lx / self.nx
-        for name, lo, hi, v in (
-            ("patch_x0", m, self.patch_x1, self.patch_x0),
-            ("patch_x1", self.patch_x0, self.lx - m, self.patch_x1),
-            ("patch_y0", m, self.patch_y1, self.patch_y0),
-            ("patch_y1", self.patch_y0, self.ly - m, self.patch_y1),
-        ):
-            if not lo <= v <= hi:
-                raise ValueError(f"invalid {name} = {v}: allowed [{lo:.6g}, {hi:.6g}] m (inside the domain)")
+        check_patch(self.refinement, self.patch, self.domain)
 
     def check_run_plan(self) -> None:
-        """Refuse run plans that produce nothing or cannot finish (``ValueError`` naming the fields):
-        fewer than two control periods in ``duration`` (no metrics, no figures), a control period
-        shorter than one fluid step (``dt_max``: the requested fluid step would never be used),
-        more than :data:`MAX_FLUID_STEPS` fluid steps, animation frames outside [control_dt, duration]
-        (frames are written at most once per control period) and more than :data:`MAX_FRAMES` of them.
-        """
-        tol = 1.0 + 1e-9
-        if 2.0 * self.control_dt > self.duration * tol:
-            raise ValueError(
-                f"control_dt must be <= duration/2 = {self.duration / 2:g} s (the metrics need at least two "
-                f"control periods; duration = {self.duration:g} s), got {self.control_dt!r}"
-            )
-        why = " (each control period is at least one fluid step)"
-        check_at_most("dt_max", self.dt_max, "control_dt", self.control_dt, why)
-        check_step_cap("duration", self.duration, "dt_max", self.dt_max)
-        if self.animation_every is not None:
-            if not self.control_dt / tol <= self.animation_every <= self.duration * tol:
-                raise ValueError(
-                    f"animation_every must be in [control_dt, duration] = [{self.control_dt:g}, "
-                    f"{self.duration:g}] s (frames are written once per control period; none after the "
-                    f"end), got {self.animation_every!r}"
-                )
-            if self.duration / self.animation_every > MAX_FRAMES * tol:
-                raise ValueError(
-                    f"animation_every must be >= {self.duration / MAX_FRAMES:g} s (at most {MAX_FRAMES} "
-                    f"frames over duration = {self.duration:g} s), got {self.animation_every!r}"
-                )
-        if self.checkpoint_every is not None and self.checkpoint_every < self.control_dt / tol:
-            raise ValueError(
-                f"checkpoint_every must be >= control_dt = {self.control_dt:g} s (checkpoints are written at "
-                f"the end of a control period) or None, got {self.checkpoint_every!r}"
-            )
+        """:func:`check_run_plan` of these parameters."""
+        check_run_plan(self.plan, self.coupling, self.numerics)
 
 
 @dataclass(frozen=True)
@@ -205,16 +257,16 @@ class TableIIWeakCurrent(TableII):
       heading oscillation at ~2.9 rad/s (measured).
     """
 
-    Vx: float = override(CurrentParams, "Vx", -0.05)
-    ky: float = override(HifiGains, "ky", 0.1)
-    k_R: float = override(HifiGains, "k_R", 5.0)
-    K1: float = override(HifiGains, "K1", 5.0, doc="heading-rate gain K1 of (109)")
-    epsilon_pp: float | None = override(
+    gains: HifiGains = part(
         HifiGains,
-        "epsilon_pp",
-        -0.2,
-        doc="position-point offset ε of (44) (None: the model value −2(N−1)cp/(Nmλ2))",
+        ky=0.1,
+        k_R=5.0,
+        K1=Changed(5.0, doc="heading-rate gain K1 of (109)"),
+        epsilon_pp=Changed(
+            -0.2, doc="position-point offset ε of (44) (None: the model value −2(N−1)cp/(Nmλ2))"
+        ),
     )
-    xd: float = override(
-        Target, "xd", 0.95, doc="target x of the position point (44): the CM settles near 1.15 m"
+    stream: CurrentParams = part(CurrentParams, Vx=-0.05)
+    target: Target = part(
+        Target, xd=Changed(0.95, doc="target x of the position point (44): the CM settles near 1.15 m")
     )

@@ -9,9 +9,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from usr_rs.params.base import override, param
+from usr_rs.params.base import Params, param
+from usr_rs.params.compose import Changed, Composite, part
 from usr_rs.params.parts import MAX_LINKS as MAX_LINKS  # largest N: dense N×N matrices
-from usr_rs.params.parts import CurrentParams, ModelCoefficients, Target
+from usr_rs.params.parts import (
+    CurrentParams,
+    LinkChain,
+    ModelCoefficients,
+    Target,
+    check_model_epsilon,
+    model_epsilon,
+)
 
 #: Largest batch of guidance gains ``k_cases`` run together.
 MAX_CASES = 100
@@ -44,31 +52,28 @@ def check_plan(t_end: float, dt: float, record_dt: float, t_name: str = "t_end")
         )
 
 
-# The parts are named last to first: a dataclass lists the fields of its last base first. Table II's
-# Gait is not shared: α and φ0,max are lengths here (prismatic joints), angles there (alpha_deg).
 @dataclass(frozen=True)
-class TableI(Target, CurrentParams, ModelCoefficients):
-    """Ideal-case parameters, defaults from Table I of the paper (docs/ideal.md).
+class IdealGait(Params):
+    """Lateral-undulation gait (12) of prismatic joints: α and φ0,max are lengths (Table II's
+    :class:`~usr_rs.params.parts.Gait` has angles)."""
 
-    Parts, in the order of the fields: :class:`~usr_rs.params.parts.ModelCoefficients`,
-    ``CurrentParams``, ``Target`` (with Table I's defaults), then the fields below."""
-
-    # --- robot model (eq. 10): the coefficients are Table II's but N and the link mass ---
-    n_links: int = override(
-        ModelCoefficients,
-        "n_links",
-        10,
-        doc="number of links N (at most 1000: the model builds dense N×N matrices)",
-    )
-    m: float = override(ModelCoefficients, "m", 1.56, doc="link mass")
-    # --- gait (12) ---
     alpha: float = param(0.07, "m", "gait amplitude α (prismatic joints)", gt=0.0)
     gamma1: float = param(1.0, "", "joint amplitude scaling γ1(i) (uniform)", gt=0.0)
     delta_deg: float = param(40.0, "deg", "phase shift δ between joints", gt=0.0, lt=180.0)
     phi0_max: float = param(
         0.126, "m", "turning offset bound of g2 = φ0,max·tanh(φ0/φ0,max) (40° on the link)", gt=0.0
     )
-    # --- gains ---
+
+    @property
+    def delta(self) -> float:
+        """Phase shift δ in radians."""
+        return math.radians(self.delta_deg)
+
+
+@dataclass(frozen=True)
+class IdealGains(Params):
+    """Gains of the model-based controllers (13), (17), (19), (24), (30) and the Vd saturation."""
+
     k_phi1: float = param(3.0, "1/s", "joint controller gain Kφ,1 (13)", gt=0.0)
     k_phi2: float = param(6.0, "1/s²", "joint controller gain Kφ,2 (13)", gt=0.0)
     k_lambda1: float = param(2.0, "1/s", "velocity controller gain Kλ,1 (17)", gt=0.0)
@@ -104,18 +109,22 @@ class TableI(Target, CurrentParams, ModelCoefficients):
         gt=0,
         lt=1,
     )
-    # --- current V = (Vx, Vy(t)) ---
-    Vx: float = override(CurrentParams, "Vx", -0.08)
-    vy_amp: float = override(CurrentParams, "vy_amp", 0.02)
-    vy_freq: float = override(CurrentParams, "vy_freq", 0.2)
-    # --- target and initial condition (the paper gives none; documented choice) ---
-    xd: float = override(Target, "xd", 0.0, doc="target x")
-    yd: float = override(Target, "yd", 0.0, doc="target y")
-    x0: float = override(
-        Target, "x0", -2.34, doc="initial x of the CM (2.34 m behind the target, against the current)"
-    )
-    y0: float = override(Target, "y0", 1.0)
-    # --- reference derivatives and integration ---
+
+    @property
+    def kx(self) -> float:
+        """Guidance gain along x of (24), ``ux = -kx ex``: the ideal case's one gain ``k``."""
+        return self.k
+
+    @property
+    def ky(self) -> float:
+        """Guidance gain along y of (24), ``uy = -ky ey``: ``k`` (TableII's ``ky``)."""
+        return self.k
+
+
+@dataclass(frozen=True)
+class ReferenceFilter(Params):
+    """How the reference derivatives are obtained: exactly, or through the third-order filter."""
+
     derivatives: str = param(
         "exact",
         "",
@@ -124,11 +133,22 @@ class TableI(Target, CurrentParams, ModelCoefficients):
     )
     filter_omega: float = param(10.0, "rad/s", "bandwidth ω of the third-order reference filter", gt=0.0)
     filter_zeta: float = param(1.0, "", "damping ζ of the reference filter ω³/((s+ω)(s²+2ζωs+ω²))", gt=0.0)
-    # --- singular points: a case whose state reaches one of these is stopped and reported ---
+
+
+@dataclass(frozen=True)
+class SingularGuards(Params):
+    """Singular points: a case whose state reaches one of these is stopped and reported."""
+
     vd_min: float = param(1e-3, "m/s", "smallest admissible Vd (χ1 divides by λ2·Vd)", gt=0.0)
     g2_prime_min: float = param(1e-3, "", "smallest admissible g2'(φ0) (χ2 divides by it)", gt=0.0, lt=1.0)
     x_lambda_min: float = param(1e-4, "m²/s", "smallest admissible |Xλ| (ζ1 divides by it)", gt=0.0)
     psi_margin: float = param(1e-3, "", "stop when Ψ = 1 - cos(η - ηd) > 2 - psi_margin", gt=0.0, lt=1.0)
+
+
+@dataclass(frozen=True)
+class IdealPlan(Params):
+    """The fixed-step RK4 run plan: step, length, recording and the tail window of the metrics."""
+
     dt: float = param(0.005, "s", "integration step (fixed-step RK4)", gt=0.0, le=0.1)
     duration: float = param(300.0, "s", f"simulated time (at most {MAX_STEPS:.0e} steps of dt)", gt=0.0)
     record_dt: float = param(
@@ -145,9 +165,6 @@ class TableI(Target, CurrentParams, ModelCoefficients):
     )
 
     def validate(self) -> None:
-        super().validate()  # ModelCoefficients: a finite ε
-        if self.vd_max is not None and self.vd_max <= self.vd_min:
-            raise ValueError(f"vd_max must be > vd_min = {self.vd_min:g}, got {self.vd_max!r}")
         check_plan(self.duration, self.dt, self.record_dt, "duration")
         ratio = self.record_dt / self.dt
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
@@ -164,22 +181,46 @@ class TableI(Target, CurrentParams, ModelCoefficients):
                 f"metrics have at least two samples, got {self.record_dt!r}"
             )
 
+
+@dataclass(frozen=True)
+class TableI(Composite):
+    """Ideal-case parameters, defaults from Table I of the paper (docs/ideal.md).
+
+    Parts, in the order of the fields: the robot model (eq. 10; the coefficients are Table II's but
+    N and the link mass), the current V = (Vx, Vy(t)), the target and initial condition (the paper
+    gives none; documented choice), the gait (12), the gains, the reference derivatives, the
+    singular-point guards and the run plan."""
+
+    chain: LinkChain = part(
+        LinkChain,
+        n_links=Changed(10, doc="number of links N (at most 1000: the model builds dense N×N matrices)"),
+    )
+    model: ModelCoefficients = part(ModelCoefficients, m=Changed(1.56, doc="link mass"))
+    stream: CurrentParams = part(CurrentParams, Vx=-0.08, vy_amp=0.02, vy_freq=0.2)
+    target: Target = part(
+        Target,
+        xd=Changed(0.0, doc="target x"),
+        yd=Changed(0.0, doc="target y"),
+        x0=Changed(-2.34, doc="initial x of the CM (2.34 m behind the target, against the current)"),
+        y0=1.0,
+    )
+    gait: IdealGait = part(IdealGait)
+    gains: IdealGains = part(IdealGains)
+    reference: ReferenceFilter = part(ReferenceFilter)
+    guards: SingularGuards = part(SingularGuards)
+    plan: IdealPlan = part(IdealPlan)
+
+    def validate(self) -> None:
+        check_model_epsilon(self.chain, self.model)
+        if self.vd_max is not None and self.vd_max <= self.vd_min:
+            raise ValueError(f"vd_max must be > vd_min = {self.vd_min:g}, got {self.vd_max!r}")
+
     @property
-    def delta(self) -> float:
-        """Phase shift δ in radians."""
-        return math.radians(self.delta_deg)
+    def model_epsilon(self) -> float:
+        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
+        return model_epsilon(self.chain, self.model)
 
     @property
     def epsilon(self) -> float:
-        """Position-point offset ε = -2(N-1)cp/(N m λ2), eq. (44)."""
+        """Position-point offset ε of eq. (44): the model's."""
         return self.model_epsilon
-
-    @property
-    def kx(self) -> float:
-        """Guidance gain along x of (24), ``ux = -kx ex``: the ideal case's one gain ``k``."""
-        return self.k
-
-    @property
-    def ky(self) -> float:
-        """Guidance gain along y of (24), ``uy = -ky ey``: ``k`` (TableII's ``ky``)."""
-        return self.k

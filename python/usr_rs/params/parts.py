@@ -2,15 +2,12 @@
 
 The scenario parameter classes (:class:`~usr_rs.params.hifi.TableII`,
 :class:`~usr_rs.params.wake.WakeParams`, :class:`~usr_rs.scenarios.cylinder.CylinderParams`,
-:class:`~usr_rs.params.ideal.TableI`) inherit from several parts. Multiple inheritance of frozen
-dataclasses keeps one flat set of field names (``TableII(ky=0.2)``, ``--set ky=0.2`` and the JSON
-files are unchanged); a class that wants another default for an inherited field restates only the
-default with :func:`~usr_rs.params.base.override`.
-
-Field order: a dataclass lists the fields of its *last* base first, so the composed classes name
-their parts last-to-first to list them first-to-last. Each part's cross-field checks are in its
-``validate``, which calls ``super().validate()`` first: the checks of all parts then run in the
-order of the fields, before those of the composed class.
+:class:`~usr_rs.params.ideal.TableI`) hold parts (:mod:`usr_rs.params.compose`): ``p.numerics``
+is a :class:`FluidNumerics`, ``p.chain`` a :class:`LinkChain`. The flat names stay the interface
+(``TableII(ky=0.2)``, ``p.ky``, ``--set ky=0.2``, the JSON files); a class that wants another
+default for a part's field says so where it declares the part. Each part checks its own fields
+(and its ``validate`` what they imply together); quantities of two parts are functions of both
+(:func:`robot_length`, :func:`model_epsilon`).
 """
 
 from __future__ import annotations
@@ -40,8 +37,9 @@ class LinkChain(Params):
 
 
 @dataclass(frozen=True)
-class SwimmerGeometry(LinkChain):
-    """The multibody swimmer: N elliptic links with joints c beyond each tip."""
+class SwimmerGeometry(Params):
+    """The multibody swimmer's links: ellipses with joints c beyond each tip (their number is the
+    :class:`LinkChain`'s)."""
 
     a: float = param(0.03125, "m", "ellipse semi-major axis a", gt=0.0)
     b_ratio: float = param(0.2, "", "semi-minor axis as a fraction of a (b = b_ratio·a)", gt=0.0, le=1.0)
@@ -58,16 +56,16 @@ class SwimmerGeometry(LinkChain):
         """Half link length l = a + c [m] (joints sit c beyond each tip)."""
         return self.a + self.c
 
-    @property
-    def robot_length(self) -> float:
-        """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
-        return self.n_links * 2.0 * self.half_length
+
+def robot_length(chain: LinkChain, swimmer: SwimmerGeometry) -> float:
+    """Robot length L = N·2(a + c) [m] (0.66 m for Table II)."""
+    return chain.n_links * 2.0 * swimmer.half_length
 
 
 @dataclass(frozen=True)
-class ModelCoefficients(LinkChain):
-    """Coefficients of the control-oriented model (eq. 10) of N links; Table II's values (the
-    controllers')."""
+class ModelCoefficients(Params):
+    """Coefficients of the control-oriented model (eq. 10) of a :class:`LinkChain`; Table II's
+    values (the controllers')."""
 
     m: float = param(0.61, "kg", "link mass used by the controllers", gt=0.0)
     ct: float = param(4.45, "kg/s", "tangential drag coefficient", gt=0.0)
@@ -76,20 +74,21 @@ class ModelCoefficients(LinkChain):
     lambda1: float = param(6.0, "1/s", "yaw damping coefficient λ1", gt=0.0)
     lambda2: float = param(120.0, "1/(m s)", "yaw propulsion coefficient λ2", gt=0.0)
 
-    @property
-    def model_epsilon(self) -> float:
-        """Position-point offset ε = -2(N-1)cp/(N m λ2) of eq. (44)."""
-        n = self.n_links
-        den = n * self.m * self.lambda2
-        return -2.0 * (n - 1) * self.cp / den if den > 0.0 else -math.inf
 
-    def validate(self) -> None:
-        super().validate()
-        if not math.isfinite(self.model_epsilon):
-            raise ValueError(
-                f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {self.cp!r}, "
-                f"m = {self.m!r}, lambda2 = {self.lambda2!r}"
-            )
+def model_epsilon(chain: LinkChain, model: ModelCoefficients) -> float:
+    """Position-point offset ε = -2(N-1)cp/(N m λ2) of eq. (44)."""
+    n = chain.n_links
+    den = n * model.m * model.lambda2
+    return -2.0 * (n - 1) * model.cp / den if den > 0.0 else -math.inf
+
+
+def check_model_epsilon(chain: LinkChain, model: ModelCoefficients) -> None:
+    """``ValueError`` unless the model's ε of eq. (44) is finite."""
+    if not math.isfinite(model_epsilon(chain, model)):
+        raise ValueError(
+            f"n_links, cp, m, lambda2 must give a finite ε = -2(N-1)cp/(N m λ2), got cp = {model.cp!r}, "
+            f"m = {model.m!r}, lambda2 = {model.lambda2!r}"
+        )
 
 
 @dataclass(frozen=True)
@@ -295,3 +294,16 @@ class CouplingNumerics(Params):
     control_dt: float = param(
         0.01, "s", "control period of the outer (Python) loops (at most duration/2, at least dt_max)", gt=0.0
     )
+
+
+@dataclass(frozen=True)
+class Refinement(Params):
+    """Local refinement (docs/refinement.md): a fine patch of ``patch_ratio`` cells per coarse cell."""
+
+    patch_ratio: int = param(
+        2, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
+    )
+
+    def validate(self) -> None:
+        if self.patch_ratio == 1:
+            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")

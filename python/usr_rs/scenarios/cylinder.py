@@ -22,25 +22,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from usr_rs.fluid import FluidSolver
-from usr_rs.params.base import override, param
-from usr_rs.params.parts import FluidNumerics
+from usr_rs.params.base import Params, param
+from usr_rs.params.compose import Changed, Composite, part
+from usr_rs.params.parts import FluidNumerics, Refinement
 from usr_rs.patched import PatchedSolver
 from usr_rs.results import Result
 from usr_rs.scenarios import register
 
 
 @dataclass(frozen=True)
-class CylinderParams(FluidNumerics):
-    """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain).
+class CylinderFlow(Params):
+    """The cylinder, the stream and the domain (in diameters), the run and its window."""
 
-    The solver numerics are :class:`~usr_rs.params.parts.FluidNumerics` (vpm_core's defaults) but
-    those below."""
-
-    # Δt·U/D = 0.0028 with the defaults d = u = 0.1: the production hi-fi step (1 ms) on the paper's
-    # grid, where the body representation (ε = 2√2 h, surface offset 0.35ε: the production one, no
-    # override) is calibrated (docs/fluid.md, "Body representation"; Cd depends on Δt at fixed h)
-    dt_max: float = override(FluidNumerics, "dt_max", 0.0028, doc="largest time step (0.0028 D/U)")
-    rho_f: float = override(FluidNumerics, "rho_f", 1000.0, unit="kg/m³", doc="fluid density")
     re: float = param(100.0, "", "Reynolds number u d / ν", gt=0.0, le=2000.0)
     d: float = param(0.1, "m", "cylinder diameter", gt=0.0)
     u: float = param(0.1, "m/s", "free-stream speed (along +x)", gt=0.0)
@@ -53,42 +46,12 @@ class CylinderParams(FluidNumerics):
     kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
     impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
     snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
-    patch_ratio: int = param(
-        0,
-        "",
-        "local refinement around the cylinder (docs/refinement.md): 0 off, or the ratio 2…16",
-        ge=0,
-        le=16,
-        integer=True,
-    )
-    patch_up: float = param(1.5, "diameters", "refinement patch: extent upstream of the centre", gt=0.5)
-    patch_down: float = param(7.5, "diameters", "refinement patch: extent downstream of the centre", gt=0.5)
-    patch_half: float = param(1.5, "diameters", "refinement patch: half-width across the stream", gt=0.5)
 
     def validate(self) -> None:
         if self.x_cyl + 1.0 > self.length:
             raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
         if self.window_start >= self.duration and not self.impulsive:
             raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
-        cells = (self.length * self.d_over_h, self.width * self.d_over_h)
-        self.check_body_flow(*cells, self.duration, self.d, self.u)
-        nx, ny = self.grid
-        self.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
-        if self.patch_ratio == 1:
-            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")
-        if self.patch_ratio:
-            margin = 2.0 / self.d_over_h  # 2 coarse cells, in diameters
-            if self.x_cyl - self.patch_up < margin or self.x_cyl + self.patch_down > self.length - margin:
-                raise ValueError(
-                    f"invalid patch_up = {self.patch_up}, patch_down = {self.patch_down}: allowed "
-                    f"x_cyl - patch_up >= {margin:.4g} and "
-                    f"x_cyl + patch_down <= length - {margin:.4g} diameters"
-                )
-            if self.patch_half > self.width / 2 - margin:
-                raise ValueError(
-                    f"invalid patch_half = {self.patch_half}: allowed <= width/2 - {margin:.4g} = "
-                    f"{self.width / 2 - margin:.4g} diameters"
-                )
 
     @property
     def grid(self) -> tuple[int, int]:
@@ -99,6 +62,66 @@ class CylinderParams(FluidNumerics):
     def nu(self) -> float:
         """Kinematic viscosity ν = u d / Re (m²/s)."""
         return self.u * self.d / self.re
+
+
+@dataclass(frozen=True)
+class CylinderPatch(Params):
+    """The refinement patch around the cylinder, in diameters from its centre."""
+
+    patch_up: float = param(1.5, "diameters", "refinement patch: extent upstream of the centre", gt=0.5)
+    patch_down: float = param(7.5, "diameters", "refinement patch: extent downstream of the centre", gt=0.5)
+    patch_half: float = param(1.5, "diameters", "refinement patch: half-width across the stream", gt=0.5)
+
+
+def check_cylinder_patch(refinement: Refinement, box: CylinderPatch, flow: CylinderFlow) -> None:
+    """With a patch (``patch_ratio`` ≥ 2): the patch 2 coarse cells inside the domain."""
+    if not refinement.patch_ratio:
+        return
+    margin = 2.0 / flow.d_over_h  # 2 coarse cells, in diameters
+    if flow.x_cyl - box.patch_up < margin or flow.x_cyl + box.patch_down > flow.length - margin:
+        raise ValueError(
+            f"invalid patch_up = {box.patch_up}, patch_down = {box.patch_down}: allowed "
+            f"x_cyl - patch_up >= {margin:.4g} and "
+            f"x_cyl + patch_down <= length - {margin:.4g} diameters"
+        )
+    if box.patch_half > flow.width / 2 - margin:
+        raise ValueError(
+            f"invalid patch_half = {box.patch_half}: allowed <= width/2 - {margin:.4g} = "
+            f"{flow.width / 2 - margin:.4g} diameters"
+        )
+
+
+@dataclass(frozen=True)
+class CylinderParams(Composite):
+    """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain).
+
+    Parts: the solver ``numerics`` (:class:`~usr_rs.params.parts.FluidNumerics`, vpm_core's
+    defaults but the step and ρ), the ``flow`` (:class:`CylinderFlow`), the ``refinement`` (off by
+    default) and its ``patch`` (:class:`CylinderPatch`)."""
+
+    # Δt·U/D = 0.0028 with the defaults d = u = 0.1: the production hi-fi step (1 ms) on the paper's
+    # grid, where the body representation (ε = 2√2 h, surface offset 0.35ε: the production one, no
+    # override) is calibrated (docs/fluid.md, "Body representation"; Cd depends on Δt at fixed h)
+    numerics: FluidNumerics = part(
+        FluidNumerics,
+        dt_max=Changed(0.0028, doc="largest time step (0.0028 D/U)"),
+        rho_f=Changed(1000.0, unit="kg/m³", doc="fluid density"),
+    )
+    flow: CylinderFlow = part(CylinderFlow)
+    refinement: Refinement = part(
+        Refinement,
+        patch_ratio=Changed(
+            0, doc="local refinement around the cylinder (docs/refinement.md): 0 off, or the ratio 2…16"
+        ),
+    )
+    patch: CylinderPatch = part(CylinderPatch)
+
+    def validate(self) -> None:
+        f = self.flow
+        self.numerics.check_body_flow(f.length * f.d_over_h, f.width * f.d_over_h, f.duration, f.d, f.u)
+        nx, ny = f.grid
+        self.numerics.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
+        check_cylinder_patch(self.refinement, self.patch, f)
 
 
 def shedding_metrics(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, t0: float, d: float, u: float):

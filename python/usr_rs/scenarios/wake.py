@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from usr_rs import energy as en
+from usr_rs.fluid import FluidSolver
 from usr_rs.hifi.metrics import synced_joint_signals
 from usr_rs.params.wake import RE_SHEDDING_ONSET, WakeParams
 from usr_rs.results import Result, atomic_savez
@@ -106,14 +107,20 @@ def run_coupled(
     return CoupledOut(run.arrays, run.status, run.warnings, run.wall_time_s, run.steps, run.snapshots)
 
 
+def cylinder_solver(p: WakeParams) -> FluidSolver:
+    """The fluid-only run's solver: the coupled runs' grid, ν, current and fluid numerics (every
+    field), with the fluid-only run's step ``fluid_dt_max``."""
+    numerics = p.numerics.replace(dt_max=p.analysis.fluid_dt_max).solver_numerics()
+    d = p.domain
+    return FluidSolver(d.nx, d.ny, d.lx, d.ly, p.nu, free_stream=(p.stream.Vx, 0.0), **numerics)
+
+
 def run_cylinder_only(p: WakeParams, *, progress: bool = False) -> dict[str, Any]:
     """The fluid solver alone with the cylinder: lift/drag history and the shedding metrics."""
-    from usr_rs.fluid import FluidSolver
     from usr_rs.progress import sim_progress
 
     U = abs(p.Vx)
-    fs = FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, free_stream=(p.Vx, 0.0), dt_max=p.fluid_dt_max,
-                     lcfl=p.lcfl, lambda_f=p.lambda_f, rho_f=p.rho_f)  # fmt: skip
+    fs = cylinder_solver(p)
     k = fs.add_circle(p.x_cyl, p.y_cyl, p.D / 2)
     spin = 0.5 * U / p.D
     ts, cds, cls = [], [], []
@@ -259,7 +266,30 @@ def wake_station_keeping(
     w0 = time.perf_counter()
     wake, free, cyl = run_all(p, out_dir=Path(out_dir) if out_dir is not None else None, resume=resume,
                               progress=progress)  # fmt: skip
-    wall = time.perf_counter() - w0
+    metrics, smw = _pair_metrics(p, wake, free, cyl, time.perf_counter() - w0)
+    warnings = _pair_warnings(p, wake, free, cyl, metrics)
+    arrays: dict[str, np.ndarray] = {}
+    for prefix, run in (("", wake), ("free_", free)):
+        a = run.arrays
+        for k in KEPT:
+            arrays[prefix + k] = a[k]
+        if a["t"].size > 2:
+            e = en.energy_arrays(*synced_joint_signals(a), a["t"])
+            arrays[prefix + "power_pos"] = e["power_pos"]
+            arrays[prefix + "energy"] = e["energy"]
+    arrays.update(cyl_t=cyl["t"], cyl_cd=cyl["cd"], cyl_cl=cyl["cl"], cyl_vorticity=cyl["omega"])
+    arrays.update(wake_cyl_cd=smw["cd"], wake_cyl_cl=smw["cl"])
+    figs = {"comparison": comparison_figure(arrays, metrics, p)}
+    if wake.snapshots:
+        figs["wake_vorticity"] = wake_snapshot_figure(wake.snapshots, p)
+    return Result(scenario="wake-station-keeping", params=p.to_dict(), arrays=arrays, metrics=metrics,
+                  figures=figs, warnings=warnings)  # fmt: skip
+
+
+def _pair_metrics(
+    p: WakeParams, wake: CoupledOut, free: CoupledOut, cyl: dict[str, Any], wall: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The summary metrics of the three runs (module docstring) and the coupled run's shedding."""
     mw, mf = run_metrics(wake.arrays, p), run_metrics(free.arrays, p)
     sm = cyl["metrics"]
     st_ref = strouhal_williamson(p.Re_D)
@@ -316,6 +346,14 @@ def wake_station_keeping(
         "mean_joint_power_exact",
     ):
         metrics[f"{k}_difference"] = mw[k] - mf[k]
+    return metrics, smw
+
+
+def _pair_warnings(
+    p: WakeParams, wake: CoupledOut, free: CoupledOut, cyl: dict[str, Any], metrics: dict[str, Any]
+) -> list[str]:
+    """The runs' own warnings, then what the comparison lacks (shedding, St fit, equal windows)."""
+    sm = cyl["metrics"]
     warnings = [*dict.fromkeys(wake.warnings + free.warnings)]
     if p.Re_D < RE_SHEDDING_ONSET:
         warnings.append(
@@ -329,28 +367,10 @@ def wake_station_keeping(
         warnings.append(
             "fewer than 3 shedding periods in the fluid-only window: no St; increase fluid_duration"
         )
-    if (
-        abs(mw["duration_s"] - mf["duration_s"]) > 2 * p.control_dt
-        or wake.status != "ok"
-        or free.status != "ok"
-    ):
+    dw, df = metrics["duration_s_wake"], metrics["duration_s_free"]
+    if abs(dw - df) > 2 * p.control_dt or wake.status != "ok" or free.status != "ok":
         warnings.append(
-            f"the runs lasted {mw['duration_s']:.2f} s (wake, {wake.status}) and {mf['duration_s']:.2f} s "
+            f"the runs lasted {dw:.2f} s (wake, {wake.status}) and {df:.2f} s "
             f"(free, {free.status}): the comparison is over their own tail windows, not a held station"
         )
-    arrays: dict[str, np.ndarray] = {}
-    for prefix, run in (("", wake), ("free_", free)):
-        a = run.arrays
-        for k in KEPT:
-            arrays[prefix + k] = a[k]
-        if a["t"].size > 2:
-            e = en.energy_arrays(*synced_joint_signals(a), a["t"])
-            arrays[prefix + "power_pos"] = e["power_pos"]
-            arrays[prefix + "energy"] = e["energy"]
-    arrays.update(cyl_t=cyl["t"], cyl_cd=cyl["cd"], cyl_cl=cyl["cl"], cyl_vorticity=cyl["omega"])
-    arrays.update(wake_cyl_cd=smw["cd"], wake_cyl_cl=smw["cl"])
-    figs = {"comparison": comparison_figure(arrays, metrics, p)}
-    if wake.snapshots:
-        figs["wake_vorticity"] = wake_snapshot_figure(wake.snapshots, p)
-    return Result(scenario="wake-station-keeping", params=p.to_dict(), arrays=arrays, metrics=metrics,
-                  figures=figs, warnings=warnings)  # fmt: skip
+    return warnings

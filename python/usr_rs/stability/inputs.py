@@ -11,7 +11,7 @@ apart (docs/stability.md §2).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 from usr_rs.params import TableI, TableII
@@ -40,18 +40,20 @@ class LoopInputs:
 
 def loop_inputs(params: TableI | TableII) -> LoopInputs:
     """:class:`LoopInputs` of a TableI or TableII (or a subclass); ``TypeError`` for anything else."""
-    p = params
-    if isinstance(p, TableII):  # revolute joints: angles in degrees
-        gait = (math.radians(p.alpha_deg), math.radians(p.phi0_max_deg))
-    elif isinstance(p, TableI):  # prismatic joints: lengths in metres
-        gait = (p.alpha, p.phi0_max)
+    if isinstance(params, TableII):  # revolute joints: angles in degrees
+        g = params.gait
+        gait = (math.radians(g.alpha_deg), math.radians(g.phi0_max_deg))
+    elif isinstance(params, TableI):  # prismatic joints: lengths in metres
+        g = params.gait
+        gait = (g.alpha, g.phi0_max)
     else:
-        raise TypeError(f"params must be a TableI or a TableII, got {type(p).__name__}")
-    return LoopInputs(isinstance(p, TableII), p.kx, p.ky, p.K1, *gait, delta=math.radians(p.delta_deg))
+        raise TypeError(f"params must be a TableI or a TableII, got {type(params).__name__}")
+    k = params.gains
+    return LoopInputs(isinstance(params, TableII), k.kx, k.ky, k.K1, *gait, delta=math.radians(g.delta_deg))
 
 
 def params_from_dict(d: dict[str, Any]) -> TableI | TableII:
     """The table a saved parameter dict (``params.json``) belongs to: TableII if its gait is in degrees."""
     cls = TableII if "alpha_deg" in d else TableI
-    names = {f.name for f in fields(cls)}
+    names = {f.name for f in (*cls.flat_fields(), *cls.derived_fields())}
     return cls.from_dict({k: v for k, v in d.items() if k in names})

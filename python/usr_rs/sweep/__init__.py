@@ -20,9 +20,9 @@ import itertools
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any
 
 from usr_rs.sweep.store import Store, point_id
 
@@ -91,7 +91,7 @@ def monotone(rows: Sequence[dict[str, Any]], key: str, metric: str) -> dict[str,
 def _validate_grid(params_cls, grid: dict[str, Iterable[Any]]) -> dict[str, list[Any]]:
     if not isinstance(grid, dict) or not grid:
         raise ValueError("grid must be a non-empty dict {parameter: [values, ...]}")
-    names = {f.name for f in fields(params_cls)}
+    names = {f.name for f in params_cls.flat_fields()}
     out = {}
     for k, vals in grid.items():
         if k not in names:
@@ -109,7 +109,7 @@ def parse_grid(params_cls, specs: Sequence[str]) -> dict[str, list[Any]]:
     """``["k=0.025,0.05", "ky=1,2"]`` → ``{"k": [0.025, 0.05], "ky": [1.0, 2.0]}`` parsed by field type."""
     from usr_rs.params.base import parse_value
 
-    hints = get_type_hints(params_cls)
+    hints = params_cls.field_types()
     grid: dict[str, list[Any]] = {}
     for s in specs:
         if "=" not in s:
@@ -124,7 +124,7 @@ def parse_grid(params_cls, specs: Sequence[str]) -> dict[str, list[Any]]:
 def _changes(params_cls, point: dict[str, Any]) -> dict[str, Any]:
     """The parameter changes of a point. A swept ``k`` on a batched scenario (``k_cases``) runs one case."""
     ch = dict(point)
-    names = {f.name for f in fields(params_cls)}
+    names = {f.name for f in params_cls.flat_fields()}
     if "k" in ch and "k_cases" in names and "k_cases" not in ch:
         ch["k_cases"] = (ch["k"],)
     return ch
@@ -176,28 +176,9 @@ def run_sweep(
 
     from usr_rs.sweep import backends
 
-    if backend not in backends.BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(backends.BACKENDS)}, got {backend!r}")
-    if scheduler is not None and backend != "dask":
-        raise ValueError(f"scheduler is only used with backend='dask' (got backend={backend!r})")
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if not isinstance(batch, int) or batch < 1:
-        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    tails = [float(w) for w in tails]
-    if not tails or any(not (math.isfinite(w) and w > 0) for w in tails):
-        raise ValueError(f"tails must be positive window lengths [s], got {tails!r}")
+    tails = _check_options(backends.BACKENDS, backend, scheduler, workers, batch, tails)
     sc = get_scenario(scenario)
-    if params is None:
-        params = sc.params_cls()
-    elif not isinstance(params, sc.params_cls):
-        raise TypeError(
-            f"params for {scenario!r} must be {sc.params_cls.__name__}, got {type(params).__name__}"
-        )
-    if sets:
-        params = params.with_overrides(list(sets))
-    if duration is not None:
-        params = params.replace(duration=duration)
+    params = _base_params(sc, scenario, params, sets, duration)
     grid = _validate_grid(sc.params_cls, grid)
     points = [dict(zip(grid, vals, strict=True)) for vals in itertools.product(*grid.values())]
     for pt in points:  # validate every point before anything runs
@@ -253,6 +234,39 @@ def run_sweep(
         except ValueError:
             pass
     return tab
+
+
+def _check_options(
+    known: Iterable[str], backend: str, scheduler: str | None, workers: int | None, batch: int,
+    tails: Sequence[float],
+) -> list[float]:  # fmt: skip
+    """``ValueError`` for options of :func:`run_sweep` out of range; the tail windows as floats."""
+    if backend not in known:
+        raise ValueError(f"backend must be one of {', '.join(known)}, got {backend!r}")
+    if scheduler is not None and backend != "dask":
+        raise ValueError(f"scheduler is only used with backend='dask' (got backend={backend!r})")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
+    out = [float(w) for w in tails]
+    if not out or any(not (math.isfinite(w) and w > 0) for w in out):
+        raise ValueError(f"tails must be positive window lengths [s], got {out!r}")
+    return out
+
+
+def _base_params(sc: Any, name: str, params: Any, sets: Sequence[str], duration: float | None) -> Any:
+    """The sweep's base parameters: ``params`` (default: the scenario's) with ``sets`` and ``duration``."""
+    cls = sc.params_cls
+    if params is None:
+        params = cls()
+    elif not isinstance(params, cls):
+        raise TypeError(f"params for {name!r} must be {cls.__name__}, got {type(params).__name__}")
+    if sets:
+        params = params.with_overrides(list(sets))
+    if duration is not None:
+        params = params.replace(duration=duration)
+    return params
 
 
 def _write_summary(tab: SweepTable, tails: Sequence[float], backend: str) -> None:
