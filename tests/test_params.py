@@ -291,8 +291,11 @@ def test_shared_fields_are_declared_once_in_their_part():
                     cls,
                     name,
                 )
-    with pytest.raises(ValueError, match=r"^Vx must be a finite number < 0, got 0.1"):
-        WakeParams(Vx=0.1)
+    from usr_rs.params.parts import CurrentParams
+
+    for bad in (dict(Vx=0.1), dict(stream=CurrentParams(Vx=0.1))):  # flat or as a part
+        with pytest.raises(ValueError, match=r"^Vx must be a finite number < 0, got 0.1"):
+            WakeParams(**bad)
 
 
 def test_parameters_hold_their_parts_and_read_flat():

@@ -217,18 +217,7 @@ class ClosedLoop:
         d[i + 5] = filt[2]
         d[i + 6] = a.filter_jerk
         if check:
-            code = np.zeros(self.B, dtype=np.int8)
-            conds = (
-                (6, ~np.isfinite(d).all(axis=0)),
-                (5, g.a <= 0.0),
-                (4, cR < bp.psi_margin - 1.0),
-                (3, gt.g2p < bp.g2_prime_min),
-                (2, np.abs(X_l) < bp.x_lambda_min),
-                (1, g.Vd < bp.vd_min),
-            )
-            for c, mask in conds:
-                code[np.broadcast_to(mask, (self.B,))] = c
-            return d, code
+            return d, self._singular(d, g, cR, gt.g2p, X_l)
         if not want:
             return d
         phit = phi - gt.phid
@@ -251,6 +240,22 @@ class ClosedLoop:
             "phi_tilde_norm": np.sqrt((phit * phit).sum(axis=0)), "u": u, "ubar": ubar,
             "u_norm": np.sqrt((u * u).sum(axis=0)),
         }  # fmt: skip
+
+    def _singular(self, d: np.ndarray, g: Any, cR: Any, g2p: Any, X_l: Any) -> np.ndarray:
+        """The singular point (:data:`STATUS` code, 0 for none) each case's state has reached."""
+        bp = self.bp
+        code = np.zeros(self.B, dtype=np.int8)
+        conds = (
+            (6, ~np.isfinite(d).all(axis=0)),
+            (5, g.a <= 0.0),
+            (4, cR < bp.psi_margin - 1.0),
+            (3, g2p < bp.g2_prime_min),
+            (2, np.abs(X_l) < bp.x_lambda_min),
+            (1, g.Vd < bp.vd_min),
+        )
+        for c, mask in conds:
+            code[np.broadcast_to(mask, (self.B,))] = c
+        return code
 
     def check(self, X: np.ndarray, t: float) -> np.ndarray:
         """Status code (B,) of each case at state X (0 = regular; see :data:`STATUS`)."""
@@ -390,17 +395,7 @@ def simulate(
     """
     if on_singularity not in ("mark", "raise"):
         raise ValueError(f"on_singularity must be 'mark' or 'raise', got {on_singularity!r}")
-    plist = _as_list(params)
-    if len(plist) == 1 and initial_states:
-        sizes = {
-            np.shape(v)[0]
-            for k, v in initial_states.items()
-            if np.ndim(v) >= (2 if k in ("phi", "vphi") else 1)
-        }
-        if len(sizes) > 1:
-            raise ValueError(f"initial_states have inconsistent batch sizes {sorted(sizes)}")
-        if sizes:
-            plist = plist * sizes.pop()
+    plist = _broadcast(_as_list(params), initial_states)
     # the run plan, checked before anything is built (check_plan: no hang, something recorded)
     p0 = plist[0]
     if t_end is None and len({p.duration for p in plist}) > 1:
@@ -423,36 +418,12 @@ def simulate(
     with np.errstate(all="ignore"):
         code0 = f.check(X, 0.0)
     if check_start and np.any(code0 == 5):
-        i = int(np.flatnonzero(code0 == 5)[0])
-        p = plist[i]
-        s = f.signals(X, 0.0)
-        raise ValueError(
-            f"ux - Vx = {float(s['a'][i]):.4g} m/s <= 0 at t = 0 (case {i}): the guidance law (44) needs "
-            f"an approach against the current, -k·ex > Vx, i.e. ex(0) < -Vx/k. Here Vx = {p.Vx:g} m/s, "
-            f"k = {p.k:g} 1/s, ex(0) = x0 + ε cos η0 - xd = {float(s['ex'][i]):.4g} m "
-            f"(x0 = {p.x0:g}, xd = {p.xd:g}); move the start (x0, y0) or the target (xd, yd)"
-        )
+        _refuse_start(f, X, plist, int(np.flatnonzero(code0 == 5)[0]))
     _mark(code0, status, fail_time, 0.0, on_singularity)
     n_rec = n_steps // every + 1
-    rec: dict[str, np.ndarray] = {}
     t_rec = np.arange(n_rec) * (every * h)
-    status_rec = np.zeros((B, n_rec), dtype=np.int8)
-
-    def store(j: int, Xs: np.ndarray, t: float) -> None:
-        with np.errstate(all="ignore"):
-            s = f.signals(Xs, t)
-        for name in record:
-            v = np.asarray(s[name], dtype=float)
-            if v.ndim == 2:  # (n, B) vectors -> (B, T, n)
-                if name not in rec:
-                    rec[name] = np.empty((B, n_rec, v.shape[0]))
-                rec[name][:, j, :] = v.T
-            else:
-                if name not in rec:
-                    rec[name] = np.empty((B, n_rec))
-                rec[name][:, j] = np.broadcast_to(v, (B,))
-        status_rec[:, j] = status
-
+    store = _Recorder(f, record, n_rec, status)
+    rec, status_rec = store.rec, store.status_rec
     store(0, X, 0.0)
     t = 0.0
     active = status == 0
@@ -497,6 +468,58 @@ def simulate(
     for i in np.flatnonzero(status):
         run.warnings.append(f"case {i} stopped at t = {fail_time[i]:.2f} s: {STATUS[int(status[i])]}")
     return run
+
+
+def _broadcast(plist: list[TableI], initial_states: dict[str, Any] | None) -> list[TableI]:
+    """One parameter set repeated for a batch of ``initial_states`` ((B,) arrays; (B, n) for φ, v_φ)."""
+    if len(plist) == 1 and initial_states:
+        sizes = {
+            np.shape(v)[0]
+            for k, v in initial_states.items()
+            if np.ndim(v) >= (2 if k in ("phi", "vphi") else 1)
+        }
+        if len(sizes) > 1:
+            raise ValueError(f"initial_states have inconsistent batch sizes {sorted(sizes)}")
+        if sizes:
+            plist = plist * sizes.pop()
+    return plist
+
+
+def _refuse_start(f: ClosedLoop, X: np.ndarray, plist: list[TableI], i: int) -> None:
+    """``ValueError`` for case ``i``, whose start has ux - Vx <= 0 (the guidance law cannot approach)."""
+    p = plist[i]
+    s = f.signals(X, 0.0)
+    raise ValueError(
+        f"ux - Vx = {float(s['a'][i]):.4g} m/s <= 0 at t = 0 (case {i}): the guidance law (44) needs "
+        f"an approach against the current, -k·ex > Vx, i.e. ex(0) < -Vx/k. Here Vx = {p.Vx:g} m/s, "
+        f"k = {p.k:g} 1/s, ex(0) = x0 + ε cos η0 - xd = {float(s['ex'][i]):.4g} m "
+        f"(x0 = {p.x0:g}, xd = {p.xd:g}); move the start (x0, y0) or the target (xd, yd)"
+    )
+
+
+class _Recorder:
+    """The recorded signals (B, T) or (B, T, n) and the status (B, T) of a run, filled sample by sample."""
+
+    def __init__(self, f: ClosedLoop, record: tuple[str, ...], n_rec: int, status: np.ndarray):
+        self.f, self.record, self.n_rec, self.status = f, record, n_rec, status
+        self.rec: dict[str, np.ndarray] = {}
+        self.status_rec = np.zeros((f.B, n_rec), dtype=np.int8)
+
+    def __call__(self, j: int, Xs: np.ndarray, t: float) -> None:
+        B, rec = self.f.B, self.rec
+        with np.errstate(all="ignore"):
+            s = self.f.signals(Xs, t)
+        for name in self.record:
+            v = np.asarray(s[name], dtype=float)
+            if v.ndim == 2:  # (n, B) vectors -> (B, T, n)
+                if name not in rec:
+                    rec[name] = np.empty((B, self.n_rec, v.shape[0]))
+                rec[name][:, j, :] = v.T
+            else:
+                if name not in rec:
+                    rec[name] = np.empty((B, self.n_rec))
+                rec[name][:, j] = np.broadcast_to(v, (B,))
+        self.status_rec[:, j] = self.status
 
 
 def _positive(name: str, value: Any) -> float:

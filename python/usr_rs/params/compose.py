@@ -198,11 +198,19 @@ class Composite(Params):
                 del given[k]
         try:
             if obj is None:
-                return pcls(**{**pf.metadata["defaults"], **given})
-            return obj.replace(**given) if given else obj
+                obj = pcls(**{**pf.metadata["defaults"], **given})
+            elif given:
+                obj = obj.replace(**given)
         except (TypeError, ValueError) as e:
             problems.append(_problem(e))
             return None
+        for ff in sch.flat.values():  # a part given whole meets the narrower ranges too
+            if ff.part == name and ff.narrowed and ff.name not in given:
+                try:
+                    _coerce(ff.name, getattr(obj, ff.name), ff.spec, ff.field.metadata, ff.spec)
+                except _Bad as e:
+                    problems.append(e)
+        return obj
 
     # ---- the flat view -----------------------------------------------------------------------
     def __getattr__(self, name: str) -> Any:
@@ -223,6 +231,11 @@ class Composite(Params):
     def parts(self) -> dict[str, Params]:
         """The parts, by name, in order."""
         return {k: getattr(self, k) for k in schema(type(self)).parts}
+
+    @classmethod
+    def part_names(cls) -> tuple[str, ...]:
+        """The names of the parts, in order (derived ones included)."""
+        return tuple(schema(cls).parts)
 
     @classmethod
     def flat_fields(cls) -> tuple[dataclasses.Field, ...]:

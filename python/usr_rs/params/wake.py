@@ -167,7 +167,7 @@ class WakeParams(TableII):
 
     def hifi(self) -> TableII:
         """The Table II parameters of the coupled runs (target and start from the geometry)."""
-        return TableII(**{k: v for k, v in self.parts().items() if k in TableII.__dataclass_fields__})
+        return TableII(**{k: v for k, v in self.parts().items() if k in TableII.part_names()})
 
     def validate(self) -> None:
         super().validate()

@@ -58,8 +58,11 @@ def fig8(arrays: dict[str, np.ndarray], p: Any, *, zoom: float = 50.0) -> Figure
     return fig
 
 
-def vorticity_figure(snapshots: list[dict[str, Any]], p: Any, *, extent: tuple[float, ...]) -> Figure:
-    """Vorticity snapshots with the swimmer's links drawn (Fig. 7)."""
+def vorticity_figure(
+    snapshots: list[dict[str, Any]], swimmer: Any, target: tuple[float, float], *, extent: tuple[float, ...]
+) -> Figure:
+    """Vorticity snapshots with the links of ``swimmer`` (its ``a``, ``b``) and the ``target`` point
+    drawn (Fig. 7)."""
     k = max(len(snapshots), 1)
     fig = Figure(figsize=(10, 3.2 * k), layout="constrained")
     axes = np.atleast_1d(fig.subplots(k, 1))
@@ -67,8 +70,8 @@ def vorticity_figure(snapshots: list[dict[str, Any]], p: Any, *, extent: tuple[f
         w = s["omega"]
         lim = max(np.percentile(np.abs(w), 99.5), 1e-9)
         im = ax.imshow(w, origin="lower", extent=extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
-        draw_links(ax, s["poses"], p.a, p.b)
-        ax.plot(p.xd, p.yd, "x", color="lime", ms=8, mew=2, label="target")
+        draw_links(ax, s["poses"], swimmer.a, swimmer.b)
+        ax.plot(*target, "x", color="lime", ms=8, mew=2, label="target")
         ax.set(xlabel="x [m]", ylabel="y [m]", title=f"vorticity at t = {s['t']:.2f} s")
         fig.colorbar(im, ax=ax, label="ω [1/s]", shrink=0.9)
     return fig

@@ -70,11 +70,7 @@ def comparison_figure(a: dict[str, np.ndarray], m: dict[str, Any], p: Any) -> Fi
 
 def wake_snapshot_figure(snapshots: list[dict[str, Any]], p: Any) -> Figure:
     """Vorticity snapshots of the wake run with the links, the cylinder and the station point."""
-
-    class _P:  # vorticity_figure marks p.xd, p.yd as the target: mark the station point instead
-        a, b, xd, yd = p.a, p.b, p.x_station, p.y_cyl
-
-    fig = vorticity_figure(snapshots, _P, extent=(0.0, p.lx, 0.0, p.ly))
+    fig = vorticity_figure(snapshots, p.swimmer, (p.x_station, p.y_cyl), extent=(0.0, p.lx, 0.0, p.ly))
     for ax in fig.axes[: len(snapshots)]:
         ax.add_patch(Circle((p.x_cyl, p.y_cyl), p.D / 2, fc="0.6", ec="k"))
     return fig

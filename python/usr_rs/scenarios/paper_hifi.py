@@ -35,6 +35,7 @@ from usr_rs.hifi.metrics import (  # noqa: F401 (re-exported: the metrics used t
 )
 from usr_rs.hifi.run import SWIMMER_TOP_SPEED, run_hifi
 from usr_rs.params.hifi import TableII, TableIIWeakCurrent
+from usr_rs.params.parts import CurrentParams
 from usr_rs.plots.hifi import fig8, vorticity_figure
 from usr_rs.results import Result
 from usr_rs.scenarios import register
@@ -47,12 +48,12 @@ def _register(name: str, params_cls: type, description: str):
     return register(name, params_cls, description, resumable=True, writes_out_dir=True)
 
 
-def current_warning(params: TableII) -> str | None:
+def current_warning(stream: CurrentParams) -> str | None:
     """The warning for a current faster than the swimmer can swim (None otherwise)."""
-    if abs(params.Vx) <= SWIMMER_TOP_SPEED:
+    if abs(stream.Vx) <= SWIMMER_TOP_SPEED:
         return None
     return (
-        f"the current |Vx| = {abs(params.Vx):g} m/s exceeds the swimmer's top speed (measured ≈ "
+        f"the current |Vx| = {abs(stream.Vx):g} m/s exceeds the swimmer's top speed (measured ≈ "
         f"{SWIMMER_TOP_SPEED} m/s): it cannot hold station and will be carried downstream; the run "
         "goes on as far as it can (paper-hifi is the reproducible -0.05 m/s case)"
     )
@@ -60,7 +61,7 @@ def current_warning(params: TableII) -> str | None:
 
 def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, resume: bool) -> Result:
     warnings = []
-    early = current_warning(params)
+    early = current_warning(params.stream)
     if early is not None:  # said before the (long) run starts
         log.warning("%s: %s", name, early)
         warnings.append(early)
@@ -98,7 +99,8 @@ def _run(name: str, params: TableII, *, progress: bool, out_dir: Path | None, re
         arrays.update(power_pos=e["power_pos"], energy=e["energy"])
         figs["power"] = en.power_figure(a["t"], arrays["power"], arrays["power_pos"])
     if run.snapshots:
-        figs["fig7"] = vorticity_figure(run.snapshots, params, extent=(x0, x1, 0.0, params.ly))
+        target, extent = (params.xd, params.yd), (x0, x1, 0.0, params.ly)
+        figs["fig7"] = vorticity_figure(run.snapshots, params.swimmer, target, extent=extent)
     return Result(scenario=name, params=params.to_dict(), arrays=arrays, metrics=metrics,
                   figures=figs, warnings=warnings)  # fmt: skip
 

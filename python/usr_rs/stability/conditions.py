@@ -347,6 +347,34 @@ def _level_set_row(label, name, ysq, kR, psi0, meaning) -> Condition:
 def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
     kR, a, l2, K2 = p.k_R, loop_inputs(p).a(p.lambda1), p.lambda2, p.K2
     thr = l2 * vm / 2.0
+    _rows_33(rep, p, tr, kR)
+    _row_34(rep, p, tr, gb, kR, a, much_less)
+    rep.rows.append(
+        _row(
+            "(36a)",
+            "K2 > λ2Vm/2",
+            K2 - thr,
+            f"K2 = {K2:g} vs λ2Vm/2 = {thr:.4g}",
+            "damping of y2 dominates the λ2Vd eR y2 coupling (Young split in (43))",
+        )
+    )
+    bcap = min(beta_42(kR, a), math.sqrt(kR))
+    b3, l3 = maximise(lambda b: lambda_min(m_phi3(b, kR, a)), 0.0, bcap)
+    rep.rows.append(
+        _row(
+            "(36b)",
+            "max_β λmin(Mφ,3) > λ2Vm/2",
+            l3 - thr,
+            f"max λmin(Mφ,3) = {l3:.4g} (β = {b3:.4g}) vs {thr:.4g}",
+            "(eR, y1) decay rate dominates the eR y2 coupling",
+        )
+    )
+    _rows_beta(rep, kR, a, l2, vm, K2, b3)
+    _row_23(rep, p, tr, gb, tail)
+
+
+def _rows_33(rep, p, tr, kR) -> None:
+    """(33a), (33b): the start inside the region where Ψ < 2 is kept."""
     psi0, src, ys = _psi0_y0(p, tr)
     rep.rows.append(
         _row("(33a)", "Ψ(0) < 2", 2.0 - psi0, f"Ψ(0) = {psi0:.4g}", "initial heading not opposite to Rd", src)
@@ -364,6 +392,10 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
         )
     else:
         rep.rows.append(_na("(33b)", "y1²+y2²+y3² (0) < 2KR(2−Ψ(0))", "V2(0) < 2KR (needs y1..y3 at t = 0)"))
+
+
+def _row_34(rep, p, tr, gb, kR, a, much_less) -> None:
+    """(34): the y1 ultimate bound well inside the ball of radius 2KR (needs a trajectory)."""
     # (34) bounds g3,m = sup|g3| along the run: without a trajectory it is not checked (the nominal
     # g3 = 0 would make it hold trivially)
     g3 = _g3_along(p, tr, gb.alpha_bar_max) if tr is not None else None
@@ -388,26 +420,10 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
                 "trajectory",
             )
         )
-    rep.rows.append(
-        _row(
-            "(36a)",
-            "K2 > λ2Vm/2",
-            K2 - thr,
-            f"K2 = {K2:g} vs λ2Vm/2 = {thr:.4g}",
-            "damping of y2 dominates the λ2Vd eR y2 coupling (Young split in (43))",
-        )
-    )
-    bcap = min(beta_42(kR, a), math.sqrt(kR))
-    b3, l3 = maximise(lambda b: lambda_min(m_phi3(b, kR, a)), 0.0, bcap)
-    rep.rows.append(
-        _row(
-            "(36b)",
-            "max_β λmin(Mφ,3) > λ2Vm/2",
-            l3 - thr,
-            f"max λmin(Mφ,3) = {l3:.4g} (β = {b3:.4g}) vs {thr:.4g}",
-            "(eR, y1) decay rate dominates the eR y2 coupling",
-        )
-    )
+
+
+def _rows_beta(rep, kR, a, l2, vm, K2, b3) -> None:
+    """Q(β) ≻ 0 (the tight condition), then (39)/(40) and (42) at the β found (or ``b3``)."""
     # the tight condition Q(β) ≻ 0
     qf = lambda b: lambda_min(q_matrix(b, kR, a, l2, vm, K2))  # noqa: E731
     b42 = beta_42(kR, a)
@@ -452,6 +468,10 @@ def _rows_ideal(rep, p, vm, tr, gb, much_less, tail) -> None:
             "Mφ,3 ≻ 0",
         )
     )
+
+
+def _row_23(rep, p, tr, gb, tail) -> None:
+    """(23): the practical bound of x1 = (z1, z2) against the observed lim sup."""
     # (23) practical bound of x1 = (z1, z2)
     if tr is not None and all(k in tr for k in ("uphi", "z1", "z2", "t")):
         t = time_axis(tr)
