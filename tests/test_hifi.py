@@ -326,7 +326,6 @@ def test_stale_temporaries_are_removed_at_start(tmp_path):
 
 
 def test_checkpoint_interval_comes_from_the_parameters(tmp_path):
-
     if "checkpoint_every" not in {f.name for f in TableII.flat_fields()}:
         pytest.skip("TableII has no checkpoint_every yet")
     p = TableII(**COARSE, duration=0.2, checkpoint_every=0.05)

@@ -396,16 +396,7 @@ def simulate(
     if on_singularity not in ("mark", "raise"):
         raise ValueError(f"on_singularity must be 'mark' or 'raise', got {on_singularity!r}")
     plist = _broadcast(_as_list(params), initial_states)
-    # the run plan, checked before anything is built (check_plan: no hang, something recorded)
-    p0 = plist[0]
-    if t_end is None and len({p.duration for p in plist}) > 1:
-        raise ValueError(
-            f"duration must be the same for every case of a batch (or pass t_end), "
-            f"got {sorted({p.duration for p in plist})}"
-        )
-    t_end = p0.duration if t_end is None else _positive("t_end", t_end)
-    record_dt = p0.record_dt if record_dt is None else _positive("record_dt", record_dt)
-    check_plan(t_end, p0.dt, record_dt, "t_end")
+    t_end, record_dt = _plan(plist, t_end, record_dt)
     f = ClosedLoop(plist, current)
     bp, B = f.bp, f.B
     every = max(1, round(record_dt / bp.dt))
@@ -456,6 +447,29 @@ def simulate(
                         break
     rec["t"] = np.broadcast_to(t_rec, (B, n_rec)).copy()
     rec["status"] = status_rec
+    return _run(plist, t_rec, rec, status, fail_time, X)
+
+
+def _plan(plist: list[TableI], t_end: float | None, record_dt: float | None) -> tuple[float, float]:
+    """The run plan (t_end, record_dt), checked before anything is built (:func:`check_plan`: no
+    hang, something recorded)."""
+    p0 = plist[0]
+    if t_end is None and len({p.duration for p in plist}) > 1:
+        raise ValueError(
+            f"duration must be the same for every case of a batch (or pass t_end), "
+            f"got {sorted({p.duration for p in plist})}"
+        )
+    t_end = p0.duration if t_end is None else _positive("t_end", t_end)
+    record_dt = p0.record_dt if record_dt is None else _positive("record_dt", record_dt)
+    check_plan(t_end, p0.dt, record_dt, "t_end")
+    return t_end, record_dt
+
+
+def _run(
+    plist: list[TableI], t_rec: np.ndarray, rec: dict[str, np.ndarray], status: np.ndarray,
+    fail_time: np.ndarray, X: np.ndarray,
+) -> IdealRun:  # fmt: skip
+    """The :class:`IdealRun` of the recorded arrays, with a warning per stopped case."""
     run = IdealRun(
         params=plist,
         t=t_rec,

@@ -193,22 +193,8 @@ def run_sweep(
         "metrics": {"tails": tails, "metric_fns": names},
     }
     store = Store(out_dir, manifest, resume=resume)
-    base = params.to_dict()
-    specs = [
-        {
-            "scenario": scenario,
-            "module": sc.fn.__module__,
-            "base": base,
-            "point": pt,
-            "changes": _changes(sc.params_cls, pt),
-            "point_id": pid,
-            "tails": tails,
-            "metric_fns": list(metric_fns),
-            "batch_key": "k" if list(grid) == ["k"] and "k_cases" in base else None,
-        }
-        for pt, pid in zip(points, order, strict=True)
-        if not store.done(pid)
-    ]
+    todo = [(pt, pid) for pt, pid in zip(points, order, strict=True) if not store.done(pid)]
+    specs = _specs(sc, scenario, params.to_dict(), list(grid), todo, tails, metric_fns)
 
     def done(row: dict[str, Any]) -> None:
         store.add(row)
@@ -234,6 +220,25 @@ def run_sweep(
         except ValueError:
             pass
     return tab
+
+
+def _specs(sc: Any, scenario: str, base: dict[str, Any], keys: list[str], todo: list[tuple[dict, str]],
+           tails: list[float], metric_fns: Sequence[MetricFn]) -> list[dict[str, Any]]:  # fmt: skip
+    """One task spec per point to compute (what a backend's worker runs)."""
+    return [
+        {
+            "scenario": scenario,
+            "module": sc.fn.__module__,
+            "base": base,
+            "point": pt,
+            "changes": _changes(sc.params_cls, pt),
+            "point_id": pid,
+            "tails": tails,
+            "metric_fns": list(metric_fns),
+            "batch_key": "k" if keys == ["k"] and "k_cases" in base else None,
+        }
+        for pt, pid in todo
+    ]
 
 
 def _check_options(
