@@ -16,7 +16,7 @@ Reported per row: wall and CPU ms/step; the ratio of the step to a yardstick mea
 run, numpy's zero-padded 1024 × 512 real-FFT convolution (`np.fft.irfft2(np.fft.rfft2(a) * S)`
 with a precomputed spectrum `S`, the unpruned form of the Poisson solve at 512 × 256; median of
 repeats, once before and once after the table, in a fresh process of the timed interpreter);
-and, at 512 × 256, the ratio to the peer measured side by side on this machine by issue 13
+and, at 512 × 256, the ratio to the peer measured side by side on this machine
 (2026-12): SophT 0.0.3 (Python + pystencils + pyFFTW, fp64), 5.8 ms/step on one core and
 5.9 ms/step on two, on a cylinder at Re = 100, 512 × 256, where SophT's stable step is
 Δt·U/D = 0.0036 against our 0.016. The per-simulated-second ratio uses those two steps (our cost
@@ -65,7 +65,7 @@ def _machine():
 
 describe = _machine().describe
 
-# The peer of issue 13, measured side by side on this machine (2026-12): SophT 0.0.3, fp64,
+# The peer, measured side by side on this machine (2026-12): SophT 0.0.3, fp64,
 # cylinder Re = 100 at 512 x 256, median of 600 steps of a developed wake.
 PEER = "SophT 0.0.3 fp64"
 PEER_SIZE = (512, 256)
@@ -90,7 +90,7 @@ ts.sort()
 print(json.dumps({"ms": ts[len(ts) // 2], "min": ts[0], "numpy": np.__version__}))
 """
 
-# The issue-13 case: cylinder Re = 100 on the paper's domain, D = 0.06 m, U = 0.5 m/s, ν = 3e-4
+# The cylinder case: cylinder Re = 100 on the paper's domain, D = 0.06 m, U = 0.5 m/s, ν = 3e-4
 # m²/s, developed from rest (spun at 2 U/D for t < 2 D/U to break the symmetry) for `t_dev`.
 CYL = "0.06,0.5,3e-4"  # D (m), U (m/s), ν (m²/s), passed to the child processes
 CYL_DEV = 40.0  # D/U of development before timing
@@ -259,7 +259,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--cylinder-sizes",
         default="512x256,1024x512",
-        help="sizes also timed on the developed cylinder wake (issue 13's case), or 'none'",
+        help="sizes also timed on the developed cylinder wake, or 'none'",
     )
     ap.add_argument("--synthetic", action=argparse.BooleanOptionalAction, default=True,
                     help="time the synthetic wake at --sizes (default on)")  # fmt: skip
@@ -351,7 +351,7 @@ def main(argv=None) -> int:
     print(
         f"peer: {PEER} at 512x256, {PEER_MS[1]} ms/step (1 core), {PEER_MS[2]} ms/step (2 cores), "
         f"Δt·U/D {PEER_DT} (ours: the cylinder rows' column); measured side by side on this machine "
-        "by issue 13 (2026-12)"
+        "(2026-12)"
     )
     if a.phases != "none":
         for s in a.phases.split(","):

@@ -1,4 +1,4 @@
-//! Criterion benchmark of the coupled step against the fluid-only step (issue 4: coupled ≤ 1.25×).
+//! Criterion benchmark of the coupled step against the fluid-only step (the coupling's budget: coupled ≤ 1.25×).
 //!
 //! `cargo bench -p fsi --bench coupled` (two cores); `benches/bench_coupled.py` prints the table.
 //!

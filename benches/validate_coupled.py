@@ -1,4 +1,4 @@
-"""Validation tables of the coupled fluid–structure solver (issue 4); results in docs/coupling.md.
+"""Validation tables of the coupled fluid–structure solver; results in docs/coupling.md.
 
     python benches/validate_coupled.py [--studies tow,stream,swim,dt] [--swim-grids 256,512,1024]
 

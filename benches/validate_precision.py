@@ -1,5 +1,5 @@
 """The opt-in single-precision Poisson transforms (``precision="f32"``) against the default f64, at the
-validation's own settings (issue 13; results in docs/fluid.md, "Single-precision Poisson").
+validation's own settings (results in docs/fluid.md, "Single-precision Poisson").
 
     python benches/validate_precision.py                 # Re=100 D/h=32, Re=550 D/h=64, 10 s swimmer
     python benches/validate_precision.py --cases re100 --re100-dh 16
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--re550-dh", type=float, default=64.0, help="D/h of the Re = 550 start")
     ap.add_argument("--swim-t", type=float, default=10.0, help="swimmer run length [s]")
     a = ap.parse_args(argv)
-    # Tolerances of issue 13: 0.5 % on the cylinders' St and Cd, 1 % on the swimmer's speed.
+    # Tolerances: 0.5 % on the cylinders' St and Cd, 1 % on the swimmer's speed.
     cases = {
         "re100": (f"Re=100 D/h={a.re100_dh:g}", re100, a.re100_dh, 0.005),
         "re550": (f"Re=550 impulsive D/h={a.re550_dh:g}", re550, a.re550_dh, 0.005),

@@ -208,7 +208,7 @@ def test_step_until_lands_on_the_end_time_without_exceeding_the_stable_step():
 
 
 def test_f32_poisson_transforms_follow_the_f64_cylinder_to_single_precision():
-    # The opt-in precision="f32" (issue 13): a started cylinder wake, 60 adaptive steps. The drag
+    # The opt-in precision="f32": a started cylinder wake, 60 adaptive steps. The drag
     # and the vorticity follow f64 to a relative 2e-6 (measured: 4e-8 and 2e-7; ψ carries ~1e-7
     # and the steps amplify it little), but are not bit-identical (the f32 pipeline really ran).
     def run(precision):

@@ -1,4 +1,4 @@
-//! The partitioned-coupling added-mass correction over MBS sub-steps (issue 11).
+//! The partitioned-coupling added-mass correction over MBS sub-steps.
 //!
 //! A straight Table II chain (`TableII` defaults: N = 8, a = 31.25 mm, b = 0.2a, c = 10 mm,
 //! ρs = 997 kg/m², correction m_a = 2 kg/m per link and J_a = m_a l²/3 as `build_sim`) coasts

@@ -1,4 +1,4 @@
-//! Elastically mounted bodies in the coupled solver (issue 11): analytic references.
+//! Elastically mounted bodies in the coupled solver: analytic references.
 //!
 //! A circle of diameter D = 0.1 m on a transverse spring in still water (ρf = 1000 kg/m³,
 //! ν = 1e-5 m²/s), released from y = y₀ + 0.1 D, oscillates at the in-fluid natural frequency

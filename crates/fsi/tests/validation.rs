@@ -1,4 +1,4 @@
-//! Validation of the coupled solver (issue 4): towed-ellipse drag and its grid convergence,
+//! Validation of the coupled solver: towed-ellipse drag and its grid convergence,
 //! penalization force vs. vortex-impulse momentum balance, a free body accelerating to a uniform
 //! stream, a self-propelled swimmer, and the largest stable coupled Δt.
 //!
@@ -280,7 +280,7 @@ fn neutrally_buoyant_body_released_in_a_uniform_stream_accelerates_to_the_stream
     // The released body (ρs = ρf) first jumps towards U by the added-mass impulse (potential flow:
     // v = U m_a/(m + m_a), m_a ≫ m broadside) and then drag closes the slip ~ 1/(1 + k t).
     // 512×256 (links 3.2 cells thick); at 256×128 (1.6 cells) this case was unstable until the
-    // added-mass correction was held over the sub-steps (issue 11, docs/coupling.md section 7).
+    // added-mass correction was held over the sub-steps (docs/coupling.md section 7).
     let vx = 0.1;
     let s = stream(512, vx, 0.6);
     stream_rows(512, vx, &s);
@@ -375,7 +375,7 @@ fn swim(
     p.rho_f = RHO;
     p.dt_max = dt_max;
     p.lcfl = lcfl;
-    // SWIM_PRECISION=f32: the opt-in single-precision Poisson transforms (issue 13).
+    // SWIM_PRECISION=f32: the opt-in single-precision Poisson transforms.
     if let Some(pr) = std::env::var("SWIM_PRECISION")
         .ok()
         .and_then(|v| Precision::from_name(&v))
@@ -515,8 +515,8 @@ fn head_is_the_last_link_at_plus_x_for_heading_zero() {
 fn self_propelled_swimmer_with_a_fixed_gait_swims_towards_its_head() {
     // The gait's wave runs from the head (link N, +x) to the tail, so thrust points to +x.
     // 512×256 (links 3.2 cells thick). At 256×128 the coupling had bursts (joint errors of 2 rad,
-    // |v| kicks of 0.5 m/s) until the added-mass correction was held over the sub-steps (issue 11,
-    // docs/coupling.md section 7); it now swims at 0.17 m/s there, 21 % below 512×256.
+    // |v| kicks of 0.5 m/s) until the added-mass correction was held over the sub-steps
+    // (docs/coupling.md section 7); it now swims at 0.17 m/s there, 21 % below 512×256.
     let r = swim(
         512,
         GAIT_OMEGA,

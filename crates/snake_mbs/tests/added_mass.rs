@@ -108,7 +108,7 @@ fn added_mass_correction_stabilises_explicit_coupling() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Sub-stepping: the correction held over the fluid step (issue 11).
+// Sub-stepping: the correction held over the fluid step.
 
 /// Stand-in fluid of a fluid step, evaluated from the link velocities at its start and held over
 /// its sub-steps: the lagged added-mass reaction `−m_f āⁿ⁻¹`, `−J_f θ̈̄ⁿ⁻¹` (mean accelerations

@@ -375,8 +375,8 @@ unsafe fn particle_rows(p: &Particles, rows: std::ops::Range<usize>, out: *mut f
 /// lanes of one vector (`floor` by `roundpd` instead of the truncate-and-compare of the baseline
 /// [`stencil`]), and [`interpolate2`]'s order needs no transposes. Measured (`profile_step 512
 /// 256 300`, one thread, f32 Poisson, interleaved rounds): advect + remesh 2.12 → 1.61 ms
-/// (batching, session 7) → 1.03 ms (vector stencils and the shuffle-free interpolation order,
-/// session 8). A vector remeshing
+/// (batching) → 1.03 ms (vector stencils and the shuffle-free interpolation order). A vector
+/// remeshing
 /// (four nodes per store) gained nothing: consecutive particles' stencils overlap by three nodes,
 /// and the misaligned overlapping stores defeat store-to-load forwarding.
 mod simd {

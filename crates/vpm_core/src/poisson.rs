@@ -71,7 +71,7 @@ pub enum Boundary {
 
 /// Floating-point type of the transforms of the Poisson solve (the spectra, the multiplier and
 /// the FFTs). Input `ω` and output `ψ` stay `f64`; the conversion happens in the row copies the
-/// pipeline makes anyway. `F32` is opt-in (issue 13; docs/fluid.md, "Single-precision Poisson"):
+/// pipeline makes anyway. `F32` is opt-in (docs/fluid.md, "Single-precision Poisson"):
 /// twice the SIMD lanes in the FFTs and half the memory traffic of the transposes, at a relative
 /// error of ~1e-7 in ψ instead of ~1e-16.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -11,7 +11,7 @@
 //!
 //! Why not `realfft` itself: its untangling loop is scalar complex arithmetic over a reversed
 //! partner index, which the compiler does not vectorise, and it was 9.6 % of a 512 × 256 step
-//! with single-precision transforms (`perf record` of `profile_step`, session 8). With AVX2
+//! with single-precision transforms (`perf record` of `profile_step`). With AVX2
 //! ([`crate::simd::available`]) the loops here run on 4 (f32) or 2 (f64) complex values per
 //! vector, with the same operations per lane (no FMA), so the bits stay the same.
 
