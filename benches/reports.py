@@ -159,7 +159,8 @@ PAGES: tuple[Page, ...] = (
                 (
                     C("quantity", "quantity"),
                     C("one level", "one_level"),
-                    C("+ patch", "patch"),
+                    C("patch ratio", "ratio"),
+                    C("with the patch", "patch"),
                     C("target", "target"),
                 ),
                 intro="512 × 256 with a fine patch around the bodies (`PatchedSolver`), against the "
@@ -272,7 +273,8 @@ PAGES: tuple[Page, ...] = (
                 "Local refinement: cost of a step",
                 (
                     C("fluid", "fluid"),
-                    C("ms/step (1 core)", "ms"),
+                    C("fastest (ms/step, 1 core)", "ms_min"),
+                    C("slowest (ms/step, 1 core)", "ms_max"),
                 ),
                 intro="Synthetic wake, one thread, f64. Ranges are the spread over repeated runs on the "
                 "shared machine.",

@@ -13,6 +13,7 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -24,6 +25,7 @@ NUMBER = re.compile(r"^[+−-]?\d+(?:\.(\d+))?(?:e([+-]?\d+))?$")
 def _reports():
     spec = importlib.util.spec_from_file_location("reports", ROOT / "benches" / "reports.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["reports"] = mod  # its dataclasses resolve their module through sys.modules
     spec.loader.exec_module(mod)
     return mod
 

@@ -10,7 +10,7 @@ What the environment simulates (one step = ``control_dt``, RK4 sub-steps of ``Ta
   paper's attitude controller uses), offered as observations.
 
 The **action** replaces the paper's outer loops (velocity controller (19), attitude controller (30)):
-a ∈ [-1, 1]², uλ = u_lambda_max·a[0] [rad/s²], uφ = u_phi_max·a[1] [m/s²], held over the step. The
+a ∈ [-1, 1]², uλ = u_lambda_max·a[0] (rad/s²), uφ = u_phi_max·a[1] (m/s²), held over the step. The
 paper's controller is then the state-feedback policy a = (uλ, uφ)(X)/scale evaluated at the step
 start (:mod:`usr_rs.envs.baseline`); the only difference from :func:`usr_rs.ideal.simulate` is the
 zero-order hold.

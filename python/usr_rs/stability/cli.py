@@ -1,8 +1,10 @@
 """``usr-rs check-gains`` and ``usr-rs roa`` (plugged into :mod:`usr_rs.cli`).
 
+```text
 usr-rs check-gains [--scenario paper-ideal|paper-hifi] [--set k=v ...] [--vm VM] [--json]
                    [--result DIR | --simulate [--duration S]] [--case I] [--tail S]
 usr-rs roa --n 200 --duration 300 --out DIR [--seed 0] [--set k=v ...] [--chunks 2]
+```
 """
 
 from __future__ import annotations
