@@ -9,8 +9,9 @@ Python control loop of the closed-loop runs (one ``set_joint_reference`` + ``adv
 and records the mean adaptive Δt (LCFL = 0.1, Δt_max = 1 ms) and the coupled ms/step of that run. It
 then times ``--steps`` fluid-only steps of a :class:`usr_rs.fluid.FluidSolver` with the same grid,
 parameters, vorticity and 8 ellipses fixed at the final link poses, at the coupled run's mean Δt, and
-``--steps`` more coupled steps. Reported: ms/step of both, their ratio (the coupling's budget: ≤ 1.25 at 512 × 256),
-and the wall time of the paper's 100 s run estimated from the swimming run's ms/step and mean Δt.
+``--steps`` more coupled steps. Reported: ms/step of both, their ratio (the coupling's budget:
+≤ 1.25 at 512 × 256), and the wall time of the paper's 100 s run estimated from the swimming run's
+ms/step and mean Δt.
 Phase-free criterion numbers: ``cargo bench -p fsi --bench coupled``.
 """
 

@@ -264,8 +264,8 @@ PAGES: tuple[Page, ...] = (
                     C("step / yardstick (1 core)", "per_yardstick"),
                     C("peak RSS per cell (B)", "rss_per_cell_B"),
                 ),
-                intro="\"cylinder\": Re = 100 on the paper's 2 × 1 m domain, D = 0.06 m, U = 0.5 m/s, "
-                "developed for 40 D/U, adaptive steps; \"synthetic\": the bench's vortex street at a "
+                intro='"cylinder": Re = 100 on the paper\'s 2 × 1 m domain, D = 0.06 m, U = 0.5 m/s, '
+                'developed for 40 D/U, adaptive steps; "synthetic": the bench\'s vortex street at a '
                 "fixed 1 ms step. f32 is the opt-in single-precision Poisson transforms.",
             ),
             Table(
@@ -343,7 +343,14 @@ def capture(name: str, summary_path: Path, command: str) -> Path:
         ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
     ).stdout.strip()
     m = summary.get("machine", {})
-    machine = f"{m.get('cpu', '?')}, {m.get('cpus', '?')} CPUs, {m.get('platform', '?')}, Python {m.get('python')}"
+    machine = ", ".join(
+        [
+            str(m.get("cpu", "?")),
+            f"{m.get('cpus', '?')} CPUs",
+            str(m.get("platform", "?")),
+            f"Python {m.get('python')}",
+        ]
+    )
     doc = {
         "command": command,
         "commit": commit,

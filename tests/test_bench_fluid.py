@@ -1,4 +1,4 @@
-"""benches/bench_fluid.py runs end to end on a tiny grid and prints both cases, both precisions, the yardstick and the scaling."""
+"""benches/bench_fluid.py runs end to end on a tiny grid: both cases and precisions, yardstick, scaling."""
 
 from __future__ import annotations
 

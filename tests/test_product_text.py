@@ -47,7 +47,8 @@ def development_mentions(text: str, allowed: tuple[str, ...] = ALLOWED) -> list[
 def test_the_matcher_finds_development_words_and_spares_allowed_phrases() -> None:
     issue = "iss" + "ue"
     text = f"measured in {WORK_PERIOD} 12\nas {issue} 13 asks\nthe {issue}-11 targets\nan {issue} of the grid"
-    assert development_mentions(text) == [f"measured in {WORK_PERIOD} 12", f"as {issue} 13 asks", f"the {issue}-11 targets"]
+    expected = [f"measured in {WORK_PERIOD} 12", f"as {issue} 13 asks", f"the {issue}-11 targets"]
+    assert development_mentions(text) == expected
     phrase = f"checkpointed {WORK_PERIOD}"
     assert development_mentions(f"resume the user's {phrase}", (phrase,)) == []
 

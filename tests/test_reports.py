@@ -55,7 +55,7 @@ def test_every_page_is_what_its_sources_give() -> None:
 def test_every_number_in_a_table_equals_its_source(page, table) -> None:
     printed = _page_tables((ROOT / "docs" / page.path).read_text())[table.title]
     rows = table.row_dicts(table.load())
-    assert len(printed) == len(rows), f"{table.source}: {len(printed)} rows printed, {len(rows)} in the source"
+    assert len(printed) == len(rows), f"{table.source}: {len(printed)} rows on the page, {len(rows)} stored"
     checked = 0
     for cells, row in zip(printed, rows, strict=True):
         for cell, col in zip(cells, table.columns, strict=True):
@@ -84,7 +84,10 @@ def test_every_source_names_its_command_commit_date_and_machine(name: str) -> No
     assert commits, f"{name}.json names no commit"
     if shutil.which("git") and (ROOT / ".git").exists():
         for c in commits:
-            r = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-e", f"{c}^{{commit}}"], capture_output=True)
+            r = subprocess.run(
+                ["git", "-C", str(ROOT), "cat-file", "-e", f"{c}^{{commit}}"],
+                capture_output=True,
+            )
             assert r.returncode == 0, f"{name}.json: commit {c} is not in the repository"
 
 
