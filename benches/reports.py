@@ -182,29 +182,27 @@ PAGES: tuple[Page, ...] = (
                 "paper-hifi",
                 "High fidelity (Table II, Figs. 7–8): the 100 s run",
                 (
-                    C("fluid", "fluid"),
-                    C("status", "status"),
-                    C("fluid steps", "fluid_steps"),
-                    C("max \\|ex\\| (m)", "max_abs_ex"),
-                    C("mean ex (m)", "mean_ex"),
-                    C("max \\|ey\\| (m)", "max_abs_ey"),
-                    C("max \\|ey\\| estimate (m)", "max_abs_ey_hat"),
-                    C("RMS vt − Vd (mm/s)", "rms_vt_minus_Vd_mm_s"),
-                    C("mean joint power (W/m)", "mean_joint_power"),
+                    C("quantity (last 30 s)", "quantity"),
+                    C("unit", "unit"),
+                    C("×2 patch (default)", "patch"),
+                    C("one level", "one_level"),
                 ),
                 intro="`usr-rs run paper-hifi`: 8 links, Vx = −0.05 m/s, kx = ky = 0.1, KR = Kθ = 5, a "
                 "position point 0.2 m behind the CM; metrics over the last 30 s from the physical "
-                "signals (the controller's low-pass estimate where marked). The default is the ×2 "
-                "patch; `--set patch_ratio=0` is the paper's one level. See [High fidelity](hifi.md).",
+                'signals ("estimate": the controller\'s low-pass estimate of the signal). The default is '
+                "the ×2 patch; `--set patch_ratio=0` is the paper's one level. See [High fidelity](hifi.md).",
             ),
             Table(
                 "hifi-ky",
                 "The UPAS signature in a Navier–Stokes flow: lateral bound against ky",
                 (
                     C("ky", "ky"),
+                    C("geometry gain ky\\|ε\\|/\\|Vx\\|", "geometry_gain", "{:.2f}"),
                     C("status", "status"),
                     C("max \\|ey\\| (m)", "max_abs_ey"),
+                    C("RMS ey (m)", "rms_ey"),
                     C("max \\|CM y − yd\\| (m)", "max_abs_cm_ey"),
+                    C("RMS CM y − yd (m)", "rms_cm_ey"),
                     C("A/√(ky² + ω²) (m)", "first_order_bound"),
                     C("mean ex (m)", "mean_ex"),
                     C("RMS vt − Vd (mm/s)", "rms_vt_minus_Vd_mm_s"),
@@ -219,13 +217,16 @@ PAGES: tuple[Page, ...] = (
                 "Station keeping in a cylinder wake",
                 (
                     C("quantity (last 30 s)", "quantity"),
+                    C("unit", "unit"),
                     C("wake", "wake"),
                     C("free stream", "free"),
-                    C("unit", "unit"),
+                    C("wake, one level", "wake_one_level"),
+                    C("free stream, one level", "free_one_level"),
                 ),
                 intro="`usr-rs run wake-station-keeping`: a cylinder (D = 0.125 m, Re_D = 156) upstream "
                 "in a −0.05 m/s current, the swimmer's head 4 D behind it after a 150 s spin-up, "
-                "against the same task without the cylinder; 60 s each on the default ×2 patch. "
+                "against the same task without the cylinder; 60 s each on the default ×2 patch and on one "
+                "level (`--set patch_ratio=0`). "
                 "See [Wake](wake.md).",
             ),
             Table(
