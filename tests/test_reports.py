@@ -101,7 +101,8 @@ def test_a_changed_source_without_a_regenerated_page_is_caught(tmp_path: Path) -
     src = tmp_path / "results"
     shutil.copytree(ROOT / "docs" / "results", src)
     doc = json.loads((src / "paper-hifi.json").read_text())
-    doc["data"]["rows"][0]["max_abs_ey"] = 0.5
+    row = next(r for r in doc["data"]["rows"] if r["quantity"] == "max |ey|")
+    row["patch"] = 0.5
     (src / "paper-hifi.json").write_text(json.dumps(doc))
     assert reports.stale_pages(lambda name: reports.load_source(name, src)) == ["results.md"]
 
