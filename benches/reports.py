@@ -3,14 +3,15 @@
     python benches/reports.py              # regenerate docs/results.md and docs/benchmarks.md
     python benches/reports.py --check      # exit 1 if a page differs from what its JSON sources give
     python benches/reports.py capture NAME out/summary.json --command "usr-rs run ... --out out"
+    python benches/reports.py capture NAME out/a/summary.json out/b/summary.json --command "..."
 
 Every table on those pages is one :class:`Table` below: a JSON source in ``docs/results/NAME.json``
 and a spec saying which rows and columns of it to print. A source carries its provenance beside
 the numbers: ``command`` (what produced them), ``commit``, ``date``, ``machine`` and ``source``
-(``"summary.json of the run"`` for a stored run output, or ``"transcribed from the run's summary at
-commit X"`` where only the documented numbers of a long run survive). The numbers themselves are
-under ``data``. ``capture`` wraps a run's ``summary.json`` into such a source (commit from ``git``,
-date and machine from the summary).
+(``"summary.json of the run"``, or ``"... of each run"``, for stored run outputs;
+``"transcribed from the run's summary at commit X"`` where only the documented numbers of a long
+run survive). The numbers themselves are under ``data``. ``capture`` wraps runs' ``summary.json``
+into such a source (commit from ``git``, date and machine from the summary).
 
 Adding a report: store the JSON (``capture`` or by hand), add a ``Table(...)`` to a page in
 :data:`PAGES`, run this script. ``tests/test_reports.py`` checks that each page on disk is what
@@ -337,13 +338,21 @@ def stale_pages(load: Callable[[str], dict[str, Any]] = load_source) -> list[str
 
 
 # --------------------------------------------------------------------------------------- capture
-def capture(name: str, summary_path: Path, command: str) -> Path:
-    """Wrap a run's ``summary.json`` into ``docs/results/NAME.json`` with its provenance."""
-    summary = json.loads(summary_path.read_text())
-    commit = subprocess.run(
-        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-    ).stdout.strip()
-    m = summary.get("machine", {})
+def capture(name: str, summaries: list[Path], command: str, commit: str | None = None) -> Path:
+    """Wrap runs' ``summary.json`` files into ``docs/results/NAME.json`` with their provenance.
+
+    One summary is stored as ``data``; several (a study of a few runs) as ``data.runs``, in the
+    order given. ``commit`` defaults to the source tree's ``HEAD``; date and machine come from the
+    (first) summary."""
+    docs = [json.loads(Path(p).read_text()) for p in summaries]
+    if commit is None:
+        commit = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    m = docs[0].get("machine", {})
     machine = ", ".join(
         [
             str(m.get("cpu", "?")),
@@ -355,10 +364,10 @@ def capture(name: str, summary_path: Path, command: str) -> Path:
     doc = {
         "command": command,
         "commit": commit,
-        "date": summary.get("created") or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "date": docs[0].get("created") or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": machine,
-        "source": "summary.json of the run",
-        "data": summary,
+        "source": "summary.json of the run" if len(docs) == 1 else "summary.json of each run",
+        "data": docs[0] if len(docs) == 1 else {"runs": docs},
     }
     out = SOURCES / f"{name}.json"
     out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
@@ -369,13 +378,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if a page is not what its sources give")
     sub = ap.add_subparsers(dest="cmd")
-    cap = sub.add_parser("capture", help="store a run's summary.json as docs/results/NAME.json")
+    cap = sub.add_parser("capture", help="store runs' summary.json as docs/results/NAME.json")
     cap.add_argument("name")
-    cap.add_argument("summary", type=Path)
-    cap.add_argument("--command", required=True, help="the command that produced the run")
+    cap.add_argument("summaries", type=Path, nargs="+", help="one summary.json, or one per run of a study")
+    cap.add_argument("--command", required=True, help="the command that produced the run(s)")
+    cap.add_argument("--commit", help="the commit the runs were made on (default: HEAD)")
     args = ap.parse_args(argv)
     if args.cmd == "capture":
-        print(f"wrote {capture(args.name, args.summary, args.command).relative_to(ROOT)}")
+        out = capture(args.name, args.summaries, args.command, args.commit)
+        print(f"wrote {out.relative_to(ROOT)}")
         return 0
     if args.check:
         stale = stale_pages()

@@ -79,7 +79,7 @@ def test_every_source_names_its_command_commit_date_and_machine(name: str) -> No
     for key in reports.PROVENANCE:
         assert isinstance(doc.get(key), str) and doc[key].strip(), f"{name}.json: {key} missing"
     assert re.match(r"^\d{4}-\d{2}-\d{2}", doc["date"]), doc["date"]
-    assert doc["source"] == "summary.json of the run" or doc["source"].startswith("transcribed from"), doc
+    assert doc["source"].startswith(("summary.json of ", "transcribed from")), doc["source"]
     commits = re.findall(r"\b[0-9a-f]{7,40}\b", doc["commit"] + " " + doc["source"])
     assert commits, f"{name}.json names no commit"
     if shutil.which("git") and (ROOT / ".git").exists():
@@ -118,3 +118,22 @@ def test_readme_results_numbers_are_on_the_generated_pages() -> None:
     for line in table:
         for num in re.findall(r"[+−-]?\d+\.\d+", line.split("](docs/")[0]):
             assert num in on_pages, f"README number {num} is on no generated page: {line}"
+
+
+def test_capture_stores_a_summary_with_its_provenance(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run's summary.json, captured, renders the same table as the stored source it came from."""
+    stored = reports.load_source("paper-ideal")
+    summary = tmp_path / "summary.json"
+    summary.write_text(json.dumps(stored["data"]))
+    monkeypatch.setattr(reports, "SOURCES", tmp_path / "results")
+    (tmp_path / "results").mkdir()
+    out = reports.capture("paper-ideal", [summary], stored["command"], commit=stored["commit"])
+    doc = json.loads(out.read_text())
+    assert doc["data"] == stored["data"] and doc["source"] == "summary.json of the run"
+    assert doc["date"] == stored["data"]["created"] and "CPUs" in doc["machine"]
+    table = next(t for _, t in TABLES if t.source == "paper-ideal")
+    assert reports.render_table(table, doc) == reports.render_table(table, stored)
+    two = reports.capture("study", [summary, summary], "cmd", commit="59d0412")
+    assert len(json.loads(two.read_text())["data"]["runs"]) == 2
