@@ -1,4 +1,4 @@
-"""Docs as tests: every ``python`` and ``bash`` block of README.md and docs/*.md runs, in order, per page.
+"""Docs as tests: every ``python`` and ``bash`` block of README.md and docs/**/*.md runs, in order, per page.
 
 Blocks are found by Sybil's Markdown lexer; each page runs in a fresh temporary working directory
 (so ``out/...`` paths land there), python blocks of a page share one namespace, bash blocks run
@@ -34,7 +34,7 @@ from sybil import Sybil  # noqa: E402
 from sybil.parsers.markdown import CodeBlockParser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]  # guides, reports, API pages
 _DIRECTIVE = re.compile(r"<!--\s*doctest:(?P<body>.*?)-->$", re.S)
 BASH_TIMEOUT_S = 900
 
