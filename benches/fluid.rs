@@ -5,7 +5,7 @@
 //!
 //! `cargo bench -p vpm_core --bench fluid` (two cores), and
 //! `RAYON_NUM_THREADS=1 cargo bench -p vpm_core --bench fluid` (one core).
-//! Measurement times are kept short; `benches/bench_fluid.py` prints the table for the README.
+//! Measurement times are kept short; `benches/bench_fluid.py` prints the table of docs/benchmarks.md.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::time::Duration;

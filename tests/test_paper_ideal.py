@@ -1,4 +1,4 @@
-"""Scenario properties of the ideal case on shortened runs (the full 300 s figures are in the README).
+"""Scenario properties of the ideal case on shortened runs (the full 300 s figures are in docs/results.md).
 
 One batch of 100 s at dt = 20 ms (RK4; identical to dt = 5 ms to ~1e-8 m on these runs):
 case 0 is Table I's k = 0.05 from the scenario's default start (-2.34, 1.0) m; cases 1-3 are
