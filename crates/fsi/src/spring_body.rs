@@ -20,8 +20,8 @@
 //! time-step limit and no numerical damping at any stiffness. A fixed degree of freedom stays at
 //! its anchor with zero velocity.
 //!
-//! This is the elastically mounted cylinder that ref. [2] of the paper validated its solver on,
-//! and the body of the transverse VIV benchmark of docs/validation.md.
+//! This is the elastically mounted cylinder that ref. \[2\] of the paper validated its solver on,
+//! and the body of the transverse VIV benchmark of docs/bodies.md.
 
 use nalgebra::Matrix3;
 use vpm_core::{Flow, Pose, Shape};

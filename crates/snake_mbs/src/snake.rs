@@ -218,11 +218,11 @@ impl SnakeMbs {
     /// [`Self::begin_coupling_step`] and [`Self::end_coupling_step`] a call is one sub-step of the
     /// open fluid step: the correction is applied, not refreshed (see [`AddedMass`]).
     ///
-    /// The phases, in this order: [`Self::take_inputs`] (checks, copies), [`Self::record_start`]
+    /// The phases, in this order: `Self::take_inputs` (checks, copies), `Self::record_start`
     /// (work bookkeeping and, outside a coupling step, the start of the averaging interval),
-    /// [`Self::add_added_mass_correction`], the load mapping of (57a), [`Self::integrate`]
-    /// (sub-steps, rollback on failure), [`Self::refresh_correction`] (outside a coupling step)
-    /// and [`Self::step_work`].
+    /// `Self::add_added_mass_correction`, the load mapping of (57a), `Self::integrate`
+    /// (sub-steps, rollback on failure), `Self::refresh_correction` (outside a coupling step)
+    /// and `Self::step_work`.
     pub fn step(
         &mut self,
         dt: f64,

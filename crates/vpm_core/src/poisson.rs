@@ -142,7 +142,7 @@ pub struct PoissonSolver {
 /// The padded FFT length of a free-space axis that needs at least `n` (= 2 × cells) points: the
 /// smallest even `m ≥ n` with no prime factor above 7. Any `m ≥ 2·cells` gives the same
 /// (Hockney–Eastwood) convolution, the displacements of index `p` being `p` or `p − m`
-/// ([`padded_displacement`]); a 7-smooth length keeps rustfft on its fast mixed-radix butterflies,
+/// (`padded_displacement`); a 7-smooth length keeps rustfft on its fast mixed-radix butterflies,
 /// where a large prime factor (a refinement patch of 97 or 103 cells) falls back to Bluestein's
 /// algorithm at several times the cost. Powers of two (the production grids) are unchanged.
 pub fn fft_len(n: usize) -> usize {
