@@ -8,7 +8,8 @@
 Every table on those pages is one :class:`Table` below: a JSON source in ``docs/results/NAME.json``
 and a spec saying which rows and columns of it to print. A source carries its provenance beside
 the numbers: ``command`` (what produced them), ``commit``, ``date``, ``machine`` and ``source``
-(``"summary.json of the run"``, or ``"... of each run"``, for stored run outputs;
+(``"summary.json of the run"``, ``"... of each run"`` or ``"JSON output of the command"`` for
+stored outputs;
 ``"transcribed from the run's summary at commit X"`` where only the documented numbers of a long
 run survive). The numbers themselves are under ``data``. ``capture`` wraps runs' ``summary.json``
 into such a source (commit from ``git``, date and machine from the summary).
@@ -136,6 +137,20 @@ PAGES: tuple[Page, ...] = (
                 intro="300 s, the three gains of Fig. 5 in one batch, exact reference derivatives; tail = "
                 "the last 100 s. x converges to the target, y oscillates about it with the current, and "
                 "the ultimate bound of \\|ey\\| shrinks as k grows: the UPAS signature.",
+            ),
+            Table(
+                "check-gains",
+                "UPAS gain conditions for Table I",
+                (
+                    C("condition", "label"),
+                    C("status", "status"),
+                    C("margin", "margin", "{:+.3g}"),
+                    C("detail", "detail"),
+                ),
+                rows="data.rows",
+                intro="`usr-rs check-gains --vm 0.08`: the paper's conditions (Sec. V, App. D) for Table I's "
+                "gains with signed margins (positive: holds); rows marked n/a need a trajectory "
+                "(`--simulate` or `--result DIR`). See [Stability tooling](stability.md).",
             ),
             Table(
                 "fluid-validation",
@@ -340,6 +355,22 @@ def stale_pages(load: Callable[[str], dict[str, Any]] = load_source) -> list[str
 
 
 # --------------------------------------------------------------------------------------- capture
+def _local_machine() -> dict[str, Any]:
+    """This machine, for a JSON output that does not say where it ran (``usr_rs.machine``, stdlib only)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("usr_rs_machine", ROOT / "python" / "usr_rs" / "machine.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.info()
+
+
+def _captured_source(docs: list[dict[str, Any]]) -> str:
+    if not all("machine" in d for d in docs):
+        return "JSON output of the command (machine: where it was captured)"
+    return "summary.json of the run" if len(docs) == 1 else "summary.json of each run"
+
+
 def capture(name: str, summaries: list[Path], command: str, commit: str | None = None) -> Path:
     """Wrap runs' ``summary.json`` files into ``docs/results/NAME.json`` with their provenance.
 
@@ -354,7 +385,7 @@ def capture(name: str, summaries: list[Path], command: str, commit: str | None =
             text=True,
             check=True,
         ).stdout.strip()
-    m = docs[0].get("machine", {})
+    m = docs[0].get("machine") or _local_machine()
     machine = ", ".join(
         [
             str(m.get("cpu", "?")),
@@ -368,7 +399,7 @@ def capture(name: str, summaries: list[Path], command: str, commit: str | None =
         "commit": commit,
         "date": docs[0].get("created") or _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": machine,
-        "source": "summary.json of the run" if len(docs) == 1 else "summary.json of each run",
+        "source": _captured_source(docs),
         "data": docs[0] if len(docs) == 1 else {"runs": docs},
     }
     out = SOURCES / f"{name}.json"

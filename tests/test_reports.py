@@ -79,7 +79,9 @@ def test_every_source_names_its_command_commit_date_and_machine(name: str) -> No
     for key in reports.PROVENANCE:
         assert isinstance(doc.get(key), str) and doc[key].strip(), f"{name}.json: {key} missing"
     assert re.match(r"^\d{4}-\d{2}-\d{2}", doc["date"]), doc["date"]
-    assert doc["source"].startswith(("summary.json of ", "transcribed from")), doc["source"]
+    assert doc["source"].startswith(("summary.json of ", "JSON output of ", "transcribed from")), doc[
+        "source"
+    ]
     commits = re.findall(r"\b[0-9a-f]{7,40}\b", doc["commit"] + " " + doc["source"])
     assert commits, f"{name}.json names no commit"
     if shutil.which("git") and (ROOT / ".git").exists():
