@@ -71,7 +71,7 @@ pub enum Boundary {
 
 /// Floating-point type of the transforms of the Poisson solve (the spectra, the multiplier and
 /// the FFTs). Input `ω` and output `ψ` stay `f64`; the conversion happens in the row copies the
-/// pipeline makes anyway. `F32` is opt-in (issue 13; docs/fluid.md, "Single-precision Poisson"):
+/// pipeline makes anyway. `F32` is opt-in (docs/fluid.md, "Single-precision Poisson"):
 /// twice the SIMD lanes in the FFTs and half the memory traffic of the transposes, at a relative
 /// error of ~1e-7 in ψ instead of ~1e-16.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -142,7 +142,7 @@ pub struct PoissonSolver {
 /// The padded FFT length of a free-space axis that needs at least `n` (= 2 × cells) points: the
 /// smallest even `m ≥ n` with no prime factor above 7. Any `m ≥ 2·cells` gives the same
 /// (Hockney–Eastwood) convolution, the displacements of index `p` being `p` or `p − m`
-/// ([`padded_displacement`]); a 7-smooth length keeps rustfft on its fast mixed-radix butterflies,
+/// (`padded_displacement`); a 7-smooth length keeps rustfft on its fast mixed-radix butterflies,
 /// where a large prime factor (a refinement patch of 97 or 103 cells) falls back to Bluestein's
 /// algorithm at several times the cost. Powers of two (the production grids) are unchanged.
 pub fn fft_len(n: usize) -> usize {
