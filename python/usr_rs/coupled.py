@@ -51,12 +51,19 @@ class CoupledSim(_core.CoupledSim):
         n = p.n_links
         current = p.current()
         if p.patch_ratio:  # local refinement around the swimmer (docs/refinement.md)
-            from usr_rs.patched import PatchedSolver
+            from usr_rs.patched import PatchedSolver, follow_box
 
             box = (p.patch_x0, p.patch_x1, p.patch_y0, p.patch_y1)
-            fluid = PatchedSolver(
+            if p.patch_follow:  # around the swimmer, moving with it (docs/moving-patch.md)
+                m = 2.0 * p.h
+                inside = (m, p.lx - m, m, p.ly - m)
+                box = follow_box(p.x0, p.y0, math.radians(p.eta0_deg), n * p.half_length, domain=inside)
+            patched = PatchedSolver(
                 p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=p.patch_ratio, **p.solver_numerics()
-            )._core
+            )
+            if p.patch_follow:
+                patched.follow()
+            fluid = patched._core
         else:
             fluid = _core.FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, **p.solver_numerics())
         for x, y, r in obstacles:  # fluid bodies 0..len-1, before the links

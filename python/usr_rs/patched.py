@@ -39,6 +39,38 @@ def body_inset(r: float, *, ratio: int, h_fine: float, eps_factor: float) -> flo
     return _core.patch_body_inset(float(r), int(ratio), float(h_fine), float(eps_factor))
 
 
+#: Margins (m) of a patch that follows a swimmer, around its straight chain at the start
+#: (docs/moving-patch.md): ahead of the head, behind the tail (the near wake), and to each side
+#: (the gait's lateral excursion and its vortices).
+FOLLOW_AHEAD = 0.17
+FOLLOW_WAKE = 0.25
+FOLLOW_SIDE = 0.2
+#: Distance (m) inside the region the bodies must stay in at which a following patch is re-placed.
+FOLLOW_TRIGGER = 0.02
+
+
+def follow_box(
+    x: float, y: float, heading: float, half_length: float, *, domain: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    """The starting box ``(x0, x1, y0, y1)`` (m) of a patch that follows a straight body of
+    half-length ``half_length`` (m) centred at ``(x, y)`` with ``heading`` (rad): the body's
+    rectangle extended by :data:`FOLLOW_AHEAD`, :data:`FOLLOW_WAKE` and :data:`FOLLOW_SIDE` in
+    its own frame, rotated, its bounding box clipped to ``domain`` ``(x0, x1, y0, y1)``."""
+    c, s = math.cos(heading), math.sin(heading)
+    corners = [
+        (x + c * a - s * b, y + s * a + c * b)
+        for a in (-half_length - FOLLOW_WAKE, half_length + FOLLOW_AHEAD)
+        for b in (-FOLLOW_SIDE, FOLLOW_SIDE)
+    ]
+    xs, ys = [p[0] for p in corners], [p[1] for p in corners]
+    return (
+        max(min(xs), domain[0]),
+        min(max(xs), domain[1]),
+        max(min(ys), domain[2]),
+        min(max(ys), domain[3]),
+    )
+
+
 class PatchedSolver:
     """Coarse grid ``nx × ny`` over ``lx × ly`` (m) with a refinement patch.
 
@@ -123,6 +155,29 @@ class PatchedSolver:
     def body_clearance(self) -> int:
         """Fine cells a body keeps from the patch's edge."""
         return self._core.body_clearance
+
+    @property
+    def shifts(self) -> int:
+        """Re-placements of a patch that follows its bodies (:meth:`follow`)."""
+        return self._core.shifts
+
+    def follow(self, trigger: float = FOLLOW_TRIGGER) -> None:
+        """From now on the patch follows its bodies (docs/moving-patch.md): before a step, when a
+        body comes within ``trigger`` (m) of the region it must stay in, the patch moves by whole
+        coarse cells to put the bodies back where they are now relative to it, and its vorticity
+        moves with it (circulation and linear impulse kept to rounding). ``ValueError`` naming
+        ``trigger`` when it is negative or leaves the bodies no room."""
+        self._core.follow(float(trigger))
+
+    def phase_times(self) -> dict[str, float]:
+        """Wall-clock seconds per part of the steps since :meth:`reset_phase_times`: each level's
+        phases (``coarse/<phase>``, ``fine/<phase>``) and the two-level parts (``coupling``: R ω_f
+        and the box solve; ``transfers``; ``replace``: re-placements of a following patch)."""
+        return self._core.phase_times()
+
+    def reset_phase_times(self) -> None:
+        """Zero :meth:`phase_times`."""
+        self._core.reset_phase_times()
 
     def add_circle(
         self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0

@@ -405,7 +405,13 @@ fn swim(
         );
         let f = PatchedSolver::new(grid, (i0, j0), (mx, my), r as usize, p)
             .map_err(|e| e.to_string())?;
-        let c = CoupledSim::new(f, snake, Current::default()).map_err(|e| e.to_string())?;
+        let mut c = CoupledSim::new(f, snake, Current::default()).map_err(|e| e.to_string())?;
+        // SWIM_FOLLOW=D: the patch follows the swimmer (docs/moving-patch.md), re-placed when a
+        // link comes within D m of the region it must stay in; SWIM_PATCH_BOX is then the
+        // starting patch (the swimmer and its margins).
+        if let Some(trigger) = env_f64("SWIM_FOLLOW") {
+            c.fluid_mut().follow(trigger).map_err(|e| e.to_string())?;
+        }
         return run_swim(c, nx, omega, t_end, window);
     }
     let f = FluidSolver::new(grid, p).unwrap();

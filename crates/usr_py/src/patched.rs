@@ -187,6 +187,39 @@ impl PyPatchedSolver {
     fn body_clearance(&self) -> PyResult<usize> {
         Ok(self.s()?.body_clearance())
     }
+    /// From now on the patch follows its bodies (docs/moving-patch.md): re-placed by whole
+    /// coarse cells when a body comes within `trigger` (m) of the region it must stay in.
+    fn follow(&mut self, trigger: f64) -> PyResult<()> {
+        self.s_mut()?.follow(trigger).map_err(err)
+    }
+    /// Re-placements of the patch so far.
+    #[getter]
+    fn shifts(&self) -> PyResult<u64> {
+        Ok(self.s()?.shifts())
+    }
+    /// Wall-clock seconds per part of the steps since the last `reset_phase_times`: each level's
+    /// phases (`coarse/<phase>`, `fine/<phase>`, as `FluidSolver.phase_times`) and the two-level
+    /// parts (`coupling`: R ω_f and the box solve; `transfers`; `replace`: re-placements).
+    fn phase_times<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.s()?;
+        let d = PyDict::new(py);
+        for (level, f) in [("coarse", s.coarse()), ("fine", s.fine())] {
+            for ph in vpm_core::phases::Phase::ALL {
+                let t = f.phase_times().get(ph).as_secs_f64();
+                d.set_item(format!("{level}/{}", ph.name()), t)?;
+            }
+        }
+        let lt = s.level_times();
+        d.set_item("coupling", lt.coupling.as_secs_f64())?;
+        d.set_item("transfers", lt.transfers.as_secs_f64())?;
+        d.set_item("replace", lt.replace.as_secs_f64())?;
+        Ok(d)
+    }
+    /// Zero `phase_times`.
+    fn reset_phase_times(&mut self) -> PyResult<()> {
+        self.s_mut()?.reset_times();
+        Ok(())
+    }
     /// Total circulation of both levels (m²/s).
     fn circulation(&self) -> PyResult<f64> {
         Ok(self.s()?.circulation())

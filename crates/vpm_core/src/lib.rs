@@ -18,6 +18,7 @@
 //! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
 //! | [`flow`] | the `Flow` trait: what a body-coupling layer needs of a fluid solver | Alg. 1 |
 //! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
+//! | [`patch_follow`] | a patch that follows its bodies: when and where it is re-placed | |
 //! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
 //! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
@@ -37,6 +38,7 @@ pub mod grid;
 pub mod memory;
 pub mod par;
 pub mod patch;
+pub mod patch_follow;
 pub mod patch_poisson;
 pub mod patched;
 pub mod penalize;

@@ -235,33 +235,114 @@ impl Patch {
     pub fn ring_to_coarse(&self, fine: &mut [f64], coarse: &mut [f64], ring: usize) {
         assert_eq!(fine.len(), self.fine.len(), "fine field size");
         assert_eq!(coarse.len(), self.coarse.len(), "coarse field size");
-        let (r, nxf, nxc) = (self.r, self.fine.nx, self.coarse.nx);
-        let scale = 1.0 / (r * r) as f64;
-        // Coarse node index and weight of the upper neighbour for fine index k (offset i0).
-        let cic = |k: usize, o: usize| {
-            let g = o as f64 - 0.5 + (k as f64 + 0.5) / r as f64;
-            let lo = g.floor();
-            (lo as usize, g - lo)
-        };
+        let (r, nxf) = (self.r, self.fine.nx);
         for b in 0..self.my {
             for a in 0..self.mx {
                 if !self.in_ring(a, b, ring) {
                     continue;
                 }
                 for l in b * r..(b + 1) * r {
-                    let (jl, ty) = cic(l, self.j0);
                     for k in a * r..(a + 1) * r {
-                        let w = std::mem::take(&mut fine[l * nxf + k]) * scale;
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let (il, tx) = cic(k, self.i0);
-                        let n = jl * nxc + il;
-                        coarse[n] += w * (1.0 - tx) * (1.0 - ty);
-                        coarse[n + 1] += w * tx * (1.0 - ty);
-                        coarse[n + nxc] += w * (1.0 - tx) * ty;
-                        coarse[n + nxc + 1] += w * tx * ty;
+                        let w = std::mem::take(&mut fine[l * nxf + k]);
+                        self.deposit(k, l, w, coarse);
                     }
+                }
+            }
+        }
+    }
+
+    /// Coarse node index and weight of the upper neighbour for fine index `k` along an axis
+    /// whose patch starts at coarse cell `o` (cloud-in-cell).
+    #[inline]
+    fn cic(&self, k: usize, o: usize) -> (usize, f64) {
+        let g = o as f64 - 0.5 + (k as f64 + 0.5) / self.r as f64;
+        let lo = g.floor();
+        (lo as usize, g - lo)
+    }
+
+    /// Share the circulation `w h_f²` of fine node `(k, l)` among its 2 × 2 nearest coarse
+    /// nodes by area weights (cloud-in-cell: moments 0 and 1 exact).
+    #[inline]
+    fn deposit(&self, k: usize, l: usize, w: f64, coarse: &mut [f64]) {
+        if w == 0.0 {
+            return;
+        }
+        let w = w * (1.0 / (self.r * self.r) as f64);
+        let nxc = self.coarse.nx;
+        let (jl, ty) = self.cic(l, self.j0);
+        let (il, tx) = self.cic(k, self.i0);
+        let n = jl * nxc + il;
+        coarse[n] += w * (1.0 - tx) * (1.0 - ty);
+        coarse[n + 1] += w * tx * (1.0 - ty);
+        coarse[n + nxc] += w * (1.0 - tx) * ty;
+        coarse[n + nxc + 1] += w * tx * ty;
+    }
+
+    /// Whether the patch moved by `(di, dj)` coarse cells keeps [`MARGIN`] cells from every
+    /// edge of the coarse grid.
+    pub fn can_translate(&self, di: isize, dj: isize) -> bool {
+        let (i0, j0) = (self.i0 as isize + di, self.j0 as isize + dj);
+        let m = MARGIN as isize;
+        i0 >= m
+            && j0 >= m
+            && i0 + (self.mx + MARGIN) as isize <= self.coarse.nx as isize
+            && j0 + (self.my + MARGIN) as isize <= self.coarse.ny as isize
+    }
+
+    /// Move the patch by `(di, dj)` whole coarse cells (geometry only, the fine grid's origin as
+    /// [`Patch::new`] computes it, so a moved patch equals a new one at the same place).
+    /// [`VpmError::InvalidParameter`] if it would come closer than [`MARGIN`] cells to the
+    /// coarse grid's edge.
+    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), VpmError> {
+        check(
+            self.can_translate(di, dj),
+            "patch shift",
+            (di.abs().max(dj.abs())) as f64,
+            format!(
+                "a shift keeping the patch {MARGIN} coarse cells inside the {} x {} grid",
+                self.coarse.nx, self.coarse.ny
+            ),
+        )?;
+        self.i0 = (self.i0 as isize + di) as usize;
+        self.j0 = (self.j0 as isize + dj) as usize;
+        let hc = self.coarse.h;
+        self.fine.x0 = self.coarse.x0 + self.i0 as f64 * hc;
+        self.fine.y0 = self.coarse.y0 + self.j0 as f64 * hc;
+        Ok(())
+    }
+
+    /// The fine vorticity of this patch re-placed on the patch moved by `(di, dj)` coarse cells
+    /// (docs/moving-patch.md): a fine node that the moved patch covers keeps its value at its
+    /// (unchanged) position, `moved[l − dj·r][k − di·r] = fine[l][k]`; one it does not cover goes
+    /// to the coarse level by cloud-in-cell (as [`Patch::ring_to_coarse`]). `moved` is
+    /// overwritten; nodes of the moved patch outside this one get zero. Circulation and linear
+    /// impulse are conserved exactly (the copy moves nothing, cloud-in-cell keeps moments 0 and
+    /// 1). Call [`Patch::translate`] after it, then the two ownership transfers on the moved
+    /// patch.
+    pub fn shift_fine(
+        &self,
+        di: isize,
+        dj: isize,
+        fine: &[f64],
+        moved: &mut [f64],
+        coarse: &mut [f64],
+    ) {
+        assert_eq!(fine.len(), self.fine.len(), "fine field size");
+        assert_eq!(moved.len(), self.fine.len(), "moved fine field size");
+        assert_eq!(coarse.len(), self.coarse.len(), "coarse field size");
+        let (nxf, nyf) = (self.fine.nx as isize, self.fine.ny as isize);
+        let r = self.r as isize;
+        let (sx, sy) = (di * r, dj * r);
+        moved.fill(0.0);
+        for l in 0..nyf {
+            let ln = l - sy;
+            for k in 0..nxf {
+                let w = fine[(l * nxf + k) as usize];
+                let kn = k - sx;
+                if (0..nxf).contains(&kn) && (0..nyf).contains(&ln) {
+                    moved[(ln * nxf + kn) as usize] = w;
+                } else {
+                    self.deposit(k as usize, l as usize, w, coarse);
                 }
             }
         }

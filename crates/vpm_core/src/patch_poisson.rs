@@ -66,6 +66,12 @@ impl OuterStreamfunction {
         &self.patch
     }
 
+    /// Move the patch by `(di, dj)` whole coarse cells ([`Patch::translate`]); the box solve
+    /// depends on the box's size and spacing only, so its plans and kernel are kept.
+    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), crate::VpmError> {
+        self.patch.translate(di, dj)
+    }
+
     /// Length of a ghosted fine field, `(nx_f + 2)(ny_f + 2)`.
     pub fn fine_ext_len(&self) -> usize {
         let f = self.patch.fine();

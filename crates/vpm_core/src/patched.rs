@@ -26,6 +26,7 @@ use crate::error::{check, VpmError};
 use crate::grid::Grid;
 use crate::par;
 use crate::patch::Patch;
+use crate::patch_follow::Follow;
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
 use crate::solver::{BodyForces, FluidSolver, Params};
@@ -37,6 +38,28 @@ pub struct PatchedSolver {
     outer: OuterStreamfunction,
     /// Coarse cells along the patch edge owned by the coarse level.
     ring: usize,
+    /// The re-placement rule when the patch follows its bodies ([`Self::follow`]).
+    follow: Option<Follow>,
+    /// A [`Self::follow`] trigger waiting for the bodies (anchored at the next step).
+    follow_request: Option<f64>,
+    /// Fine field for a re-placement (allocated by [`Self::follow`]).
+    moved: Vec<f64>,
+    /// Re-placements so far.
+    shifts: u64,
+    /// Wall-clock time of the two-level parts of the step ([`LevelTimes`]).
+    times: LevelTimes,
+}
+
+/// Wall-clock time of the parts of a two-level step that neither level's
+/// [`crate::phases::PhaseTimes`] holds, accumulated over steps (profiling; benches/).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LevelTimes {
+    /// `R ω_f` on the coarse grid (added and removed) and `ψ_out`: the box solve and `P` (step 2).
+    pub coupling: std::time::Duration,
+    /// The two ownership transfers after the step (step 5).
+    pub transfers: std::time::Duration,
+    /// Re-placements of a following patch.
+    pub replace: std::time::Duration,
 }
 
 /// Default ring width (coarse cells).
@@ -131,6 +154,11 @@ impl PatchedSolver {
             fine,
             outer: OuterStreamfunction::new_in(patch, params.precision),
             ring: RING,
+            follow: None,
+            follow_request: None,
+            moved: Vec::new(),
+            shifts: 0,
+            times: LevelTimes::default(),
         })
     }
 
@@ -163,6 +191,149 @@ impl PatchedSolver {
     /// Simulation time (s).
     pub fn t(&self) -> f64 {
         self.fine.t()
+    }
+
+    /// From now on the patch follows its bodies (docs/moving-patch.md, [`crate::patch_follow`]):
+    /// before every step, when the bodies' box comes within `trigger` (m) of the region they
+    /// must stay in, the patch moves by whole coarse cells to put them back where they are now
+    /// relative to it. Without bodies yet (a coupled run adds its links later) the rule is
+    /// anchored at the next step. [`VpmError::InvalidParameter`] names `trigger` when it is out
+    /// of range (finite, ≥ 0, and leaving the bodies room to move).
+    pub fn follow(&mut self, trigger: f64) -> Result<(), VpmError> {
+        check(
+            trigger.is_finite() && trigger >= 0.0,
+            "trigger",
+            trigger,
+            "a finite distance >= 0 (m)",
+        )?;
+        let f = *self.patch().fine();
+        let Some(bodies) = self.bodies_box() else {
+            self.follow_request = Some(trigger);
+            self.moved = f.zeros();
+            return Ok(());
+        };
+        let clearance = self.body_clearance() as f64 * f.h;
+        self.follow = Some(Follow::new(trigger, bodies, f.extent(), clearance)?);
+        self.follow_request = None;
+        self.moved = f.zeros();
+        Ok(())
+    }
+
+    /// The re-placement rule, if the patch follows its bodies.
+    pub fn following(&self) -> Option<&Follow> {
+        self.follow.as_ref()
+    }
+
+    /// Re-placements of the patch so far.
+    pub fn shifts(&self) -> u64 {
+        self.shifts
+    }
+
+    /// Time spent in the two-level parts of the steps since the last [`Self::reset_times`]
+    /// (each level's own phases: [`FluidSolver::phase_times`] of [`Self::coarse`], [`Self::fine`]).
+    pub fn level_times(&self) -> &LevelTimes {
+        &self.times
+    }
+
+    /// Zero [`Self::level_times`] and both levels' phase times.
+    pub fn reset_times(&mut self) {
+        self.times = LevelTimes::default();
+        self.coarse.reset_phase_times();
+        self.fine.reset_phase_times();
+    }
+
+    /// Union of the bodies' raster boxes `[x0, x1, y0, y1]` (m); `None` without bodies.
+    fn bodies_box(&self) -> Option<[f64; 4]> {
+        let h = self.fine.grid().h;
+        let eps = self.fine.eps();
+        self.fine.bodies().iter().fold(None, |acc, b| {
+            let rr = crate::body::box_half_width(b.shape.radius().unwrap_or(0.0), eps, h);
+            let (x, y) = (b.pose.x, b.pose.y);
+            let bb = [x - rr, x + rr, y - rr, y + rr];
+            Some(match acc {
+                None => bb,
+                Some(a) => [
+                    a[0].min(bb[0]),
+                    a[1].max(bb[1]),
+                    a[2].min(bb[2]),
+                    a[3].max(bb[3]),
+                ],
+            })
+        })
+    }
+
+    /// Re-place the patch if its bodies reached the trigger band ([`crate::patch_follow`]);
+    /// a move that the coarse grid's edge clamps so far that a body would lose its clearance is
+    /// not made (the body's next [`Self::set_pose`] reports the edge).
+    fn follow_bodies(&mut self) -> Result<(), VpmError> {
+        if let Some(trigger) = self.follow_request {
+            if self.bodies_box().is_some() {
+                self.follow(trigger)?;
+            }
+        }
+        let (Some(rule), Some(bodies)) = (self.follow, self.bodies_box()) else {
+            return Ok(());
+        };
+        let p = self.patch();
+        let f = *p.fine();
+        let clearance = self.body_clearance() as f64 * f.h;
+        let (di, dj) = rule.shift(bodies, f.extent(), clearance, p.coarse().h);
+        let ((i0, j0), (mx, my)) = p.cells();
+        let c = *p.coarse();
+        let m = crate::patch::MARGIN as isize;
+        let clamp = |d: isize, o: usize, size: usize, n: usize| {
+            (o as isize + d).clamp(m, (n - size) as isize - m) - o as isize
+        };
+        let (di, dj) = (clamp(di, i0, mx, c.nx), clamp(dj, j0, my, c.ny));
+        if (di, dj) == (0, 0) {
+            return Ok(());
+        }
+        let (x0, y0) = (f.x0 + di as f64 * c.h, f.y0 + dj as f64 * c.h);
+        let e = [x0, x0 + f.nx as f64 * f.h, y0, y0 + f.ny as f64 * f.h];
+        if bodies[0] < e[0] + clearance
+            || bodies[1] > e[1] - clearance
+            || bodies[2] < e[2] + clearance
+            || bodies[3] > e[3] - clearance
+        {
+            return Ok(());
+        }
+        self.shift_by(di, dj)
+    }
+
+    /// Move the patch by `(di, dj)` coarse cells and its vorticity with it (docs/moving-patch.md):
+    /// [`Patch::shift_fine`], then the two ownership transfers on the moved patch. Circulation
+    /// and linear impulse of the two levels together are kept to rounding.
+    fn shift_by(&mut self, di: isize, dj: isize) -> Result<(), VpmError> {
+        let PatchedSolver {
+            coarse,
+            fine,
+            outer,
+            ring,
+            moved,
+            shifts,
+            ..
+        } = self;
+        let ring = *ring;
+        if !outer.patch().can_translate(di, dj) {
+            return outer.translate(di, dj);
+        }
+        coarse.edit_vorticity(|_, wc| {
+            outer
+                .patch()
+                .shift_fine(di, dj, fine.vorticity(), moved, wc)
+        });
+        outer.translate(di, dj)?;
+        let p = outer.patch();
+        fine.set_origin(p.fine().x0, p.fine().y0)?;
+        coarse.edit_vorticity(|_, wc| {
+            fine.edit_vorticity(|_, wf| {
+                wf.copy_from_slice(moved);
+                p.ring_to_coarse(wf, wc, ring);
+                p.owned_to_fine(wc, wf, ring);
+            })
+        });
+        *shifts += 1;
+        Ok(())
     }
 
     /// Uniform free stream on both levels.
@@ -289,10 +460,14 @@ impl PatchedSolver {
 
     /// Steps 1–3 of a two-level step (module docs); returns the common `Δt`.
     fn begin(&mut self, rule: Rule) -> Result<f64, VpmError> {
+        let t0 = std::time::Instant::now();
+        self.follow_bodies()?;
+        self.times.replace += t0.elapsed();
         let PatchedSolver {
             coarse,
             fine,
             outer,
+            times,
             ..
         } = self;
         let patch = outer.patch();
@@ -302,13 +477,17 @@ impl PatchedSolver {
             Rule::To(t_end) => s.begin_step_to(t_end),
         };
         // 1. The coarse Poisson solve sees the fine vorticity through R.
+        let t0 = std::time::Instant::now();
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, 1.0));
+        let t1 = std::time::Instant::now();
         let dt_c = begin(coarse);
+        let t2 = std::time::Instant::now();
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
         let dt_c = dt_c?;
         // 2. The fine level's background: the field of the coarse level's vorticity.
         outer.prepare(fine.vorticity());
         outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        times.coupling += (t1 - t0) + t2.elapsed();
         let dt_f = begin(fine)?;
         // 3. One common step.
         let dt = dt_c.min(dt_f);
@@ -335,6 +514,8 @@ impl PatchedSolver {
             fine,
             outer,
             ring,
+            times,
+            ..
         } = self;
         // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
         let wmax = coarse.omega_max().max(fine.omega_max());
@@ -343,6 +524,7 @@ impl PatchedSolver {
         fine.finish_step()?;
         coarse.finish_step()?;
         // 5. Keep the ownership.
+        let t0 = std::time::Instant::now();
         let (patch, ring) = (outer.patch(), *ring);
         coarse.edit_vorticity(|_, wc| {
             fine.edit_vorticity(|_, wf| {
@@ -350,6 +532,7 @@ impl PatchedSolver {
                 patch.owned_to_fine(wc, wf, ring);
             })
         });
+        times.transfers += t0.elapsed();
         Ok(())
     }
 
@@ -380,7 +563,9 @@ impl PatchedSolver {
 
     /// Exact checkpoint state: `[coarse state (4), fine state (4 + 11 per body), coarse ω, fine ω]`
     /// (each level's `FluidSolver::export_state`, then both fields: the composite of
-    /// [`crate::Flow::vorticity_into`] does not determine the split).
+    /// [`crate::Flow::vorticity_into`] does not determine the split), then, for a patch that
+    /// follows its bodies, `[i0, j0, shifts, trigger, anchor x, anchor y]` (where it is and its
+    /// rule; the anchor NaN before the first step).
     pub fn export_state(&self, out: &mut Vec<f64>) {
         let mut v = Vec::new();
         self.coarse.export_state(out);
@@ -388,6 +573,29 @@ impl PatchedSolver {
         out.extend_from_slice(&v);
         out.extend_from_slice(self.coarse.vorticity());
         out.extend_from_slice(self.fine.vorticity());
+        if self.follows() {
+            let ((i0, j0), _) = self.patch().cells();
+            let (trigger, (ax, ay)) = match (self.follow, self.follow_request) {
+                (Some(f), _) => (f.trigger, f.anchor),
+                (None, Some(t)) => (t, (f64::NAN, f64::NAN)),
+                (None, None) => unreachable!("follows() checked"),
+            };
+            out.extend_from_slice(&[i0 as f64, j0 as f64, self.shifts as f64, trigger, ax, ay]);
+        }
+    }
+
+    /// Length of [`Self::export_state`].
+    pub fn state_len(&self) -> usize {
+        self.coarse.state_len()
+            + self.fine.state_len()
+            + self.coarse.grid().len()
+            + self.fine.grid().len()
+            + if self.follows() { 6 } else { 0 }
+    }
+
+    /// Whether the patch follows its bodies (or will, once they are added).
+    fn follows(&self) -> bool {
+        self.follow.is_some() || self.follow_request.is_some()
     }
 
     /// Inverse of [`Self::export_state`] (each level's part validated by its `import_state`; the
@@ -395,16 +603,48 @@ impl PatchedSolver {
     pub fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
         let (nc, nf) = (self.coarse.state_len(), self.fine.state_len());
         let (gc, gf) = (self.coarse.grid().len(), self.fine.grid().len());
-        if s.len() != nc + nf + gc + gf {
+        if s.len() != self.state_len() {
             return Err(VpmError::FieldSize {
                 name: "patched solver state",
-                expected: nc + nf + gc + gf,
+                expected: self.state_len(),
                 given: s.len(),
             });
         }
         let (sc, rest) = s.split_at(nc);
         let (sf, rest) = rest.split_at(nf);
-        let (wc, wf) = rest.split_at(gc);
+        let (wc, rest) = rest.split_at(gc);
+        let (wf, place) = rest.split_at(gf);
+        // A following patch goes where it was (the fine field below is on that patch).
+        let mut shift = None;
+        if let [i0, j0, shifts, trigger, ax, ay] = *place {
+            let ((ci, cj), _) = self.patch().cells();
+            let (di, dj) = (i0 as isize - ci as isize, j0 as isize - cj as isize);
+            let whole = |v: f64| v >= 0.0 && v.fract() == 0.0 && v < 1e15;
+            if !(whole(i0) && whole(j0) && whole(shifts) && self.patch().can_translate(di, dj)) {
+                return Err(VpmError::InvalidParameter {
+                    name: "patched solver state (patch position)",
+                    value: format!("({i0}, {j0}), {shifts} shifts"),
+                    allowed: "whole coarse cells keeping the patch inside the coarse grid".into(),
+                });
+            }
+            let anchored = ax.is_finite() && ay.is_finite();
+            if !(trigger.is_finite()
+                && trigger >= 0.0
+                && (anchored || (ax.is_nan() && ay.is_nan())))
+            {
+                return Err(VpmError::InvalidParameter {
+                    name: "patched solver state (follow rule)",
+                    value: format!("trigger {trigger}, anchor ({ax}, {ay})"),
+                    allowed: "a trigger >= 0 and a finite anchor (or NaN before the first step)"
+                        .into(),
+                });
+            }
+            let rule = anchored.then_some(Follow {
+                trigger,
+                anchor: (ax, ay),
+            });
+            shift = Some((di, dj, shifts as u64, rule, trigger));
+        }
         // Validate every part before changing anything.
         let mut probe_c = Vec::new();
         self.coarse.export_state(&mut probe_c);
@@ -412,6 +652,14 @@ impl PatchedSolver {
         if let Err(e) = self.fine.import_state(sf) {
             self.coarse.import_state(&probe_c)?;
             return Err(e);
+        }
+        if let Some((di, dj, shifts, rule, trigger)) = shift {
+            self.outer.translate(di, dj)?;
+            let f = *self.patch().fine();
+            self.fine.set_origin(f.x0, f.y0)?;
+            self.shifts = shifts;
+            self.follow = rule;
+            self.follow_request = rule.is_none().then_some(trigger);
         }
         // set_vorticity replaces ω only (and drops a pending step): the imported clocks and body
         // histories stay.
@@ -508,10 +756,7 @@ impl crate::flow::Flow for PatchedSolver {
         outer.patch().restrict_into(fine.chi(), out);
     }
     fn state_len(&self) -> usize {
-        self.coarse.state_len()
-            + self.fine.state_len()
-            + self.coarse.grid().len()
-            + self.fine.grid().len()
+        PatchedSolver::state_len(self)
     }
     fn export_state(&self, out: &mut Vec<f64>) {
         PatchedSolver::export_state(self, out)
@@ -670,5 +915,201 @@ mod tests {
             assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
         }
         assert!(Flow::import_state(&mut b, &st[1..]).is_err());
+    }
+
+    /// Moments 0 and 1 (circulation, linear impulse) of both levels.
+    fn moments(s: &PatchedSolver) -> [f64; 3] {
+        let mut m = [0.0; 3];
+        for (g, w) in [
+            (s.coarse.grid(), s.coarse.vorticity()),
+            (s.fine.grid(), s.fine.vorticity()),
+        ] {
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    let a = w[j * g.nx + i] * g.h * g.h;
+                    m[0] += a;
+                    m[1] += g.x(i) * a;
+                    m[2] += g.y(j) * a;
+                }
+            }
+        }
+        m
+    }
+
+    /// Re-placements by whole coarse cells in every direction, on random fields of both levels:
+    /// circulation and linear impulse to rounding; the fine field afterwards is the old fine
+    /// field where both patches own the cell, the injected coarse field where only the new one
+    /// does (away from the new ring, which the transfers change by design).
+    #[test]
+    fn a_re_placement_conserves_circulation_and_impulse_and_moves_the_fine_field() {
+        use crate::test_support::lcg;
+        let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        for ratio in [2, 3] {
+            let mut s = PatchedSolver::new(g, (20, 8), (20, 14), ratio, params(1e-3)).unwrap();
+            s.add_circle(0.97, 0.47, 0.04, (0.0, 0.0, 0.0)).unwrap();
+            s.follow(0.0).unwrap();
+            let mut seed = 11;
+            let wf: Vec<f64> = (0..s.fine.grid().len())
+                .map(|_| lcg(&mut seed) - 0.5)
+                .collect();
+            let wc: Vec<f64> = (0..g.len()).map(|_| lcg(&mut seed) - 0.5).collect();
+            s.coarse.set_vorticity(&wc).unwrap();
+            s.fine.set_vorticity(&wf).unwrap();
+            let PatchedSolver {
+                coarse,
+                fine,
+                outer,
+                ..
+            } = &mut s;
+            coarse.edit_vorticity(|_, wc| {
+                fine.edit_vorticity(|_, wf| {
+                    outer.patch().ring_to_coarse(wf, wc, RING);
+                    outer.patch().owned_to_fine(wc, wf, RING);
+                })
+            });
+            for (di, dj) in [(3, 0), (-1, 2), (0, -3), (-4, -1), (2, 2)] {
+                let m0 = moments(&s);
+                let (old_f, old_c) = (s.fine.vorticity().to_vec(), s.coarse.vorticity().to_vec());
+                let (old_grid, ((i0, j0), (mx, my))) = (*s.fine.grid(), s.patch().cells());
+                s.shift_by(di, dj).unwrap();
+                let m1 = moments(&s);
+                for k in 0..3 {
+                    let scale = m0[0].abs().max(1.0);
+                    assert!(
+                        (m1[k] - m0[k]).abs() < 1e-13 * scale * 100.0,
+                        "ratio {ratio}, shift ({di}, {dj}), moment {k}: {} vs {}",
+                        m0[k],
+                        m1[k]
+                    );
+                }
+                let f = *s.fine.grid();
+                assert_eq!(
+                    (f.x0 - old_grid.x0, f.y0 - old_grid.y0),
+                    (di as f64 * g.h, dj as f64 * g.h)
+                );
+                // Fine node (k, l) of the new patch: coarse cell (a, b) of it.
+                let ((n0, m0j), _) = s.patch().cells();
+                assert_eq!(
+                    (n0 as isize, m0j as isize),
+                    (i0 as isize + di, j0 as isize + dj)
+                );
+                let deep = RING + 1;
+                let mut checked = [0, 0];
+                for l in 0..f.ny {
+                    for k in 0..f.nx {
+                        let (a, b) = (k / ratio, l / ratio);
+                        if a < deep || b < deep || a >= mx - deep || b >= my - deep {
+                            continue;
+                        }
+                        // Position in the old patch's fine indices and cells.
+                        let (ko, lo) = (
+                            k as isize + di * ratio as isize,
+                            l as isize + dj * ratio as isize,
+                        );
+                        let (ao, bo) =
+                            (ko.div_euclid(ratio as isize), lo.div_euclid(ratio as isize));
+                        let old_owned = ao >= RING as isize
+                            && bo >= RING as isize
+                            && ao < (mx - RING) as isize
+                            && bo < (my - RING) as isize;
+                        let new = s.fine.vorticity()[l * f.nx + k];
+                        if old_owned {
+                            assert_eq!(new, old_f[lo as usize * f.nx + ko as usize]);
+                            checked[0] += 1;
+                        } else {
+                            let (ic, jc) = (n0 + a, m0j + b);
+                            assert_eq!(new, old_c[jc * g.nx + ic], "injected ({k}, {l})");
+                            checked[1] += 1;
+                        }
+                    }
+                }
+                assert!(checked[0] > 0 && checked[1] > 0, "{checked:?}");
+            }
+            assert_eq!(s.shifts(), 5);
+        }
+    }
+
+    /// A circle towed across the domain at 0.5 m/s through a patch that follows it, moved
+    /// between the halves of each step as the coupled layer moves its bodies: it never leaves the
+    /// patch (set_pose enforces the clearance), the patch moves with it, and the run is as
+    /// clean as the circulation budget of a fixed patch allows (bodies make vorticity; the
+    /// shifts add none: the total is conserved through every shift to rounding).
+    #[test]
+    fn a_towed_body_never_leaves_a_following_patch() {
+        let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut s = PatchedSolver::new(g, (14, 16), (24, 32), 2, params(1e-3)).unwrap();
+        let (r, u) = (0.05, 0.5);
+        let mut x = 0.45;
+        let k = s.add_circle(x, 0.5, r, (u, 0.0, 0.0)).unwrap();
+        s.follow(0.02).unwrap();
+        let x0_patch = s.patch().fine().x0;
+        let mut worst: f64 = 0.0;
+        while x < 1.55 {
+            // `begin_step` re-places the patch (if due) and changes no vorticity otherwise.
+            let before = moments(&s);
+            let dt = s.begin_step(None).unwrap();
+            let after = moments(&s);
+            let scale = s.fine.omega_max() * g.h * g.h;
+            for k in 0..3 {
+                worst = worst.max((after[k] - before[k]).abs() / scale);
+            }
+            x += u * dt;
+            s.set_pose(k, x, 0.5, 0.0, u, 0.0, 0.0)
+                .unwrap_or_else(|e| panic!("body at x = {x:.4} left the patch: {e}"));
+            s.finish_step().unwrap();
+        }
+        assert!(s.shifts() >= 5, "{} shifts", s.shifts());
+        assert!(
+            worst < 1e-10,
+            "moments moved by {worst:.3e} of max|ω| h² at a re-placement"
+        );
+        assert!(
+            s.patch().fine().x0 - x0_patch > 0.9,
+            "patch moved {}",
+            s.patch().fine().x0 - x0_patch
+        );
+        assert!(s.circulation().is_finite());
+    }
+
+    #[test]
+    fn a_following_patch_resumes_exactly_from_a_checkpoint() {
+        use crate::flow::Flow;
+        let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let make = || {
+            let mut s = PatchedSolver::new(g, (6, 6), (18, 20), 2, params(1e-3)).unwrap();
+            s.set_free_stream(-0.3, 0.0).unwrap();
+            s.add_circle(0.45, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
+            s.follow(0.01).unwrap();
+            s
+        };
+        let mut a = make();
+        let mut x = 0.45;
+        let mut go = |s: &mut PatchedSolver, x: &mut f64| {
+            let dt = s.begin_step(None).unwrap();
+            *x += 0.3 * dt;
+            s.set_pose(0, *x, 0.5, 0.0, 0.3, 0.0, 0.0).unwrap();
+            s.finish_step().unwrap();
+        };
+        while a.shifts() < 2 {
+            go(&mut a, &mut x);
+        }
+        let mut w = g.zeros();
+        a.vorticity_into(&mut w);
+        let mut st = Vec::new();
+        Flow::export_state(&a, &mut st);
+        assert_eq!(st.len(), Flow::state_len(&a));
+        let mut b = make();
+        b.set_vorticity_at(&w, a.t()).unwrap();
+        Flow::import_state(&mut b, &st).unwrap();
+        b.set_pose(0, x, 0.5, 0.0, 0.3, 0.0, 0.0).unwrap();
+        assert_eq!(a.patch().cells(), b.patch().cells());
+        let mut xb = x;
+        for _ in 0..120 {
+            go(&mut a, &mut x);
+            go(&mut b, &mut xb);
+            assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
+            assert_eq!(a.fine.vorticity(), b.fine.vorticity());
+        }
+        assert!(a.shifts() > 2);
     }
 }

@@ -675,6 +675,25 @@ impl FluidSolver {
         Ok(())
     }
 
+    /// Move the grid's lower-left corner to `(x0, y0)`, keeping its size and spacing (a refinement
+    /// patch that follows its bodies, [`crate::patched::PatchedSolver::follow`]). Only the
+    /// geometry moves: the caller moves the vorticity ([`Self::edit_vorticity`]); the Poisson
+    /// solve depends on the size and spacing only, and the bodies are re-rasterised at the next
+    /// use (where a body outside the moved grid is an error: the caller keeps them inside).
+    /// Between steps only; with a pending step nothing changes.
+    pub fn set_origin(&mut self, x0: f64, y0: f64) -> Result<(), VpmError> {
+        if self.pending.is_some() {
+            return Err(VpmError::InvalidParameter {
+                name: "set_origin",
+                value: "a pending step".into(),
+                allowed: "a call between finish_step and the next begin_step".into(),
+            });
+        }
+        (self.grid.x0, self.grid.y0) = (x0, y0);
+        self.dirty = true;
+        Ok(())
+    }
+
     /// Forces on body `k` in the last step.
     pub fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
         let b = self.bodies.get(k).ok_or(VpmError::UnknownBody {

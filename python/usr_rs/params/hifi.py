@@ -98,6 +98,11 @@ class TableII(
     patch_x1: float = param(1.6, "m", "refinement patch: right edge")
     patch_y0: float = param(0.3, "m", "refinement patch: lower edge")
     patch_y1: float = param(0.75, "m", "refinement patch: upper edge")
+    patch_follow: bool = param(
+        False,
+        "",
+        "the patch follows the swimmer (box from the swimmer, patch_x0…y1 unused; docs/moving-patch.md)",
+    )
 
     @property
     def body_h(self) -> float:

@@ -39,6 +39,7 @@ SCENARIOS: dict[str, str] = {
     "cylinder-re100": "usr_rs.scenarios.cylinder",
     "paper-hifi": "usr_rs.scenarios.paper_hifi",
     "paper-hifi-as-printed": "usr_rs.scenarios.paper_hifi",
+    "paper-hifi-transit": "usr_rs.scenarios.transit",
     "toy-upas": "usr_rs.sweep.toy",
     "wake-station-keeping": "usr_rs.scenarios.wake",
     "viv-cylinder": "usr_rs.scenarios.viv",

@@ -1,0 +1,80 @@
+"""The patched step by phase, on the coupled runs' fixed patch and on a patch that follows the swimmer.
+
+    python benches/bench_patched_step.py [--warmup 300] [--steps 200]
+
+The paper's 512 × 256 grid on [0, 2] × [0, 1] m at ×2, with a Table II-sized ellipse (a = 0.33 m,
+the straight 8-link swimmer's length, b = 0.00625 m) towed at 0.2 m/s through fluid at rest, so that
+a wake builds up behind it; after ``--warmup`` steps ``--steps`` steps at Δt = 1 ms are timed. Rows:
+
+- ``fixed``: TableII's default box 0.1–1.6 × 0.3–0.75 m (770 × 232 fine cells);
+- ``following``: :func:`usr_rs.patched.follow_box` around the body (1.08 × 0.4 m, 554 × 206 fine
+  cells), re-placed as the body moves (:meth:`usr_rs.patched.PatchedSolver.follow`);
+- ``one level``: no patch (the coarse grid alone, for the ratio; wall time only).
+
+The table gives ms/step per phase from the solvers' own timers: each level's Poisson solve,
+velocity, projection, penalization, advection, diffusion (``PatchedSolver.phase_times``), the
+two-level coupling (R ω_f and the box solve), the transfers and the re-placements; then the total
+wall time per step and its ratio to one level. Run with ``RAYON_NUM_THREADS=1`` for a one-core table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from usr_rs import machine
+from usr_rs.fluid import FluidSolver
+from usr_rs.params.hifi import TableII
+from usr_rs.patched import PatchedSolver, follow_box
+
+U = 0.2  # tow speed (m/s)
+A, B = 0.33, 0.00625  # the straight swimmer as one ellipse (m)
+X0, Y0 = 0.6, 0.5
+
+
+def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
+    p = TableII()
+    num = p.solver_numerics()
+    if kind == "one level":
+        s = FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, **num)
+    else:
+        box = (p.patch_x0, p.patch_x1, p.patch_y0, p.patch_y1)
+        if kind == "following":
+            box = follow_box(X0, Y0, 0.0, A, domain=(2 * p.h, p.lx - 2 * p.h, 2 * p.h, p.ly - 2 * p.h))
+        s = PatchedSolver(p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=2, **num)
+    k = s.add_ellipse(X0, Y0, A, B, 0.0, U)
+    if kind == "following":
+        s.follow()
+    x = X0
+    for n in range(warmup + steps):
+        if n == warmup:
+            if kind != "one level":
+                s.reset_phase_times()
+            t0 = time.perf_counter()
+        s.step(1e-3)
+        x += U * 1e-3
+        s.set_pose(k, x, Y0, 0.0, U, 0.0, 0.0)
+    wall = (time.perf_counter() - t0) / steps
+    phases = s.phase_times() if kind != "one level" else {}
+    return {name: v / steps for name, v in phases.items()}, wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--warmup", type=int, default=300)
+    ap.add_argument("--steps", type=int, default=200)
+    a = ap.parse_args()
+    print(f"machine: {machine.describe()}")
+    kinds = ("fixed", "following", "one level")
+    rows = {kind: _run(kind, a.warmup, a.steps) for kind in kinds}
+    names = [n for n in rows["fixed"][0] if any(rows[k][0].get(n, 0.0) > 0.0 for k in kinds)]
+    print(f"{'phase (ms/step)':<28}" + "".join(f"{k:>12}" for k in kinds))
+    for n in names:
+        print(f"{n:<28}" + "".join(f"{1e3 * rows[k][0].get(n, 0.0):>12.3f}" for k in kinds))
+    print(f"{'wall per step':<28}" + "".join(f"{1e3 * rows[k][1]:>12.3f}" for k in kinds))
+    one = rows["one level"][1]
+    print(f"{'ratio to one level':<28}" + "".join(f"{rows[k][1] / one:>12.2f}" for k in kinds))
+
+
+if __name__ == "__main__":
+    main()

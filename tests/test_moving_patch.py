@@ -1,0 +1,83 @@
+"""A refinement patch that follows its bodies (docs/moving-patch.md): Python entry points, the
+coupled option ``patch_follow`` and the transit scenario on a reduced grid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from usr_rs.params.hifi import TableII
+from usr_rs.patched import FOLLOW_AHEAD, FOLLOW_SIDE, FOLLOW_WAKE, PatchedSolver, follow_box
+
+
+def test_the_patch_follows_a_towed_circle_and_keeps_it_inside():
+    ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2, dt_max=0.01)
+    x = 0.45
+    k = ps.add_circle(x, 0.5, 0.05, 0.5)
+    ps.follow(0.02)
+    x_patch = ps.fine_grid[3]
+    while x < 1.5:
+        dt = ps.step()
+        x += 0.5 * dt
+        ps.set_pose(k, x, 0.5, 0.0, 0.5, 0.0, 0.0)  # raises if the body left the patch
+    nxf, _, hf, x0f, _ = ps.fine_grid
+    # Anchored 0.25 m from the patch's left edge, 0.45 m from its right one: each shift moves it
+    # 0.45 − 0.25 − clearance − trigger ≈ 0.36 m, 1.05 m of towing makes two.
+    assert ps.shifts == 2
+    assert x0f - x_patch == pytest.approx(0.71875)  # 46 coarse cells
+    assert x0f < x < x0f + nxf * hf
+    assert math.isfinite(ps.circulation())
+
+
+def test_a_fixed_patch_refuses_a_body_that_a_following_one_keeps():
+    ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2, dt_max=0.01)
+    k = ps.add_circle(0.45, 0.5, 0.05)
+    with pytest.raises(ValueError):
+        ps.set_pose(k, 0.9, 0.5, 0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("trigger", [-0.01, math.nan, 0.5])
+def test_a_bad_trigger_names_the_parameter(trigger):
+    ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2)
+    ps.add_circle(0.45, 0.5, 0.05)
+    with pytest.raises(ValueError, match="trigger"):
+        ps.follow(trigger)
+
+
+def test_follow_box_is_the_swimmer_and_its_margins_in_its_own_frame():
+    inside = (0.01, 2.99, 0.01, 0.99)
+    box = follow_box(1.0, 0.5, 0.0, 0.33, domain=inside)
+    expect = (1.0 - 0.33 - FOLLOW_WAKE, 1.0 + 0.33 + FOLLOW_AHEAD, 0.5 - FOLLOW_SIDE, 0.5 + FOLLOW_SIDE)
+    assert np.allclose(box, expect, atol=1e-15)
+    # Heading +y: the wake goes below, the sides become x.
+    up = follow_box(1.0, 0.5, math.pi / 2, 0.2, domain=inside)
+    assert np.allclose(
+        up,
+        (1.0 - FOLLOW_SIDE, 1.0 + FOLLOW_SIDE, 0.5 - 0.2 - FOLLOW_WAKE, 0.5 + 0.2 + FOLLOW_AHEAD),
+        atol=1e-12,
+    )
+    # Clipped to the domain.
+    assert follow_box(0.3, 0.5, 0.0, 0.33, domain=inside)[0] == 0.01
+
+
+def test_patch_follow_off_builds_the_fixed_patch_and_on_builds_one_around_the_swimmer():
+    from usr_rs.coupled import CoupledSim
+
+    fixed = CoupledSim.from_params(TableII(nx=256, ny=128, duration=0.1))
+    moving = CoupledSim.from_params(TableII(nx=256, ny=128, duration=0.1, patch_follow=True))
+    for sim in (fixed, moving):
+        sim.advance_pd(0.005)
+    # Same swimmer, same first steps: the patch's placement changes the flow only at rounding level
+    # while the vorticity is near the bodies.
+    assert np.allclose(fixed.link_poses(), moving.link_poses(), atol=1e-9)
+
+
+def test_the_transit_scenario_starts_far_from_its_target_and_runs_on_a_following_patch(tmp_path):
+    from usr_rs.scenarios import run_scenario
+
+    res = run_scenario("paper-hifi-transit", nx=384, ny=128, duration=0.5, checkpoint_every=None)
+    assert res.metrics["start_distance"] == pytest.approx(1.7, abs=0.01)
+    assert res.params["patch_follow"] is True
+    assert "fig8" in res.figures
+    assert res.metrics["status"] == "ok"
