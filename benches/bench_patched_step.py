@@ -1,10 +1,10 @@
 """The patched step by phase, on the coupled runs' fixed patch and on a patch that follows the swimmer.
 
-    python benches/bench_patched_step.py [--warmup 300] [--steps 200]
+    python benches/bench_patched_step.py [--warmup 200] [--steps 100]
 
-The paper's 512 × 256 grid on [0, 2] × [0, 1] m at ×2, with a Table II-sized ellipse (a = 0.33 m,
-the straight 8-link swimmer's length, b = 0.00625 m) towed at 0.2 m/s through fluid at rest, so that
-a wake builds up behind it; after ``--warmup`` steps ``--steps`` steps at Δt = 1 ms are timed. Rows:
+The paper's 512 × 256 grid on [0, 2] × [0, 1] m at ×2, with Table II's straight 8-link swimmer (its
+ellipses, a = 0.03125 m, b = 0.2 a, 2 l = 0.0825 m apart) towed at 0.2 m/s through fluid at rest, so
+that a wake builds up behind it; after ``--warmup`` steps ``--steps`` steps at Δt = 1 ms are timed. Rows:
 
 - ``fixed``: TableII's default box 0.1–1.6 × 0.3–0.75 m (770 × 232 fine cells);
 - ``following``: :func:`usr_rs.patched.follow_box` around the body (1.08 × 0.4 m, 554 × 206 fine
@@ -28,8 +28,7 @@ from usr_rs.params.hifi import TableII
 from usr_rs.patched import PatchedSolver, follow_box
 
 U = 0.2  # tow speed (m/s)
-A, B = 0.33, 0.00625  # the straight swimmer as one ellipse (m)
-X0, Y0 = 0.6, 0.5
+X0, Y0 = 0.6, 0.5  # the swimmer's centre (m)
 
 
 def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
@@ -40,9 +39,12 @@ def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
     else:
         box = (p.patch_x0, p.patch_x1, p.patch_y0, p.patch_y1)
         if kind == "following":
-            box = follow_box(X0, Y0, 0.0, A, domain=(2 * p.h, p.lx - 2 * p.h, 2 * p.h, p.ly - 2 * p.h))
+            inside = (2 * p.h, p.lx - 2 * p.h, 2 * p.h, p.ly - 2 * p.h)
+            box = follow_box(X0, Y0, 0.0, p.n_links * p.half_length, domain=inside)
         s = PatchedSolver(p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=2, **num)
-    k = s.add_ellipse(X0, Y0, A, B, 0.0, U)
+    n, l = p.n_links, p.half_length
+    offsets = [(i - (n - 1) / 2) * 2 * l for i in range(n)]
+    links = [s.add_ellipse(X0 + d, Y0, p.a, p.b, 0.0) for d in offsets]
     if kind == "following":
         s.follow()
     x = X0
@@ -53,7 +55,8 @@ def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
             t0 = time.perf_counter()
         s.step(1e-3)
         x += U * 1e-3
-        s.set_pose(k, x, Y0, 0.0, U, 0.0, 0.0)
+        for k, d in zip(links, offsets, strict=True):
+            s.set_pose(k, x + d, Y0, 0.0, U, 0.0, 0.0)
     wall = (time.perf_counter() - t0) / steps
     phases = s.phase_times() if kind != "one level" else {}
     return {name: v / steps for name, v in phases.items()}, wall
@@ -61,8 +64,8 @@ def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--warmup", type=int, default=300)
-    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--warmup", type=int, default=200)
+    ap.add_argument("--steps", type=int, default=100)
     a = ap.parse_args()
     print(f"machine: {machine.describe()}")
     kinds = ("fixed", "following", "one level")

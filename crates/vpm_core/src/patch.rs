@@ -569,20 +569,7 @@ mod tests {
         let mut seed = 3;
         let mut wf: Vec<f64> = (0..f.len()).map(|_| lcg(&mut seed) - 0.5).collect();
         let mut wc: Vec<f64> = (0..c.len()).map(|_| lcg(&mut seed) - 0.5).collect();
-        let moments = |wc: &[f64], wf: &[f64]| {
-            let mut m = [0.0; 3];
-            for (g, w) in [(&c, wc), (&f, wf)] {
-                for j in 0..g.ny {
-                    for i in 0..g.nx {
-                        let a = w[j * g.nx + i] * g.h * g.h;
-                        m[0] += a;
-                        m[1] += g.x(i) * a;
-                        m[2] += g.y(j) * a;
-                    }
-                }
-            }
-            m
-        };
+        let moments = |wc: &[f64], wf: &[f64]| crate::test_support::moments(&[(&c, wc), (&f, wf)]);
         let m0 = moments(&wc, &wf);
         p.ring_to_coarse(&mut wf, &mut wc, 2);
         let m1 = moments(&wc, &wf);

@@ -18,6 +18,16 @@
 
 use crate::error::{check, VpmError};
 
+/// [`VpmError::InvalidParameter`] naming `trigger` unless it is a finite distance ≥ 0.
+pub fn check_trigger(trigger: f64) -> Result<(), VpmError> {
+    check(
+        trigger.is_finite() && trigger >= 0.0,
+        "trigger",
+        trigger,
+        "a finite distance >= 0 (m)",
+    )
+}
+
 /// How a patch follows its bodies (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Follow {
@@ -40,12 +50,7 @@ impl Follow {
         patch: [f64; 4],
         clearance: f64,
     ) -> Result<Self, VpmError> {
-        check(
-            trigger.is_finite() && trigger >= 0.0,
-            "trigger",
-            trigger,
-            "a finite distance >= 0 (m)",
-        )?;
+        check_trigger(trigger)?;
         let room = ((patch[1] - patch[0]) - (bodies[1] - bodies[0]))
             .min((patch[3] - patch[2]) - (bodies[3] - bodies[2]));
         let most = 0.5 * room - clearance;

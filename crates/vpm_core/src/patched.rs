@@ -200,12 +200,7 @@ impl PatchedSolver {
     /// anchored at the next step. [`VpmError::InvalidParameter`] names `trigger` when it is out
     /// of range (finite, ≥ 0, and leaving the bodies room to move).
     pub fn follow(&mut self, trigger: f64) -> Result<(), VpmError> {
-        check(
-            trigger.is_finite() && trigger >= 0.0,
-            "trigger",
-            trigger,
-            "a finite distance >= 0 (m)",
-        )?;
+        crate::patch_follow::check_trigger(trigger)?;
         let f = *self.patch().fine();
         let Some(bodies) = self.bodies_box() else {
             self.follow_request = Some(trigger);
@@ -888,6 +883,21 @@ mod tests {
         );
     }
 
+    /// A solver from `make` resumed from `a`'s checkpoint (composite vorticity, then the state);
+    /// the state vector for further checks.
+    fn resumed(a: &PatchedSolver, make: impl Fn() -> PatchedSolver) -> (PatchedSolver, Vec<f64>) {
+        use crate::flow::Flow;
+        let mut w = a.coarse.grid().zeros();
+        a.vorticity_into(&mut w);
+        let mut st = Vec::new();
+        Flow::export_state(a, &mut st);
+        assert_eq!(st.len(), Flow::state_len(a));
+        let mut b = make();
+        b.set_vorticity_at(&w, a.t()).unwrap();
+        Flow::import_state(&mut b, &st).unwrap();
+        (b, st)
+    }
+
     #[test]
     fn a_checkpoint_resumes_exactly() {
         use crate::flow::Flow;
@@ -902,14 +912,7 @@ mod tests {
         for _ in 0..30 {
             a.step(None).unwrap();
         }
-        let mut w = g.zeros();
-        a.vorticity_into(&mut w);
-        let mut st = Vec::new();
-        Flow::export_state(&a, &mut st);
-        assert_eq!(st.len(), Flow::state_len(&a));
-        let mut b = make();
-        b.set_vorticity_at(&w, a.t()).unwrap();
-        Flow::import_state(&mut b, &st).unwrap();
+        let (mut b, st) = resumed(&a, make);
         for _ in 0..20 {
             assert_eq!(a.step(None).unwrap(), b.step(None).unwrap());
             assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
@@ -919,21 +922,10 @@ mod tests {
 
     /// Moments 0 and 1 (circulation, linear impulse) of both levels.
     fn moments(s: &PatchedSolver) -> [f64; 3] {
-        let mut m = [0.0; 3];
-        for (g, w) in [
+        crate::test_support::moments(&[
             (s.coarse.grid(), s.coarse.vorticity()),
             (s.fine.grid(), s.fine.vorticity()),
-        ] {
-            for j in 0..g.ny {
-                for i in 0..g.nx {
-                    let a = w[j * g.nx + i] * g.h * g.h;
-                    m[0] += a;
-                    m[1] += g.x(i) * a;
-                    m[2] += g.y(j) * a;
-                }
-            }
-        }
-        m
+        ])
     }
 
     /// Re-placements by whole coarse cells in every direction, on random fields of both levels:
@@ -1073,7 +1065,6 @@ mod tests {
 
     #[test]
     fn a_following_patch_resumes_exactly_from_a_checkpoint() {
-        use crate::flow::Flow;
         let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
         let make = || {
             let mut s = PatchedSolver::new(g, (6, 6), (18, 20), 2, params(1e-3)).unwrap();
@@ -1084,7 +1075,7 @@ mod tests {
         };
         let mut a = make();
         let mut x = 0.45;
-        let mut go = |s: &mut PatchedSolver, x: &mut f64| {
+        let go = |s: &mut PatchedSolver, x: &mut f64| {
             let dt = s.begin_step(None).unwrap();
             *x += 0.3 * dt;
             s.set_pose(0, *x, 0.5, 0.0, 0.3, 0.0, 0.0).unwrap();
@@ -1093,14 +1084,7 @@ mod tests {
         while a.shifts() < 2 {
             go(&mut a, &mut x);
         }
-        let mut w = g.zeros();
-        a.vorticity_into(&mut w);
-        let mut st = Vec::new();
-        Flow::export_state(&a, &mut st);
-        assert_eq!(st.len(), Flow::state_len(&a));
-        let mut b = make();
-        b.set_vorticity_at(&w, a.t()).unwrap();
-        Flow::import_state(&mut b, &st).unwrap();
+        let (mut b, _) = resumed(&a, make);
         b.set_pose(0, x, 0.5, 0.0, 0.3, 0.0, 0.0).unwrap();
         assert_eq!(a.patch().cells(), b.patch().cells());
         let mut xb = x;

@@ -25,3 +25,20 @@ pub fn lcg(seed: &mut u64) -> f64 {
         .wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
+
+/// Moments 0 and 1 of the vorticity on several grids together: `[Σ ω h², Σ x ω h², Σ y ω h²]`
+/// (circulation and linear impulse of a refinement patch's two levels).
+pub fn moments(levels: &[(&crate::Grid, &[f64])]) -> [f64; 3] {
+    let mut m = [0.0; 3];
+    for (g, w) in levels {
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let a = w[j * g.nx + i] * g.h * g.h;
+                m[0] += a;
+                m[1] += g.x(i) * a;
+                m[2] += g.y(j) * a;
+            }
+        }
+    }
+    m
+}
