@@ -97,7 +97,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             f"{ens_ref['tail_ey_mean']:.3g} m)\n  {vals}"
         )
     if args.report:
-        rep = report.compare(res, base=base, backend=backend, workers=args.workers)
+        rep = report.compare(
+            res, base=base, verify_size=args.verify_size, backend=backend, workers=args.workers
+        )
         Path(args.report).parent.mkdir(parents=True, exist_ok=True)
         Path(args.report).write_text(json.dumps(rep, indent=2, ensure_ascii=False) + "\n")
         print(rep["verdict"])
@@ -162,5 +164,6 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default=None, help="Dask scheduler tcp://HOST:PORT (implies dask)")
     p.add_argument("--chunks", type=int, default=2, help="tasks per generation")
     p.add_argument("--no-resume", action="store_true", help="start the journal anew")
+    p.add_argument("--verify-size", type=int, default=64, help="held-out cases of the --report comparison")
     p.add_argument("--report", default=None, help="write the comparison with the base parameters (JSON)")
     p.set_defaults(func=_cmd_tune)

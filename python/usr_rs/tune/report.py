@@ -11,6 +11,7 @@ qualifies, the report names the binding condition of the designs nearest to it.
 from __future__ import annotations
 
 import datetime as _dt
+import math
 import subprocess
 import sys
 from collections import Counter
@@ -19,6 +20,7 @@ from typing import Any
 
 from usr_rs import machine
 from usr_rs.params import TableI
+from usr_rs.tune.constraints import required_margins
 from usr_rs.tune.cost import CostSettings
 from usr_rs.tune.ensemble import EnsembleRanges, sample_ensemble
 from usr_rs.tune.optimise import Search, evaluate, finite_json
@@ -72,34 +74,31 @@ def compare(
     search: Search,
     *,
     base: TableI | None = None,
+    verify_size: int = 64,
     verify_dt: float | None = None,
     backend: str = "serial",
     workers: int | None = None,
-    max_candidates: int = 5,
+    max_candidates: int = 3,
 ) -> dict[str, Any]:
     """The report dict (JSON-ready) of a finished search against ``base`` (default: the search's base).
 
-    The search checks the condition rows on its first ``check_cases`` cases; here the
-    ``max_candidates`` best candidates are checked on every case first, then the first that passes is
-    verified at ``verify_dt`` (default ``base.dt``) beside ``base``."""
+    Candidates are picked on the search's ensemble; then judged on a held-out ensemble of
+    ``verify_size`` cases (same ranges, seed ``ensemble_seed + 1``) with every condition row checked
+    on every case: the first that still uses less power at no larger tail |ey| than ``base`` is
+    chosen, and it and ``base`` are run again at ``verify_dt`` (default ``base.dt``)."""
     cfg = search.config
     base = TableI.from_dict(cfg["base"]) if base is None else base
     cost = CostSettings.from_dict(cfg["cost"])
+    full = cost.replace(check_cases=0)
     s = cfg["search"]
-    ens = sample_ensemble(
-        s["ensemble_size"],
-        seed=s["ensemble_seed"],
-        ranges=EnsembleRanges.from_dict(cfg["ensemble"]),
-        target=(base.xd, base.yd),
-    )
+    ranges = EnsembleRanges.from_dict(cfg["ensemble"])
+    target = (base.xd, base.yd)
+    ens = sample_ensemble(s["ensemble_size"], seed=s["ensemble_seed"], ranges=ranges, target=target)
+    held = sample_ensemble(verify_size, seed=s["ensemble_seed"] + 1, ranges=ranges, target=target)
     margins = cfg["margins"]
-    ref = evaluate([base], ens, cost.replace(check_cases=0), margins)[0]
-    chosen = None
-    for cand in candidates(search.records, ref)[:max_candidates]:  # every case's rows checked now
-        full = evaluate([base.replace(**cand["values"])], ens, cost.replace(check_cases=0), margins)[0]
-        if choose([full], ref) is not None:
-            chosen = {**full, "values": cand["values"], "generation": cand["generation"]}
-            break
+    run = {"backend": backend, "workers": workers}
+    ref_search = evaluate([base], ens, cost, margins)[0]
+    ref_held = evaluate([base], held, full, margins, **run)[0]
     out: dict[str, Any] = {
         "command": " ".join(["usr-rs", *sys.argv[1:]]) if sys.argv and "usr-rs" in sys.argv[0] else None,
         "commit": git_commit(),
@@ -107,29 +106,45 @@ def compare(
         "machine": machine.info(),
         "machine_line": machine.describe(),
         "configuration": cfg,
+        "verification_ensemble": {"size": verify_size, "seed": s["ensemble_seed"] + 1},
         "designs_evaluated": len(search.records),
         "designs_feasible": len(search.feasible),
-        "reference": {"label": "Table I", "search_dt": ref},
+        "every_row": every_row(search.records),
+        "reference": {"label": "Table I", "search": ref_search, "held_out": ref_held},
     }
     fr = fronts(search.records)
     out["fronts"] = {k: [_point(r) for r in v] for k, v in fr.items()}
+    chosen = None
+    tried = []
+    for cand in candidates(search.records, ref_search)[:max_candidates]:
+        row = evaluate([base.replace(**cand["values"])], held, full, margins, **run)[0]
+        tried.append({"values": cand["values"], "held_out": row})
+        if choose([row], ref_held) is not None:
+            chosen = {
+                "values": cand["values"],
+                "generation": cand["generation"],
+                "search": cand,
+                "held_out": row,
+            }
+            break
+    out["candidates_tried"] = tried
     if chosen is None:
         near = sorted(search.records, key=lambda r: r["score"])[:10]
+        top = Counter(r["binding"] for r in near if r["binding"]).most_common(1)
         out["chosen"] = None
-        out["binding"] = (
-            Counter(r["binding"] for r in near if r["binding"]).most_common(1)[0][0] if near else None
-        )
+        out["binding"] = top[0][0] if top else None
         out["verdict"] = (
-            "no evaluated design is feasible at Table I's tail |ey|; the fronts bound what the search found"
+            "no evaluated design is feasible at Table I's tail |ey| on the held-out ensemble; "
+            "the fronts bound what the search found"
         )
         return finite_json(out)
     vdt = base.dt if verify_dt is None else verify_dt
-    vcost = cost.replace(dt=vdt, check_cases=0)
+    vcost = full.replace(dt=vdt)
     tuned_params = base.replace(**chosen["values"])
-    ver = evaluate([tuned_params, base], ens, vcost, margins, chunks=2, backend=backend, workers=workers)
-    v_tuned, v_ref = ver
+    v_tuned, v_ref = evaluate([tuned_params, base], held, vcost, margins, chunks=2, **run)
     saving = 1.0 - v_tuned["mean_power"] / v_ref["mean_power"]
-    out["chosen"] = {"values": chosen["values"], "search_dt": chosen, "verified": v_tuned}
+    chosen["verified"] = v_tuned
+    out["chosen"] = chosen
     out["reference"]["verified"] = v_ref
     out["verification_dt"] = vdt
     out["saving"] = saving
@@ -137,17 +152,42 @@ def compare(
         f"mean joint power at least {TARGET_SAVING:.0%} below Table I": bool(saving >= TARGET_SAVING),
         "tail max |ey| no larger (ensemble mean)": bool(v_tuned["tail_ey_mean"] <= v_ref["tail_ey_mean"]),
         "tail max |ey| no larger (worst case)": bool(v_tuned["tail_ey_max"] <= v_ref["tail_ey_max"]),
-        "every evaluated condition at its margin, every case": bool(v_tuned["feasible"]),
+        "every enforced condition at its margin, every case": bool(v_tuned["feasible"]),
     }
     out["binding"] = v_tuned["binding"]
     out["verdict"] = (
         f"tuned gains: {saving:.1%} less mean joint power than Table I "
         f"({v_tuned['mean_power']:.3g} W vs {v_ref['mean_power']:.3g} W), tail |ey| "
         f"{v_tuned['tail_ey_mean']:.3g} m vs {v_ref['tail_ey_mean']:.3g} m "
-        f"(worst {v_tuned['tail_ey_max']:.3g} "
-        f"vs {v_ref['tail_ey_max']:.3g}); binding condition {v_tuned['binding']}"
+        f"(worst {v_tuned['tail_ey_max']:.3g} vs {v_ref['tail_ey_max']:.3g}); binding {v_tuned['binding']}"
     )
     return finite_json(out)
+
+
+def every_row(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Whether any evaluated design meets *every* condition row at :data:`DEFAULT_MARGINS` (also the
+    rows a search did not enforce), and, among the designs feasible otherwise, which rows fail and
+    the best margin reached on each (the binding condition when none meets them all)."""
+    req = required_margins()
+    meets, fails = 0, Counter()
+    best: dict[str, float] = {}
+    for r in records:
+        if r.get("cases_failed") or any(k in r.get("violations", {}) for k in ("u", "cases_ok", "ey_limit")):
+            continue
+        bad = [k for k, m in r["margins"].items() if m is not None and req.get(k) is not None and m < req[k]]
+        if not bad:
+            meets += 1
+        for k in bad:
+            fails[k] += 1
+        for k, m in r["margins"].items():
+            if m is not None:
+                best[k] = max(best.get(k, -math.inf), m)
+    return {
+        "designs_meeting_every_row": meets,
+        "rows_failing": dict(fails.most_common()),
+        "best_margin": best,
+        "required": req,
+    }
 
 
 def _point(r: dict[str, Any]) -> dict[str, Any]:
