@@ -79,13 +79,9 @@ class PositionHoldVectorEnv(VectorEnv):
         self._Xs = np.zeros((self.nx, N))
         self._obs = np.zeros((len(single._obs_lo), N))
         self._n_steps = np.zeros(N, dtype=np.int64)
+        self.t = np.zeros(N)  # (N,) simulated time of each sub-env [s], = _n_steps·h
         self._autoreset = np.zeros(N, dtype=bool)
         self._rngs = [seeding.np_random(None)[0] for _ in range(N)]
-
-    @property
-    def t(self) -> np.ndarray:
-        """(N,) simulated time of each sub-env [s]."""
-        return self._n_steps * self.h
 
     # ------------------------------------------------------------------------------------------
     # dynamics of the N columns
@@ -125,34 +121,10 @@ class PositionHoldVectorEnv(VectorEnv):
         Pp = np.maximum(w, 0.0).sum(axis=0)
         return c.w_e * (ex * ex + ey * ey) + c.w_p * Pp, w.sum(axis=0), Pp
 
-    def _advance(self, ulam: np.ndarray, uphi: np.ndarray):
-        """RK4 over one control period, every column; ∫cost, ∫P, ∫P⁺ over it, each (N,)."""
-        h, X, Xs, k = self.h, self.X, self._Xs, self._k
-        N = self.num_envs
-        J, E, Ep = np.zeros(N), np.zeros(N), np.zeros(N)
-        for _ in range(self.n_sub):
-            t = self.t
-            c1, p1, q1 = self._rhs(X, t, ulam, uphi, k[0])
-            np.multiply(k[0], 0.5 * h, out=Xs)
-            Xs += X
-            c2, p2, q2 = self._rhs(Xs, t + 0.5 * h, ulam, uphi, k[1])
-            np.multiply(k[1], 0.5 * h, out=Xs)
-            Xs += X
-            c3, p3, q3 = self._rhs(Xs, t + 0.5 * h, ulam, uphi, k[2])
-            np.multiply(k[2], h, out=Xs)
-            Xs += X
-            c4, p4, q4 = self._rhs(Xs, t + h, ulam, uphi, k[3])
-            k[1] += k[2]
-            k[1] *= 2.0
-            k[1] += k[0]
-            k[1] += k[3]
-            k[1] *= h / 6.0
-            X += k[1]
-            J += h / 6.0 * (c1 + 2.0 * (c2 + c3) + c4)
-            E += h / 6.0 * (p1 + 2.0 * (p2 + p3) + p4)
-            Ep += h / 6.0 * (q1 + 2.0 * (q2 + q3) + q4)
-            self._n_steps += 1
-        return J, E, Ep
+    #: The single env's RK4 over one control period with the commands held. It is written on the
+    #: buffers X, _Xs, _k and the step counter, so with (nx, N) buffers, (N,) commands and (N,) step
+    #: counters it advances every column and returns ∫cost, ∫P, ∫P⁺ as (N,) arrays.
+    _advance = PositionHoldEnv._advance
 
     # ------------------------------------------------------------------------------------------
     # observation
@@ -223,6 +195,7 @@ class PositionHoldVectorEnv(VectorEnv):
         with np.errstate(all="ignore"):
             self.X[:, i] = ClosedLoop([p] * len(i), self.current).initial_state(init)
         self._n_steps[i] = 0
+        self.t = self._n_steps * self.h
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-env. ``seed``: an int (sub-env i gets seed + i) or one seed per sub-env.

@@ -1,9 +1,12 @@
 """``usr-rs tune`` (plugged into :mod:`usr_rs.cli`).
 
-usr-rs tune --out DIR [--generations 20] [--popsize 10] [--seed 1] [--ensemble 64] [--vars k,K2,...]
-            [--set k=v ...] [--margin 'Q(β)=1e-3' ...] [--weight-ey 10] [--duration 150] [--tail 50]
-            [--dt 0.02] [--u-limit 100] [--ey-limit M] [--backend serial|local|dask] [--workers N]
-            [--scheduler tcp://HOST:PORT] [--chunks 2] [--no-resume] [--report FILE]
+usr-rs tune --out DIR [--tight] [--vars k,K2,...] [--set k=v ...] [--margin 'Q(β)=1e-3' ...]
+            [--backend serial|local|dask] [--workers N] [--scheduler tcp://HOST:PORT] [--no-resume]
+            [--report FILE [--verify-size 64]] [--<setting> V ...]
+
+Every field of :class:`~usr_rs.tune.cost.CostSettings` and :class:`~usr_rs.tune.optimise.SearchSettings`
+is an option ``--field-name`` (``--ensemble`` for ``ensemble_size``), parsed and range-checked by its
+class; ``usr-rs tune --help`` lists them with units and defaults.
 
 Writes into DIR: ``tune.json`` (configuration), ``generations.jsonl`` (journal: resumed), ``front.json``
 (the Pareto fronts and the base parameters' point) and ``front.png``; with ``--report`` the comparison
@@ -43,24 +46,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     space = DesignSpace(base=base)
     if args.vars:
         space = space.restrict([v.strip() for v in args.vars.split(",") if v.strip()])
-    cost = CostSettings(
-        duration=args.duration,
-        tail=args.tail,
-        dt=args.dt,
-        weight_ey=args.weight_ey,
-        u_limit=args.u_limit,
-        ey_limit=args.ey_limit,
-        check_cases=args.check_cases,
-    )
-    search = optimise.SearchSettings(
-        seed=args.seed,
-        generations=args.generations,
-        popsize=args.popsize,
-        sigma0=args.sigma0,
-        ensemble_size=args.ensemble,
-        ensemble_seed=args.ensemble_seed,
-        chunks=args.chunks,
-    )
+    cost = CostSettings().with_overrides(_given(args, CostSettings))
+    search = optimise.SearchSettings().with_overrides(_given(args, optimise.SearchSettings))
     margins = {**(constraints.TIGHT if args.tight else {}), **_pairs(args.margin, "--margin")}
     backend = "dask" if args.scheduler else (args.backend or "serial")
     res = optimise.tune(
@@ -123,6 +110,29 @@ def _ensemble(res):
     )
 
 
+#: Option names that differ from the settings' field names.
+_FLAGS = {"ensemble_size": "ensemble"}
+
+
+def _settings_classes():
+    from usr_rs.tune.cost import CostSettings
+    from usr_rs.tune.optimise import SearchSettings
+
+    return (CostSettings, SearchSettings)
+
+
+def _flag(name: str) -> str:
+    return _FLAGS.get(name, name).replace("_", "-")
+
+
+def _given(args: argparse.Namespace, cls) -> list[str]:
+    """``key=value`` strings of the settings options given on the command line (parsed and checked
+    by the settings class itself, so each default and range is written once)."""
+    return [
+        f"{row['name']}={v}" for row in cls.describe() if (v := getattr(args, "s_" + row["name"])) is not None
+    ]
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "tune", help="tune the ideal-case gains: min joint power + tail |ey| under the UPAS conditions"
@@ -130,12 +140,16 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out", required=True, help="output directory (a search of the same configuration resumes)"
     )
-    p.add_argument("--generations", type=int, default=20)
-    p.add_argument("--popsize", type=int, default=10, help="designs per generation")
-    p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (>= 1)")
-    p.add_argument("--sigma0", type=float, default=0.2, help="initial step in the unit box")
-    p.add_argument("--ensemble", type=int, default=64, help="currents and starts in the ensemble")
-    p.add_argument("--ensemble-seed", type=int, default=0)
+    for cls in _settings_classes():
+        for row in cls.describe():
+            unit = f" [{row['unit']}]" if row["unit"] else ""
+            p.add_argument(
+                f"--{_flag(row['name'])}",
+                dest="s_" + row["name"],
+                default=None,
+                metavar="V",
+                help=f"{row['doc']}{unit} (default {row['default']})",
+            )
     p.add_argument(
         "--vars", default=None, help="comma-separated design variables (default: all of usr_rs.tune.space)"
     )
@@ -144,25 +158,11 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "--tight", action="store_true", help="enforce Q(β) in place of its sufficient form (36a), (36b)"
     )
     p.add_argument(
-        "--margin",
-        action="append",
-        default=[],
-        metavar="LABEL=VALUE",
-        help="required condition margin ('off': reported, not enforced)",
-    )
-    p.add_argument("--weight-ey", type=float, default=10.0, help="weight of the tail |ey| in J [W/m]")
-    p.add_argument("--duration", type=float, default=150.0, help="simulated time per case [s]")
-    p.add_argument("--tail", type=float, default=50.0, help="tail window [s]")
-    p.add_argument("--dt", type=float, default=0.02, help="RK4 step of the search [s]")
-    p.add_argument("--u-limit", type=float, default=100.0, help="largest joint force |u_i| [N]")
-    p.add_argument("--ey-limit", type=float, default=None, help="bound on the worst case's tail |ey| [m]")
-    p.add_argument(
-        "--check-cases", type=int, default=8, help="cases whose condition rows the search checks (0: all)"
+        "--margin", action="append", default=[], metavar="ROW=V", help="row margin (V=off: not enforced)"
     )
     p.add_argument("--backend", choices=("serial", "local", "dask"), default=None, help="default: serial")
     p.add_argument("--workers", type=int, default=None, help="pool / LocalCluster size")
     p.add_argument("--scheduler", default=None, help="Dask scheduler tcp://HOST:PORT (implies dask)")
-    p.add_argument("--chunks", type=int, default=2, help="tasks per generation")
     p.add_argument("--no-resume", action="store_true", help="start the journal anew")
     p.add_argument("--verify-size", type=int, default=64, help="held-out cases of the --report comparison")
     p.add_argument("--report", default=None, help="write the comparison with the base parameters (JSON)")
