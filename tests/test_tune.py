@@ -101,8 +101,26 @@ def test_a_designs_cost_does_not_depend_on_its_batch_neighbours():
 
 pytest.importorskip("cma")
 
-TUNE = [sys.executable, "-m", "usr_rs", "tune", "--popsize", "4", "--ensemble", "2", "--duration", "6",
-        "--tail", "2", "--vars", "K2,vd_max,k", "--check-cases", "1", "--seed", "3"]  # fmt: skip
+TUNE = [
+    sys.executable,
+    "-m",
+    "usr_rs",
+    "tune",
+    "--popsize",
+    "4",
+    "--ensemble",
+    "2",
+    "--duration",
+    "6",
+    "--tail",
+    "2",
+    "--vars",
+    "K2,vd_max,k",
+    "--check-cases",
+    "1",
+    "--seed",
+    "3",
+]
 
 
 def _run(out, *extra):
@@ -124,3 +142,16 @@ def test_usr_rs_tune_is_reproducible_bit_for_bit_and_resumes(tmp_path):
     assert (tmp_path / "a" / "front.png").stat().st_size > 0
     with pytest.raises(AssertionError, match="another configuration"):
         _run(tmp_path / "a", "--generations", "2", "--popsize", "5")
+
+
+def test_usr_rs_tune_bad_input_exits_2_naming_the_setting(tmp_path):
+    for extra, message in (
+        (["--duration", "-1"], "duration must be"),
+        (["--vars", "K9"], "unknown design variable"),
+        (["--margin", "(99)=1"], "unknown condition"),
+    ):
+        r = subprocess.run(
+            [*TUNE, "--out", str(tmp_path / "x"), *extra], capture_output=True, text=True, timeout=120
+        )
+        assert r.returncode == 2 and message in r.stderr, (extra, r.stderr)
+        assert "Traceback" not in r.stderr

@@ -88,38 +88,51 @@ class PositionHoldVectorEnv(VectorEnv):
 
     def _rhs(self, X: np.ndarray, t: np.ndarray, ulam: np.ndarray, uphi: np.ndarray, out: np.ndarray):
         """Ẋ of every column into ``out``; returns the running cost, P and P⁺ at X, each (N,)."""
-        p, mats, n, c = self.params, self.mats, self.n, self.config
-        model_rhs(X, None, t, self.loop.coef, self.current, mats, out=out[: 2 * n + 6])
-        phi, vphi = X[:n], X[n : 2 * n]
-        eta, px, py, r, vt, _vn, lam, dlam, phi0, dphi0, f0, f1, f2 = X[2 * n :]
+        n, c = self.n, self.config
+        model_rhs(X, None, t, self.loop.coef, self.current, self.mats, out=out[: 2 * n + 6])
+        w = self._inner_loops(X, ulam, uphi, out) * X[n : 2 * n]  # uᵢ v_φ,ᵢ
+        ex, ey = self._reference_filter(X, out)
+        Pp = np.maximum(w, 0.0).sum(axis=0)
+        return c.w_e * (ex * ex + ey * ey) + c.w_p * Pp, w.sum(axis=0), Pp
+
+    def _inner_loops(self, X, ulam, uphi, out) -> np.ndarray:
+        """Gait (12) with λ̈ = uλ, φ̈0 = uφ and the joint controller (13): writes their rows of Ẋ,
+        returns the joint forces u (n, N)."""
+        p, n = self.params, self.n
+        lam, dlam, phi0, dphi0 = X[2 * n + 6 : 2 * n + 10]
         gt = _gait.gait(lam, phi0, j=self._j, alpha_gamma=p.alpha * p.gamma1, delta=1.0, phi0_max=p.phi0_max)
         dphid, ddphid = _joint.reference_derivatives(gt, dlam, dphi0, ulam, uphi)
-        u, _ = _joint.joint_control(phi, vphi, vt, gt.phid, dphid, ddphid, **self._joint_gains)
-        out[n : 2 * n] += (mats.DDt @ u) / p.m
-        i = 2 * n + 6
-        out[i], out[i + 1], out[i + 2], out[i + 3] = dlam, ulam, dphi0, uphi
-        zero = np.zeros_like(eta)
-        ex, dex, _, ey, dey, _ = _gd.position_point(
-            px,
-            py,
+        u, _ = _joint.joint_control(
+            X[:n], X[n : 2 * n], X[2 * n + 4], gt.phid, dphid, ddphid, **self._joint_gains
+        )
+        out[n : 2 * n] += (self.mats.DDt @ u) / p.m
+        out[2 * n + 6 : 2 * n + 10] = dlam, ulam, dphi0, uphi
+        return u
+
+    def _reference_filter(self, X, out) -> tuple[np.ndarray, np.ndarray]:
+        """rd of (24) at (44) (first derivatives only) into the filter rows of Ẋ; returns ex, ey."""
+        p, i = self.params, 2 * self.n
+        eta, r = X[i], X[i + 3]
+        e = _gd.position_point(
+            X[i + 1],
+            X[i + 2],
             np.cos(eta),
             np.sin(eta),
             r,
-            zero,
-            out[2 * n + 1],
-            out[2 * n + 2],
-            zero,
-            zero,
+            0.0,
+            out[i + 1],
+            out[i + 2],
+            0.0,
+            0.0,
             eps=p.epsilon,
             xd=p.xd,
             yd=p.yd,
         )
-        rd = _gd.guidance(ex, dex, zero, ey, dey, zero, k=p.k, Vx=self.current.Vx).rd
-        out[i + 4], out[i + 5] = f1, f2
-        out[i + 6] = _filt.jerk(f0, f1, f2, rd, p.filter_omega, p.filter_zeta)
-        w = u * vphi
-        Pp = np.maximum(w, 0.0).sum(axis=0)
-        return c.w_e * (ex * ex + ey * ey) + c.w_p * Pp, w.sum(axis=0), Pp
+        rd = _gd.guidance(e[0], e[1], 0.0, e[3], e[4], 0.0, k=p.k, Vx=self.current.Vx).rd
+        f0, f1, f2 = X[i + 10 : i + 13]
+        out[i + 10], out[i + 11] = f1, f2
+        out[i + 12] = _filt.jerk(f0, f1, f2, rd, p.filter_omega, p.filter_zeta)
+        return e[0], e[3]
 
     #: The single env's RK4 over one control period with the commands held. It is written on the
     #: buffers X, _Xs, _k and the step counter, so with (nx, N) buffers, (N,) commands and (N,) step
@@ -130,17 +143,16 @@ class PositionHoldVectorEnv(VectorEnv):
     # observation
 
     def _signals(self):
-        """ex, ey, η - ηd, Vd, ux - Vx of every column."""
-        p, n, X = self.params, self.n, self.X
-        eta, px, py = X[2 * n], X[2 * n + 1], X[2 * n + 2]
-        ex, _, _, ey, _, _ = _gd.position_point(
-            px, py, np.cos(eta), np.sin(eta), eps=p.epsilon, xd=p.xd, yd=p.yd
+        """ex, ey, η - ηd, Vd, ux - Vx of every column (the single env's, on (N,) arrays)."""
+        p, i = self.params, 2 * self.n
+        eta = self.X[i]
+        e = _gd.position_point(
+            self.X[i + 1], self.X[i + 2], np.cos(eta), np.sin(eta), eps=p.epsilon, xd=p.xd, yd=p.yd
         )
-        zero = np.zeros_like(eta)
         g = _gd.guidance(
-            ex, zero, zero, ey, zero, zero, k=p.k, Vx=self.current.Vx, vd_max=p.vd_max, knee=p.vd_knee
+            e[0], 0.0, 0.0, e[3], 0.0, 0.0, k=p.k, Vx=self.current.Vx, vd_max=p.vd_max, knee=p.vd_knee
         )
-        return ex, ey, eta - g.etad, g.Vd, g.a
+        return e[0], e[3], eta - g.etad, g.Vd, g.a
 
     def _observe(self, sig) -> np.ndarray:
         n, X, o, p = self.n, self.X, self._obs, self.params
