@@ -85,6 +85,21 @@ def test_nondominated_matches_brute_force():
     assert got == want
 
 
+def test_fronts_skip_journaled_non_finite_values(tmp_path):
+    from usr_rs.tune.pareto import fronts, plot_fronts
+
+    def rec(P, ey, slack, feasible=True):
+        return {"mean_power": P, "tail_ey_mean": ey, "min_slack": slack, "feasible": feasible}
+
+    # None is how the journal stores inf/nan (a diverged design)
+    recs = [rec(3.0, 0.2, 0.1), rec(2.0, 0.3, 0.05), rec(4.0, 0.1, None), rec(None, None, None, False)]
+    fr = fronts(recs)
+    assert [r["mean_power"] for r in fr["power_vs_ey"]] == [4.0, 3.0, 2.0]
+    assert [r["mean_power"] for r in fr["power_vs_margin"]] == [3.0, 2.0]  # largest slack first
+    ref = {**rec(5.0, 0.3, -1.0, False), "binding": "(36b)", "violations": {"(36b)": 1.0}}
+    assert plot_fronts(recs, ref, tmp_path / "f.png").stat().st_size > 0
+
+
 def test_a_designs_cost_does_not_depend_on_its_batch_neighbours():
     ens = sample_ensemble(2, seed=0)
     s = CostSettings(duration=6.0, tail=2.0, check_cases=1)

@@ -8,6 +8,7 @@ its negative minimised).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,11 @@ FRONTS = (
     ("power_vs_ey", "tail_ey_mean", "mean_power", False),
     ("power_vs_margin", "min_slack", "mean_power", True),
 )
+
+
+def _num(x: Any) -> float:
+    """A record's value as a float (None, as non-finite values are journaled, is nan)."""
+    return math.nan if x is None else float(x)
 
 
 def nondominated(points: np.ndarray) -> np.ndarray:
@@ -38,9 +44,11 @@ def nondominated(points: np.ndarray) -> np.ndarray:
 
 def fronts(records: Sequence[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
     """Each front of :data:`FRONTS` as the list of its designs (feasible records only)."""
-    feas = [r for r in records if r["feasible"]]
     out: dict[str, list[dict[str, Any]]] = {}
     for name, xk, yk, maximise_x in FRONTS:
+        feas = [
+            r for r in records if r["feasible"] and math.isfinite(_num(r[xk])) and math.isfinite(_num(r[yk]))
+        ]
         if not feas:
             out[name] = []
             continue
@@ -62,8 +70,9 @@ def plot_fronts(
     fig = Figure(figsize=(10, 4.2), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, (name, xk, yk, _) in zip(axes, FRONTS, strict=True):
-        inf = [r for r in records if not r["feasible"] and np.isfinite(r[yk]) and np.isfinite(r[xk])]
-        feas = [r for r in records if r["feasible"]]
+        shown = [r for r in records if math.isfinite(_num(r[yk])) and math.isfinite(_num(r[xk]))]
+        inf = [r for r in shown if not r["feasible"]]
+        feas = [r for r in shown if r["feasible"]]
         if inf:
             ax.scatter([r[xk] for r in inf], [r[yk] for r in inf], s=8, c="0.8", label="infeasible")
         if feas:
