@@ -97,7 +97,13 @@ def plot_fronts(
             zorder=5,
             label=f"{label} ({ok}; binding {bind})",
         )
-        ax.set_ylabel("mean joint power P⁺ [W]")
+        # diverged designs reach 1e12 W: the axis shows the feasible ones and the reference
+        top = 1.5 * max([_num(reference[yk])] + [_num(r[yk]) for r in feas])
+        off = sum(1 for r in shown if _num(r[yk]) > top)
+        ax.set_ylim(0.0, top)
+        ax.set_ylabel(
+            "mean joint power P⁺ [W]" + (f"\n({off} infeasible designs above the axis)" if off else "")
+        )
         ax.set_xlabel(
             "tail max |ey| (ensemble mean) [m]"
             if xk == "tail_ey_mean"
