@@ -55,7 +55,9 @@ nav:
       - Coupling: coupling.md
       - High fidelity: hifi.md
       - Local refinement: refinement.md
+      - A patch that follows the bodies: moving-patch.md
       - Stability tooling: stability.md
+      - Gain tuning: tuning.md
       - Energy: energy.md
       - Gymnasium environments: envs.md
       - Cylinder wake: wake.md

@@ -32,8 +32,8 @@ NAMES = scenarios.available()
 
 def _fields(name: str) -> list[tuple[dataclasses.Field, typing.Any]]:
     cls = scenarios.get(name).params_cls
-    hints = typing.get_type_hints(cls)
-    return [(f, hints[f.name]) for f in dataclasses.fields(cls)]
+    hints = cls.field_types()
+    return [(f, hints[f.name]) for f in cls.flat_fields()]
 
 
 def _default(f: dataclasses.Field) -> typing.Any:

@@ -21,7 +21,6 @@ when both are given.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib
 import json
 import math
@@ -68,9 +67,9 @@ def check_sets(params_cls: type, sets: list[str], duration: float | None = None)
     (also under a former name), an empty element in a list value, a ``duration`` other than
     ``duration`` (the ``--duration`` option). Malformed assignments and bad values are left to
     the parameter class, which names them."""
-    byname = {f.name: f for f in dataclasses.fields(params_cls)}
-    renamed = getattr(params_cls, "renamed", {})
-    hints = typing.get_type_hints(params_cls)
+    byname = {f.name: f for f in params_cls.flat_fields()}
+    renamed = params_cls._renamed()
+    hints = params_cls.field_types()
     seen: dict[str, str] = {}
     for a in sets:
         if not isinstance(a, str) or "=" not in a:

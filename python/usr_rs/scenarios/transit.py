@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from usr_rs.hifi.metrics import STATION_RADIUS
-from usr_rs.params.base import override
-from usr_rs.params.hifi import TableII, TableIIWeakCurrent
+from usr_rs.params.compose import Changed, part
+from usr_rs.params.hifi import PatchBox, RunPlan, TableIIWeakCurrent
 from usr_rs.params.parts import Domain, Target
 from usr_rs.results import Result
 from usr_rs.scenarios import register
@@ -34,12 +34,14 @@ from usr_rs.scenarios.paper_hifi import _run
 class TableIITransit(TableIIWeakCurrent):
     """``paper-hifi``'s case on a 3 m domain, the swimmer 1.7 m from its target, the patch following it."""
 
-    nx: int = override(Domain, "nx", 768)
-    lx: float = override(Domain, "lx", 3.0)
-    x0: float = override(Target, "x0", 0.45)
-    xd: float = override(Target, "xd", 1.95, doc="target x of the position point (44), 1.7 m from the start")
-    duration: float = override(TableII, "duration", 40.0)
-    patch_follow: bool = override(TableII, "patch_follow", True)
+    domain: Domain = part(Domain, nx=768, lx=3.0)
+    target: Target = part(
+        Target,
+        x0=0.45,
+        xd=Changed(1.95, doc="target x of the position point (44), 1.7 m from the start"),
+    )
+    plan: RunPlan = part(RunPlan, duration=40.0)
+    patch: PatchBox = part(PatchBox, patch_follow=True)
 
 
 def transit_metrics(a: dict[str, np.ndarray]) -> dict[str, float]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,7 +30,7 @@ class Variable:
     hi: float
 
     def __post_init__(self) -> None:
-        names = {f.name for f in fields(TableI)}
+        names = {f.name for f in TableI.flat_fields()}
         if self.name not in names:
             raise ValueError(f"design variable {self.name!r} is not a TableI field")
         if not (math.isfinite(self.lo) and math.isfinite(self.hi) and 0 < self.lo < self.hi):
