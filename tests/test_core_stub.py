@@ -3,6 +3,7 @@ against the extension at runtime (names, parameter names and kinds, literal defa
 cannot drift; and the coupled solver's current is the controller's current."""
 
 import ast
+import dataclasses
 import inspect
 import math
 from pathlib import Path
@@ -17,11 +18,55 @@ from usr_rs.params.hifi import TableII
 STUB = Path(usr_rs.__file__).with_name("_core.pyi")
 
 
+def _is_typed_dict(node: ast.ClassDef) -> bool:
+    return any(isinstance(b, ast.Name) and b.id == "TypedDict" for b in node.bases)
+
+
+def _typed_dicts(tree: ast.Module) -> dict[str, list[str]]:
+    """Keys of each ``TypedDict`` of the stub (the keyword sets shared by several signatures)."""
+    return {
+        n.name: [a.target.id for a in n.body if isinstance(a, ast.AnnAssign)]
+        for n in tree.body
+        if isinstance(n, ast.ClassDef) and _is_typed_dict(n)
+    }
+
+
+def _expand(fn: ast.FunctionDef, typed: dict[str, list[str]]) -> ast.FunctionDef:
+    """``**kw: Unpack[T]`` as the keyword-only parameters of ``T``, each with a default."""
+    kw = fn.args.kwarg
+    if kw is None or not (
+        isinstance(kw.annotation, ast.Subscript) and ast.unparse(kw.annotation.value) == "Unpack"
+    ):
+        return fn
+    keys = typed[ast.unparse(kw.annotation.slice)]
+    fn.args.kwonlyargs += [ast.arg(arg=k) for k in keys]
+    fn.args.kw_defaults += [ast.Constant(value=...) for _ in keys]
+    fn.args.kwarg = None
+    return fn
+
+
 def _stub() -> dict[str, ast.AST]:
+    """The stub's public names; a class's methods include those of its private stub bases (the
+    surface both fluid solvers share), a ``**kw: Unpack[T]`` is expanded to ``T``'s keywords."""
     tree = ast.parse(STUB.read_text(encoding="utf-8"))
+    typed = _typed_dicts(tree)
+    classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
     out: dict[str, ast.AST] = {}
     for node in tree.body:
-        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+        if isinstance(node, ast.ClassDef) and (node.name.startswith("_") or _is_typed_dict(node)):
+            continue
+        if isinstance(node, ast.ClassDef):
+            inherited = [
+                m
+                for b in node.bases
+                if isinstance(b, ast.Name) and b.id in classes
+                for m in classes[b.id].body
+            ]
+            node.body = [
+                _expand(m, typed) if isinstance(m, ast.FunctionDef) else m for m in node.body + inherited
+            ]
+            out[node.name] = node
+        elif isinstance(node, ast.FunctionDef):
             out[node.name] = node
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
             out[node.target.id] = node
@@ -153,18 +198,26 @@ def test_parameter_names_kinds_and_defaults_match():
     assert checked > 50
 
 
-#: vpm_core::Params::new's defaults (crates/vpm_core/src/solver.rs, docs/fluid.md).
-VPM_DEFAULTS = {"rho_f": 1000.0, "lambda_f": 1e4, "dt_max": 1e-3, "lcfl": 0.1, "threshold": 1e-6,
-                "taper_cells": 8, "eps_factor": 2.0 * math.sqrt(2.0), "surface_offset": 0.35}  # fmt: skip
+def test_the_numerics_defaults_and_ranges_are_read_from_the_crates():
+    """The pyo3 constructors, the typed wrappers and the parameter parts take every fluid numerics
+    default and range from ``_core.defaults()`` / ``_core.limits()`` (vpm_core owns them); CoupledSim
+    takes a FluidSolver and restates none of them."""
+    from usr_rs.fluid import FluidSolver
+    from usr_rs.params.parts import FluidNumerics
 
-
-def test_the_fluid_numerics_default_to_vpm_cores_and_are_stated_once():
-    """FluidSolver defaults the fluid numerics to vpm_core::Params's values (the hi-fi runs pass
-    their own threshold, 1e-8, in from_params); CoupledSim takes a FluidSolver."""
-    sig = {n: _literal(d) for n, _, d in _runtime_params(_core.FluidSolver.__text_signature__)}
-    assert {k: sig[k] for k in VPM_DEFAULTS} == VPM_DEFAULTS
-    # CoupledSim takes a FluidSolver: it restates none of them
-    assert not set(VPM_DEFAULTS) & {n for n, _, _ in _runtime_params(_core.CoupledSim.__text_signature__)}
+    d, lim = _core.defaults(), _core.limits()
+    wrapper = inspect.signature(FluidSolver.__init__).parameters
+    assert {k: wrapper[k].default for k in d} == d
+    assert FluidNumerics().solver_numerics() == d
+    spec = {f.name: f.metadata for f in dataclasses.fields(FluidNumerics)}
+    for name in ("lcfl", "threshold", "eps_factor", "surface_offset"):
+        lo = [spec[name][k] for k in ("ge", "gt") if spec[name].get(k) is not None]
+        hi = [spec[name][k] for k in ("le", "lt") if spec[name].get(k) is not None]
+        assert (lo[0], hi[0]) == lim[name], name
+    # the extension shows its numerics defaults as '...': they are expressions of Params::DEFAULT
+    sig = {n: d_ for n, _, d_ in _runtime_params(_core.FluidSolver.__text_signature__)}
+    assert all(_literal(sig[k]) is ... for k in d)
+    assert not set(d) & {n for n, _, _ in _runtime_params(_core.CoupledSim.__text_signature__)}
 
 
 def test_the_fluid_free_stream_is_the_controllers_current():
@@ -197,7 +250,7 @@ def test_every_rust_class_has_its_typed_python_wrapper():
     from usr_rs.hifi.run import build_sim
     from usr_rs.mbs import SnakeMBS
 
-    core_classes = {n for n, v in vars(_core).items() if inspect.isclass(v)}
+    core_classes = {n for n, v in vars(_core).items() if inspect.isclass(v) and not issubclass(v, Exception)}
     assert core_classes == {
         "FluidSolver",
         "PatchedSolver",

@@ -1,9 +1,24 @@
 """Type stubs for the compiled extension ``usr_rs._core``."""
 
+from typing import Any, TypedDict, Unpack
+
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+
+class PatchEdgeError(ValueError):
+    """A body would come closer to the refinement patch's edge than its clearance."""
+
+    body: int
+    bbox: tuple[float, float, float, float]
+    allowed: tuple[float, float, float, float]
+
+class LinkOverlapError(RuntimeError):
+    """Two non-adjacent links of the swimmer overlap."""
+
+    links: tuple[int, int]
+    t: float
 
 def snake_matrices(n_links: int) -> list[tuple[str, npt.NDArray[np.float64]]]:
     """Structural matrices D, A, (DDᵀ)⁻¹, D̄, B̄, V, K for ``n_links`` links (eqs. 10, 57)."""
@@ -64,35 +79,32 @@ class SnakeMBS:
     def joint_power(self, joint_torques: npt.ArrayLike) -> float: ...
     def heading(self) -> float: ...
 
-class FluidSolver:
-    """2-D VPM Navier–Stokes solver with Brinkman penalization (crate ``vpm_core``, Algorithm 1).
+class Numerics(TypedDict, total=False):
+    """The keywords both fluid solvers take after their own; the defaults are ``defaults()``."""
 
-    Fields are (ny, nx) float64 arrays at cell centres. Use :class:`usr_rs.fluid.FluidSolver`.
-    """
+    origin: tuple[float, float]
+    free_stream: tuple[float, float]
+    dt_max: float
+    lcfl: float
+    lambda_f: float
+    rho_f: float
+    threshold: float
+    taper_cells: int
+    eps_factor: float
+    surface_offset: float
+    precision: str
 
-    def __init__(
-        self,
-        nx: int,
-        ny: int,
-        lx: float,
-        ly: float,
-        nu: float,
-        *,
-        origin: tuple[float, float] = (0.0, 0.0),
-        free_stream: tuple[float, float] = (0.0, 0.0),
-        dt_max: float = 1e-3,
-        lcfl: float = 0.1,
-        lambda_f: float = 1e4,
-        rho_f: float = 1000.0,
-        threshold: float = 1e-6,
-        taper_cells: int = 8,
-        eps_factor: float = 2.8284271247461903,
-        surface_offset: float = 0.35,
-        precision: str = "f64",
-        periodic: bool = False,
-    ) -> None: ...
+def defaults() -> dict[str, float | int | str]:
+    """The fluid numerics defaults, ``name -> value`` (``vpm_core::Params::DEFAULT``)."""
+
+def limits() -> dict[str, Any]:
+    """Accepted ranges ``name -> (lo, hi)`` and caps ``name -> value`` (owned by the crates)."""
+
+class _Fluid:
+    """What both fluid solvers share (one binding surface in ``usr_py/src/solver_surface.rs``)."""
+
     def add_circle(
-        self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0
+        self, x: float, y: float, r: float, vx: float = ..., vy: float = ..., omega: float = ...
     ) -> int: ...
     def add_ellipse(
         self,
@@ -100,19 +112,10 @@ class FluidSolver:
         y: float,
         a: float,
         b: float,
-        angle: float = 0.0,
-        vx: float = 0.0,
-        vy: float = 0.0,
-        omega: float = 0.0,
-    ) -> int: ...
-    def add_body_sampled(
-        self,
-        d: npt.ArrayLike,
-        x: float,
-        y: float,
-        vx: float = 0.0,
-        vy: float = 0.0,
-        omega: float = 0.0,
+        angle: float = ...,
+        vx: float = ...,
+        vy: float = ...,
+        omega: float = ...,
     ) -> int: ...
     def set_pose(
         self, k: int, pose: tuple[float, float, float], velocity: tuple[float, float, float]
@@ -127,14 +130,45 @@ class FluidSolver:
     def finish_step(self) -> None: ...
     def step_to(self, t_end: float) -> float | None:
         """One step towards ``t_end`` (no sliver); ``None`` and no step once it is reached."""
-    def advance(self, t_end: float) -> int: ...
-    def set_t(self, t: float) -> None: ...
+    def advance(self, t_end: float) -> int:
+        """Adaptive steps up to ``t_end``; Ctrl-C raises ``KeyboardInterrupt`` between chunks."""
     @property
     def t(self) -> float: ...
     @property
     def steps(self) -> int: ...
     @property
     def last_dt(self) -> float: ...
+    def vorticity(self) -> npt.NDArray[np.float64]: ...
+    def chi(self) -> npt.NDArray[np.float64]: ...
+    def forces(self, k: int) -> dict[str, float]: ...
+
+class FluidSolver(_Fluid):
+    """2-D VPM Navier–Stokes solver with Brinkman penalization (crate ``vpm_core``, Algorithm 1).
+
+    Fields are (ny, nx) float64 arrays at cell centres. Use :class:`usr_rs.fluid.FluidSolver`.
+    """
+
+    def __init__(
+        self,
+        nx: int,
+        ny: int,
+        lx: float,
+        ly: float,
+        nu: float,
+        *,
+        periodic: bool = False,
+        **numerics: Unpack[Numerics],
+    ) -> None: ...
+    def add_body_sampled(
+        self,
+        d: npt.ArrayLike,
+        x: float,
+        y: float,
+        vx: float = ...,
+        vy: float = ...,
+        omega: float = ...,
+    ) -> int: ...
+    def set_t(self, t: float) -> None: ...
     @property
     def h(self) -> float: ...
     @property
@@ -143,18 +177,15 @@ class FluidSolver:
     def n_bodies(self) -> int: ...
     @property
     def omega_max(self) -> float: ...
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
     def set_vorticity(self, omega: npt.ArrayLike) -> None:
         """Shape exactly (ny, nx), finite values."""
     def velocity(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-    def chi(self) -> npt.NDArray[np.float64]: ...
-    def forces(self, k: int) -> dict[str, float]: ...
 
 def patch_body_inset(r: float, ratio: int, h_fine: float, eps_factor: float) -> float:
     """Distance (m) from a refinement patch's edge that the centre of a body of bounding radius
     ``r`` must keep (the rule ``PatchedSolver.add_*`` / ``set_pose`` enforce)."""
 
-class PatchedSolver:
+class PatchedSolver(_Fluid):
     """Two-level VPM solver (crate ``vpm_core``, docs/refinement.md): the coarse grid ``nx × ny``
     on the whole domain and a patch over coarse cells ``cells`` … ``cells + size`` refined
     ``ratio`` times, coupled by superposition. Use :class:`usr_rs.patched.PatchedSolver`."""
@@ -170,43 +201,8 @@ class PatchedSolver:
         cells: tuple[int, int],
         size: tuple[int, int],
         ratio: int,
-        origin: tuple[float, float] = (0.0, 0.0),
-        free_stream: tuple[float, float] = (0.0, 0.0),
-        dt_max: float = 1e-3,
-        lcfl: float = 0.1,
-        lambda_f: float = 1e4,
-        rho_f: float = 1000.0,
-        threshold: float = 1e-6,
-        taper_cells: int = 8,
-        eps_factor: float = 2.8284271247461903,
-        surface_offset: float = 0.35,
-        precision: str = "f64",
+        **numerics: Unpack[Numerics],
     ) -> None: ...
-    def add_circle(
-        self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0
-    ) -> int: ...
-    def add_ellipse(
-        self,
-        x: float,
-        y: float,
-        a: float,
-        b: float,
-        angle: float = 0.0,
-        vx: float = 0.0,
-        vy: float = 0.0,
-        omega: float = 0.0,
-    ) -> int: ...
-    def set_pose(
-        self, k: int, pose: tuple[float, float, float], velocity: tuple[float, float, float]
-    ) -> None: ...
-    def set_free_stream(self, ux: float, uy: float) -> None: ...
-    def step(self, dt: float | None = None) -> float: ...
-    def step_to(self, t_end: float) -> float | None: ...
-    def advance(self, t_end: float) -> int: ...
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
     @property
     def coarse_grid(self) -> tuple[int, int, float]: ...
     @property
@@ -216,9 +212,7 @@ class PatchedSolver:
     @property
     def body_clearance(self) -> int: ...
     def circulation(self) -> float: ...
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
     def fine_vorticity(self) -> npt.NDArray[np.float64]: ...
-    def forces(self, k: int) -> dict[str, float]: ...
 
 class CoupledSim:
     """VPM fluid + N-link snake stepped together in Rust (Algorithm 1; crates/fsi).

@@ -28,7 +28,10 @@ from usr_rs._forward import core_attr
 
 FreeStream = tuple[float, float] | Callable[[float], tuple[float, float]]
 
-_MAX_CELLS = 16384
+#: The solver's numerics defaults and accepted ranges, as ``vpm_core`` owns them.
+DEFAULTS = _core.defaults()
+LIMITS = _core.limits()
+_MIN_CELLS, _MAX_CELLS = LIMITS["nx"]
 
 
 def _finite(name: str, value: float, *, positive: bool = False) -> float:
@@ -44,9 +47,9 @@ def _finite(name: str, value: float, *, positive: bool = False) -> float:
 
 def _cells(name: str, value: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer in [8, {_MAX_CELLS}], got {value!r}")
-    if not 8 <= int(value) <= _MAX_CELLS:
-        raise ValueError(f"invalid {name} = {value}: allowed an integer in [8, {_MAX_CELLS}]")
+        raise ValueError(f"{name} must be an integer in [{_MIN_CELLS}, {_MAX_CELLS}], got {value!r}")
+    if not _MIN_CELLS <= int(value) <= _MAX_CELLS:
+        raise ValueError(f"invalid {name} = {value}: allowed an integer in [{_MIN_CELLS}, {_MAX_CELLS}]")
     return int(value)
 
 
@@ -61,7 +64,7 @@ class FluidSolver:
     """VPM fluid solver on a uniform grid of ``nx × ny`` square cells covering ``lx × ly`` (m).
 
     Args:
-        nx, ny: cells along x and y, integers in [8, 16384]; ``lx/nx`` must equal ``ly/ny``. A grid
+        nx, ny: cells along x and y, integers in ``LIMITS["nx"]``; ``lx/nx`` must equal ``ly/ny``. A grid
             whose workspace (≈ 160 B per cell in free space) exceeds the available memory is
             refused with a ``ValueError`` stating both, before anything is allocated.
         lx, ly: domain size (m), > 0.
@@ -97,15 +100,15 @@ class FluidSolver:
         *,
         origin: tuple[float, float] = (0.0, 0.0),
         free_stream: FreeStream = (0.0, 0.0),
-        dt_max: float = 1e-3,
-        lcfl: float = 0.1,
-        lambda_f: float = 1e4,
-        rho_f: float = 1000.0,
-        threshold: float = 1e-6,
-        taper_cells: int = 8,
-        eps_factor: float = 2.0 * math.sqrt(2.0),
-        surface_offset: float = 0.35,
-        precision: str = "f64",
+        dt_max: float = DEFAULTS["dt_max"],
+        lcfl: float = DEFAULTS["lcfl"],
+        lambda_f: float = DEFAULTS["lambda_f"],
+        rho_f: float = DEFAULTS["rho_f"],
+        threshold: float = DEFAULTS["threshold"],
+        taper_cells: int = DEFAULTS["taper_cells"],
+        eps_factor: float = DEFAULTS["eps_factor"],
+        surface_offset: float = DEFAULTS["surface_offset"],
+        precision: str = DEFAULTS["precision"],
         periodic: bool = False,
     ) -> None:
         nx, ny = _cells("nx", nx), _cells("ny", ny)
@@ -115,19 +118,25 @@ class FluidSolver:
         nu = _finite("nu", nu, positive=True)
         dt_max = _finite("dt_max", dt_max, positive=True)
         lcfl = _finite("lcfl", lcfl, positive=True)
-        if lcfl > 1.0:
-            raise ValueError(f"invalid lcfl = {lcfl}: allowed (0, 1]")
+        if lcfl > LIMITS["lcfl"][1]:
+            raise ValueError(f"invalid lcfl = {lcfl}: allowed ({LIMITS['lcfl'][0]:g}, {LIMITS['lcfl'][1]:g}]")
         lambda_f = _finite("lambda_f", lambda_f, positive=True)
         rho_f = _finite("rho_f", rho_f, positive=True)
         threshold = _finite("threshold", threshold)
-        if not 0.0 <= threshold < 1.0:
-            raise ValueError(f"invalid threshold = {threshold}: allowed [0, 1)")
-        if not isinstance(taper_cells, (int, np.integer)) or not 0 <= taper_cells <= min(nx, ny) // 4:
+        lo, hi = LIMITS["threshold"]
+        if not lo <= threshold < hi:
+            raise ValueError(f"invalid threshold = {threshold}: allowed [{lo:g}, {hi:g})")
+        t_max = min(nx, ny) // LIMITS["taper_divisor"]
+        if (
+            isinstance(taper_cells, bool)
+            or not isinstance(taper_cells, (int, np.integer))
+            or not 0 <= taper_cells <= t_max
+        ):
+            raise ValueError(f"invalid taper_cells = {taper_cells!r}: allowed an integer in [0, {t_max}]")
+        if precision not in LIMITS["precision"]:
             raise ValueError(
-                f"invalid taper_cells = {taper_cells!r}: allowed an integer in [0, {min(nx, ny) // 4}]"
+                f"invalid precision = {precision!r}: allowed {' or '.join(map(repr, LIMITS['precision']))}"
             )
-        if precision not in ("f64", "f32"):
-            raise ValueError(f"invalid precision = {precision!r}: allowed 'f64' or 'f32'")
         origin = (_finite("origin[0]", origin[0]), _finite("origin[1]", origin[1]))
         self._free_stream: FreeStream = free_stream
         u0 = self._stream_at(0.0)

@@ -26,7 +26,10 @@ import math
 import numpy as np
 
 from usr_rs import _core
-from usr_rs.fluid import drag_lift
+from usr_rs.fluid import DEFAULTS, LIMITS, drag_lift
+
+_MARGIN = LIMITS["patch_margin"]
+_RATIO = LIMITS["patch_ratio"]
 
 
 def body_inset(r: float, *, ratio: int, h_fine: float, eps_factor: float) -> float:
@@ -46,8 +49,8 @@ class PatchedSolver:
         nx, ny, lx, ly, nu, origin, free_stream (a constant), and the numerics keywords: as
             :class:`usr_rs.fluid.FluidSolver` (each level with its own h; no taper on the fine one).
         patch: ``(x0, x1, y0, y1)`` (m): the patch is the smallest block of whole coarse cells that
-            covers it; it must keep 2 coarse cells from the domain's edge.
-        ratio: refinement ratio h_coarse / h_fine, an integer in [2, 16].
+            covers it; it must keep ``LIMITS["patch_margin"]`` coarse cells from the domain's edge.
+        ratio: refinement ratio h_coarse / h_fine, an integer in ``LIMITS["patch_ratio"]``.
     """
 
     def __init__(
@@ -70,17 +73,18 @@ class PatchedSolver:
         if not (x1 > x0 and y1 > y0):
             raise ValueError(f"invalid patch = {patch!r}: allowed x0 < x1 and y0 < y1")
         if isinstance(ratio, bool) or not isinstance(ratio, (int, np.integer)):
-            raise ValueError(f"invalid ratio = {ratio!r}: allowed an integer in [2, 16]")
+            raise ValueError(f"invalid ratio = {ratio!r}: allowed an integer in [{_RATIO[0]}, {_RATIO[1]}]")
         h = lx / nx
         i0 = math.floor((x0 - origin[0]) / h + 1e-9)
         j0 = math.floor((y0 - origin[1]) / h + 1e-9)
         mx = math.ceil((x1 - origin[0]) / h - 1e-9) - i0
         my = math.ceil((y1 - origin[1]) / h - 1e-9) - j0
-        if i0 < 2 or j0 < 2 or i0 + mx + 2 > nx or j0 + my + 2 > ny:
-            lo, hi = (origin[0] + 2 * h, origin[1] + 2 * h), (origin[0] + lx - 2 * h, origin[1] + ly - 2 * h)
+        m = _MARGIN
+        if i0 < m or j0 < m or i0 + mx + m > nx or j0 + my + m > ny:
+            lo, hi = (origin[0] + m * h, origin[1] + m * h), (origin[0] + lx - m * h, origin[1] + ly - m * h)
             raise ValueError(
                 f"invalid patch = {patch!r}: allowed inside x in [{lo[0]:.6g}, {hi[0]:.6g}], "
-                f"y in [{lo[1]:.6g}, {hi[1]:.6g}] m (2 coarse cells from the domain's edge)"
+                f"y in [{lo[1]:.6g}, {hi[1]:.6g}] m ({m} coarse cells from the domain's edge)"
             )
         self._core = _core.PatchedSolver(
             nx,
@@ -97,7 +101,7 @@ class PatchedSolver:
         )
         self.nx, self.ny, self.h = self._core.coarse_grid
         self.origin = origin
-        self.rho_f = float(numerics.get("rho_f", 1000.0))
+        self.rho_f = float(numerics.get("rho_f", DEFAULTS["rho_f"]))
 
     @property
     def t(self) -> float:

@@ -21,7 +21,7 @@
 //! equations advanced over Δt beside the MBS in 3, their poses given to the fluid in 4.
 //! Exact checkpoints of the coupled state are in [`crate::checkpoint`].
 
-use snake_mbs::{SnakeMbs, StepWork};
+use snake_mbs::{MbsError, SnakeMbs, StepWork};
 use vpm_core::{reached, Flow, FluidSolver, Pose};
 
 use crate::current::Current;
@@ -114,14 +114,10 @@ impl<F: Flow> CoupledSim<F> {
         Ok(sim)
     }
 
-    /// Number of MBS sub-steps per fluid step (≥ 1).
+    /// Number of MBS sub-steps per fluid step, in `[1, snake_mbs::MAX_SUBSTEPS]`.
     pub fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
-        if n_sub == 0 {
-            return Err(FsiError::Invalid {
-                name: "n_sub",
-                value: 0.0,
-                allowed: "an integer >= 1",
-            });
+        if !(1..=snake_mbs::MAX_SUBSTEPS).contains(&n_sub) {
+            return Err(FsiError::Mbs(MbsError::SubSteps { given: n_sub }));
         }
         self.n_sub = n_sub;
         Ok(())
@@ -322,12 +318,12 @@ impl<F: Flow> CoupledSim<F> {
         for (k, &b) in self.links.iter().enumerate() {
             self.fluid.set_pose(
                 b,
-                self.x[k],
-                self.y[k],
-                self.ang[k],
-                self.vx[k],
-                self.vy[k],
-                self.om[k],
+                Pose::moving(
+                    self.x[k],
+                    self.y[k],
+                    self.ang[k],
+                    (self.vx[k], self.vy[k], self.om[k]),
+                ),
             )?;
         }
         self.springs.push(&mut self.fluid)

@@ -99,7 +99,7 @@ impl HydroLoads {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use vpm_core::{Grid, Params};
+    use vpm_core::{Grid, Params, Pose};
 
     #[test]
     fn total_is_projection_plus_penalization() {
@@ -155,7 +155,8 @@ mod tests {
 
         // A link moving through the fluid: after a step the forces are not zero, and each link's
         // MBS load is its body's projection + penalization, componentwise.
-        f.set_pose(link, 0.6, 0.5, 0.0, 0.1, 0.0, 0.0).unwrap();
+        f.set_pose(link, Pose::moving(0.6, 0.5, 0.0, (0.1, 0.0, 0.0)))
+            .unwrap();
         f.step(Some(1e-3)).unwrap();
         f.begin_step(Some(1e-3)).unwrap();
         h.gather(&f, &[link]).unwrap();

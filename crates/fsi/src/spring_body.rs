@@ -365,8 +365,7 @@ impl SpringBodies {
     /// Give the fluid each body's pose and rigid velocity (54a).
     pub fn push<F: Flow>(&self, fluid: &mut F) -> Result<(), FsiError> {
         for b in &self.bodies {
-            let p = b.fluid_pose();
-            fluid.set_pose(b.body, p.x, p.y, p.angle, p.vx, p.vy, p.omega)?;
+            fluid.set_pose(b.body, b.fluid_pose())?;
         }
         Ok(())
     }

@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use fsi::{CoupledSim, Current, JointPd};
 use nalgebra::Vector2;
 use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs};
-use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Precision};
+use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Pose, Precision};
 
 const RHO: f64 = 997.0;
 const NU: f64 = 1e-4;
@@ -91,8 +91,11 @@ fn tow(nx: usize, broadside: bool, t_end: f64, window: (f64, f64)) -> Tow {
         let i0 = impulse(&f);
         let t0 = f.t();
         let dt = f.begin_step(None).unwrap();
-        f.set_pose(k, x0 - TOW_U * (t0 + dt), y0, angle, -TOW_U, 0.0, 0.0)
-            .unwrap();
+        f.set_pose(
+            k,
+            Pose::moving(x0 - TOW_U * (t0 + dt), y0, angle, (-TOW_U, 0.0, 0.0)),
+        )
+        .unwrap();
         f.finish_step().unwrap();
         let i1 = impulse(&f);
         let bf = f.body_forces(k).unwrap();

@@ -52,7 +52,11 @@ impl std::fmt::Display for MbsError {
                 expected,
                 given,
             } => write!(f, "{name} must have length {expected}, got {given}"),
-            Self::SubSteps { given } => write!(f, "n_sub must be an integer >= 1, got {given}"),
+            Self::SubSteps { given } => write!(
+                f,
+                "n_sub must be an integer in [1, {}], got {given}",
+                crate::snake::MAX_SUBSTEPS
+            ),
             Self::Factorization { index } => write!(
                 f,
                 "mass matrix M_theta is not positive definite (pivot {index}); the state is not finite"

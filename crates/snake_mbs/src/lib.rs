@@ -31,7 +31,7 @@ pub use error::MbsError;
 pub use integrator::Integrator;
 pub use link::{AddedMass, LinkGeometry};
 pub use matrices::{check_link_count, LinkCountError, SnakeMatrices, MAX_LINKS};
-pub use snake::{LinkLoads, SnakeMbs, StepWork};
+pub use snake::{LinkLoads, SnakeMbs, StepWork, MAX_SUBSTEPS};
 pub use state::State;
 
 /// Crate version.

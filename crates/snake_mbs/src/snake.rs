@@ -4,6 +4,11 @@
 
 use nalgebra::{DVector, Isometry2, Point2, Vector2};
 
+/// Most sub-steps of one [`SnakeMbs::step`] (and of one coupled fluid step): the joint loop is
+/// closed per sub-step, and beyond a thousand the sub-step is far below any time scale of the
+/// model while one call would run for minutes.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 use crate::dynamics::{Dynamics, StepLoads, Workspace};
 use crate::energy;
 use crate::error::{check_positive, check_slice, MbsError};
@@ -292,7 +297,7 @@ impl SnakeMbs {
     ) -> Result<bool, MbsError> {
         let n = self.n_links();
         check_positive("dt", dt)?;
-        if n_sub == 0 {
+        if !(1..=MAX_SUBSTEPS).contains(&n_sub) {
             return Err(MbsError::SubSteps { given: n_sub });
         }
         check_slice("joint_torques", joint_torques, n - 1)?;

@@ -8,7 +8,7 @@
 
 use numpy::ndarray::{Array2, ArrayViewD};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
@@ -20,13 +20,74 @@ use vpm_core::VpmError;
 /// Any float-convertible array-like (numpy array of any dtype, list, tuple).
 pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
-/// Fluid errors: `NonFinite` → `RuntimeError`, everything else (bad parameter, body outside the
-/// domain, grid too large for the memory) → `ValueError`.
+pyo3::create_exception!(
+    _core,
+    PatchEdgeError,
+    PyValueError,
+    "A body would come closer to the refinement patch's edge than its clearance. Attributes: \
+     `body` (index), `bbox` and `allowed` (x0, x1, y0, y1 in m)."
+);
+pyo3::create_exception!(
+    _core,
+    LinkOverlapError,
+    PyRuntimeError,
+    "Two non-adjacent links of the swimmer overlap. Attributes: `links` (i, j), `t` (s)."
+);
+
+/// `err` with the attributes `attrs` set on its exception object.
+fn with_attrs<'py, const N: usize>(
+    py: Python<'py>,
+    err: PyErr,
+    attrs: [(&str, Bound<'py, PyAny>); N],
+) -> PyErr {
+    for (k, v) in attrs {
+        if let Err(e) = err.value(py).setattr(k, v) {
+            return e;
+        }
+    }
+    err
+}
+
+/// A [`PatchEdgeError`] for a body `body` with box `bbox` outside `allowed`.
+fn patch_edge(msg: String, body: usize, bbox: [f64; 4], allowed: [f64; 4]) -> PyErr {
+    Python::attach(|py| {
+        let tuple = |v: [f64; 4]| {
+            (v[0], v[1], v[2], v[3])
+                .into_pyobject(py)
+                .map(|t| t.into_any())
+        };
+        match (body.into_pyobject(py), tuple(bbox), tuple(allowed)) {
+            (Ok(k), Ok(b), Ok(a)) => with_attrs(
+                py,
+                PatchEdgeError::new_err(msg),
+                [("body", k.into_any()), ("bbox", b), ("allowed", a)],
+            ),
+            _ => PatchEdgeError::new_err(msg),
+        }
+    })
+}
+
+/// Fluid errors: `NonFinite` → `RuntimeError`, a body at the refinement patch's edge →
+/// [`PatchEdgeError`] (a `ValueError`), everything else (bad parameter, body outside the domain,
+/// grid too large for the memory) → `ValueError`.
 pub fn vpm(e: VpmError) -> PyErr {
     match e {
         VpmError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
+        VpmError::BodyOutsidePatch {
+            body,
+            bbox,
+            allowed,
+        } => patch_edge(e.to_string(), body, bbox, allowed),
         _ => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// Register the exception classes in `usr_rs._core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("PatchEdgeError", py.get_type::<PatchEdgeError>())?;
+    m.add("LinkOverlapError", py.get_type::<LinkOverlapError>())?;
+    Ok(())
 }
 
 /// Multibody errors of the stand-alone `SnakeMBS`: all `ValueError` (a diverged step leaves the
@@ -39,11 +100,84 @@ pub fn mbs(e: MbsError) -> PyErr {
 /// `RuntimeError`; bad input → `ValueError`.
 pub fn fsi(e: FsiError) -> PyErr {
     match e {
-        FsiError::Fluid(VpmError::NonFinite { .. })
-        | FsiError::Mbs(MbsError::Diverged { .. })
-        | FsiError::Overlap { .. } => PyRuntimeError::new_err(e.to_string()),
+        FsiError::Fluid(VpmError::NonFinite { .. }) | FsiError::Mbs(MbsError::Diverged { .. }) => {
+            PyRuntimeError::new_err(e.to_string())
+        }
+        FsiError::Fluid(VpmError::BodyOutsidePatch {
+            body,
+            bbox,
+            allowed,
+        }) => patch_edge(e.to_string(), body, bbox, allowed),
+        FsiError::Overlap { i, j, t } => Python::attach(|py| {
+            let err = LinkOverlapError::new_err(e.to_string());
+            match ((i, j).into_pyobject(py), t.into_pyobject(py)) {
+                (Ok(l), Ok(t)) => {
+                    with_attrs(py, err, [("links", l.into_any()), ("t", t.into_any())])
+                }
+                _ => err,
+            }
+        }),
         _ => PyValueError::new_err(e.to_string()),
     }
+}
+
+/// Whether `obj` is a Python or numpy `bool` (refused where a number is meant).
+fn is_bool(obj: &Bound<'_, PyAny>) -> bool {
+    obj.is_instance_of::<PyBool>()
+        || obj
+            .get_type()
+            .name()
+            .is_ok_and(|n| n == "bool_" || n == "bool")
+}
+
+/// A real-number argument: a Python or numpy float or int, not a `bool` or a complex number
+/// (`TypeError`, which pyo3 prefixes with the argument's name). Finiteness and range are the
+/// callee's check, which names the parameter.
+#[derive(Debug, Clone, Copy)]
+pub struct Real(pub f64);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if is_bool(&obj) {
+            return Err(PyTypeError::new_err(format!(
+                "expected a real number, got the bool {}",
+                obj.repr()?
+            )));
+        }
+        Ok(Real(obj.extract::<f64>()?))
+    }
+}
+
+/// A count or index argument: a Python or numpy integer in `[0, 2⁶⁴)`, not a `bool` or a float
+/// (`TypeError` naming the argument, through pyo3). Upper limits are the callee's check.
+#[derive(Debug, Clone, Copy)]
+pub struct Count(pub usize);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Count {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let bad = || -> PyResult<PyErr> {
+            Ok(PyTypeError::new_err(format!(
+                "expected an integer >= 0, got {}",
+                obj.repr()?
+            )))
+        };
+        if is_bool(&obj) {
+            return Err(bad()?);
+        }
+        match obj.extract::<u64>() {
+            Ok(v) => usize::try_from(v)
+                .map(Count)
+                .map_err(|_| bad().unwrap_or_else(|e| e)),
+            Err(_) => Err(bad()?),
+        }
+    }
+}
+
+/// A pair `(a, b)` of real numbers.
+pub fn pair((a, b): (Real, Real)) -> (f64, f64) {
+    (a.0, b.0)
 }
 
 /// A link count from any Python integer, checked against `[2, MAX_LINKS]` before anything is

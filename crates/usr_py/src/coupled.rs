@@ -169,8 +169,14 @@ impl PyCoupledSim {
 
     /// The free stream `(ux, uy) = U∞(t)` of the current at time `t` (s): what the fluid is given
     /// for a step starting at `t`.
-    fn free_stream(&self, t: f64) -> (f64, f64) {
-        self.inner.free_stream(t)
+    fn free_stream(&self, t: convert::Real) -> PyResult<(f64, f64)> {
+        if !t.0.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "invalid t = {}: allowed a finite time (s)",
+                t.0
+            )));
+        }
+        Ok(self.inner.free_stream(t.0))
     }
 
     /// Set the MBS state (CM position/velocity, absolute link angles/rates); bodies follow.

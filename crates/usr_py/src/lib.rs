@@ -5,8 +5,11 @@ mod convert;
 mod coupled;
 mod fluid;
 mod fluid_view;
+mod limits;
 mod mbs;
 mod patched;
+mod signals;
+mod solver_surface;
 mod spring;
 
 use numpy::{PyArray2, ToPyArray};
@@ -49,5 +52,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     fluid::register(m)?;
     patched::register(m)?;
     spring::register(m)?;
+    limits::register(m)?;
+    convert::register(m)?;
     Ok(())
 }

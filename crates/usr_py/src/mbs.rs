@@ -151,7 +151,8 @@ impl PySnakeMbs {
 
     /// Advance by dt with loads held constant, in n_sub sub-steps. Returns the exact work done by
     /// the joint torques and by the external link loads over the step, (W_joint, W_ext).
-    #[pyo3(signature = (dt, joint_torques, link_forces = None, link_torques = None, n_sub = 1))]
+    #[pyo3(signature = (dt, joint_torques, link_forces = None, link_torques = None,
+                        n_sub = convert::Count(1)))]
     fn step(
         &mut self,
         py: Python<'_>,
@@ -159,8 +160,9 @@ impl PySnakeMbs {
         joint_torques: ArrayIn<'_>,
         link_forces: Option<ArrayIn<'_>>,
         link_torques: Option<ArrayIn<'_>>,
-        n_sub: i64,
+        n_sub: convert::Count,
     ) -> PyResult<(f64, f64)> {
+        let n_sub = n_sub.0;
         let n = self.s_mut()?.n_links();
         if !(dt.is_finite() && dt > 0.0) {
             return Err(err(MbsError::NotPositive {
@@ -168,9 +170,10 @@ impl PySnakeMbs {
                 value: dt,
             }));
         }
-        if n_sub < 1 {
+        if !(1..=snake_mbs::MAX_SUBSTEPS).contains(&n_sub) {
             return Err(PyValueError::new_err(format!(
-                "n_sub must be an integer >= 1, got {n_sub}"
+                "n_sub must be an integer in [1, {}], got {n_sub}",
+                snake_mbs::MAX_SUBSTEPS
             )));
         }
         let u = take(
@@ -204,7 +207,7 @@ impl PySnakeMbs {
                         torque: &tq,
                     },
                     &u,
-                    n_sub as usize,
+                    n_sub,
                 )
             })
             .map_err(err)?;

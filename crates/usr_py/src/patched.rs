@@ -1,14 +1,16 @@
 //! Bindings for `vpm_core::PatchedSolver` as `usr_rs._core.PatchedSolver` (local refinement,
-//! docs/refinement.md): conversion and GIL release only. Errors as `FluidSolver`'s: `ValueError`
-//! naming the parameter and its range, `RuntimeError` for a diverged step.
+//! docs/refinement.md): the shared fluid-solver surface
+//! ([`crate::solver_surface::fluid_class!`]) plus the patch's own accessors. Errors as
+//! `FluidSolver`'s: `ValueError` naming the parameter and its range, `RuntimeError` for a
+//! diverged step.
 
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{self, vpm as err};
-use crate::fluid::Numerics;
-use vpm_core::{Grid, PatchedSolver, Pose, Shape};
+use crate::convert::{self, vpm as err, Count, Real};
+use crate::solver_surface::{fluid_class, Numerics};
+use vpm_core::{Flow, Grid, Params, PatchedSolver, Pose, Shape};
 
 /// Two-level VPM solver: the coarse grid on the whole domain and a fine patch around the bodies.
 #[pyclass(name = "PatchedSolver", module = "usr_rs._core")]
@@ -18,153 +20,14 @@ pub struct PyPatchedSolver {
 
 convert::owned_accessors!(PyPatchedSolver, PatchedSolver);
 
-#[pymethods]
-impl PyPatchedSolver {
-    /// Coarse grid `nx × ny` over `lx × ly` (m); the patch over coarse cells `cells = (i0, j0)`
-    /// … `+ size = (mx, my)`, refined `ratio` times; the numerics as `FluidSolver`'s (each level
-    /// with its own h; the fine level has no taper).
-    #[new]
-    #[pyo3(signature = (nx, ny, lx, ly, nu, *, cells, size, ratio, origin = (0.0, 0.0),
-                        free_stream = (0.0, 0.0), dt_max = 1e-3, lcfl = 0.1, lambda_f = 1e4,
-                        rho_f = 1000.0, threshold = 1e-6, taper_cells = 8,
-                        eps_factor = 2.8284271247461903, surface_offset = 0.35,
-                        precision = "f64"))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        nx: usize,
-        ny: usize,
-        lx: f64,
-        ly: f64,
-        nu: f64,
-        cells: (usize, usize),
-        size: (usize, usize),
-        ratio: usize,
-        origin: (f64, f64),
-        free_stream: (f64, f64),
-        dt_max: f64,
-        lcfl: f64,
-        lambda_f: f64,
-        rho_f: f64,
-        threshold: f64,
-        taper_cells: usize,
-        eps_factor: f64,
-        surface_offset: f64,
-        precision: &str,
-    ) -> PyResult<Self> {
-        let grid = Grid::new(nx, ny, lx, ly, origin).map_err(err)?;
-        let n = Numerics {
-            dt_max,
-            lcfl,
-            lambda_f,
-            rho_f,
-            threshold,
-            taper_cells,
-            eps_factor,
-            surface_offset,
+fluid_class! {
+    PyPatchedSolver(PatchedSolver, "PatchedSolver");
+    new(* cells: (Count, Count), size: (Count, Count), ratio: Count) =>
+        |grid, p: Params, cells: (Count, Count), size: (Count, Count), ratio: Count| {
+            PatchedSolver::new(grid, (cells.0 .0, cells.1 .0), (size.0 .0, size.1 .0), ratio.0, p)
+                .map_err(err)
         };
-        let p = n.params(nu, precision)?;
-        p.validate(&grid).map_err(err)?;
-        let mut inner = PatchedSolver::new(grid, cells, size, ratio, p).map_err(err)?;
-        inner
-            .set_free_stream(free_stream.0, free_stream.1)
-            .map_err(err)?;
-        Ok(Self {
-            inner: convert::Owned::new(inner, "PatchedSolver"),
-        })
-    }
 
-    /// Circle of radius `r` (m) at `(x, y)` with rigid velocity; returns the body index. It must
-    /// keep `body_clearance` fine cells from the patch edge.
-    #[pyo3(signature = (x, y, r, vx = 0.0, vy = 0.0, omega = 0.0))]
-    fn add_circle(
-        &mut self,
-        x: f64,
-        y: f64,
-        r: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> PyResult<usize> {
-        self.s_mut()?
-            .add_circle(x, y, r, (vx, vy, omega))
-            .map_err(err)
-    }
-
-    /// Ellipse with semi-axes `a`, `b` (m), rotated by `angle` (rad); returns the body index.
-    #[pyo3(signature = (x, y, a, b, angle = 0.0, vx = 0.0, vy = 0.0, omega = 0.0))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_ellipse(
-        &mut self,
-        x: f64,
-        y: f64,
-        a: f64,
-        b: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> PyResult<usize> {
-        let pose = Pose {
-            x,
-            y,
-            angle,
-            vx,
-            vy,
-            omega,
-        };
-        self.s_mut()?
-            .add_body(Shape::Ellipse { a, b }, pose)
-            .map_err(err)
-    }
-
-    /// Move body `k` to `pose = (x, y, angle)` and set its rigid `velocity = (vx, vy, omega)`.
-    fn set_pose(
-        &mut self,
-        k: usize,
-        pose: (f64, f64, f64),
-        velocity: (f64, f64, f64),
-    ) -> PyResult<()> {
-        let ((x, y, angle), (vx, vy, omega)) = (pose, velocity);
-        self.s_mut()?
-            .set_pose(k, x, y, angle, vx, vy, omega)
-            .map_err(err)
-    }
-
-    /// Free stream U∞ (m/s) on both levels.
-    fn set_free_stream(&mut self, ux: f64, uy: f64) -> PyResult<()> {
-        self.s_mut()?.set_free_stream(ux, uy).map_err(err)
-    }
-
-    /// One step on both levels (GIL released); `dt=None` adaptive. Returns Δt (s).
-    #[pyo3(signature = (dt = None))]
-    fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
-        let inner = self.s_mut()?;
-        py.detach(|| inner.step(dt)).map_err(err)
-    }
-
-    /// One adaptive step towards `t_end` (no sliver before it); `None` once reached.
-    fn step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<Option<f64>> {
-        let inner = self.s_mut()?;
-        py.detach(|| inner.step_to(t_end)).map_err(err)
-    }
-
-    /// Adaptive steps up to `t_end` (GIL released, one call for all of them); returns the number
-    /// of steps. `t_end` must be finite and within 1e9 adaptive steps.
-    fn advance(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
-        let inner = self.s_mut()?;
-        py.detach(|| inner.advance(t_end)).map_err(err)
-    }
-
-    /// Simulation time (s).
-    #[getter]
-    fn t(&self) -> PyResult<f64> {
-        Ok(self.s()?.t())
-    }
-    /// Steps taken.
-    #[getter]
-    fn steps(&self) -> PyResult<u64> {
-        Ok(self.s()?.fine().steps())
-    }
     /// `(nx, ny, h)` of the coarse grid.
     #[getter]
     fn coarse_grid(&self) -> PyResult<(usize, usize, f64)> {
@@ -192,21 +55,10 @@ impl PyPatchedSolver {
         Ok(self.s()?.circulation())
     }
 
-    /// The total vorticity `ω_c + R ω_f` on the coarse grid (1/s), shape (ny, nx), a copy.
-    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        crate::fluid_view::vorticity(py, self.s()?)
-    }
-
     /// The fine level's vorticity (1/s), shape (ny_f, nx_f), a copy.
     fn fine_vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self.s()?.fine();
         convert::field_out(py, f.grid(), f.vorticity())
-    }
-
-    /// Forces on body `k` in the last step, as `FluidSolver.forces`.
-    fn forces<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
-        let f = self.s()?.body_forces(k).map_err(err)?;
-        crate::fluid::forces_dict(py, &f)
     }
 }
 
@@ -216,8 +68,8 @@ impl PyPatchedSolver {
 /// `eps_factor` (ε = eps_factor·h_fine). `ValueError` naming the argument out of range (checked
 /// in `vpm_core`).
 #[pyfunction]
-fn patch_body_inset(r: f64, ratio: usize, h_fine: f64, eps_factor: f64) -> PyResult<f64> {
-    vpm_core::patched::body_inset(r, ratio, h_fine, eps_factor).map_err(err)
+fn patch_body_inset(r: Real, ratio: Count, h_fine: Real, eps_factor: Real) -> PyResult<f64> {
+    vpm_core::patched::body_inset(r.0, ratio.0, h_fine.0, eps_factor.0).map_err(err)
 }
 
 /// Register the class in `usr_rs._core`.

@@ -125,6 +125,13 @@ pub fn placement(
 
 /// A circle (`r`) or an ellipse (`a`, `b`), exactly one of the two given.
 pub fn shape(r: Option<f64>, a: Option<f64>, b: Option<f64>) -> PyResult<Shape> {
+    for (name, v) in [("r", r), ("a", a), ("b", b)] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(PyValueError::new_err(format!(
+                "invalid {name} = {v}: allowed finite and > 0 (m)"
+            )));
+        }
+    }
     match (r, a, b) {
         (Some(r), None, None) => Ok(Shape::Circle { r }),
         (None, Some(a), Some(b)) => Ok(Shape::Ellipse { a, b }),

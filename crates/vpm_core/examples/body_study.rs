@@ -249,7 +249,8 @@ fn cross(angle_deg: f64, nx: usize, ratio: Option<usize>) -> (f64, f64, f64, Str
     let t_end = t_rec + (0.5 / period).round() * period;
     let (mut t, mut f) = (Vec::new(), Vec::new());
     while s.t() < t_end {
-        s.set_pose(0, x0 + U * s.t(), y, th, U, 0.0, 0.0).unwrap();
+        s.set_pose(0, Pose::moving(x0 + U * s.t(), y, th, (U, 0.0, 0.0)))
+            .unwrap();
         s.step_towards(t_end).unwrap();
         if s.t() > t_rec {
             t.push(s.t());

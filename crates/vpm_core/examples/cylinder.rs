@@ -1,6 +1,6 @@
 //! Flow past a fixed cylinder (nondimensional: D = 1, U = 1, ν = 1/Re); prints t, Cd, Cl.
 //! `cargo run --release -p vpm_core --example cylinder -- RE D_OVER_H T_END [LX LY XC]`
-use vpm_core::{drag_lift, FluidSolver, Grid, Params};
+use vpm_core::{drag_lift, FluidSolver, Grid, Params, Pose};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -34,7 +34,8 @@ fn main() {
         // Break the symmetry: the cylinder spins briefly at the start (Re ≥ 47 sheds anyway,
         // but from an exactly symmetric state only round-off would trigger it).
         let om = if s.t() < 2.0 && re > 47.0 { 0.5 } else { 0.0 };
-        s.set_pose(0, xc, yc, 0.0, 0.0, 0.0, om).unwrap();
+        s.set_pose(0, Pose::moving(xc, yc, 0.0, (0.0, 0.0, om)))
+            .unwrap();
         s.step(None).unwrap();
         let f = s.body_forces(0).unwrap().penalization;
         let (cd, cl) = drag_lift(f, 1.0, 1.0, 1.0);

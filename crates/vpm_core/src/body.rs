@@ -134,6 +134,25 @@ pub struct Pose {
     pub omega: f64,
 }
 
+impl Pose {
+    /// The pose at `(x, y)`, angle `angle` (rad), with rigid velocity `vel = (vx, vy, omega)`.
+    pub const fn moving(x: f64, y: f64, angle: f64, vel: (f64, f64, f64)) -> Self {
+        Pose {
+            x,
+            y,
+            angle,
+            vx: vel.0,
+            vy: vel.1,
+            omega: vel.2,
+        }
+    }
+
+    /// The pose at `(x, y)`, angle `angle` (rad), at rest.
+    pub const fn at(x: f64, y: f64, angle: f64) -> Self {
+        Self::moving(x, y, angle, (0.0, 0.0, 0.0))
+    }
+}
+
 /// Half-width (m) of the square raster box of a body of bounding radius `r`: the body, the
 /// mollification band ε/2 of Eq. (54a) and one cell of stencil reach `h`.
 pub fn box_half_width(r: f64, eps: f64, h: f64) -> f64 {

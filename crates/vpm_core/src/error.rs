@@ -33,6 +33,16 @@ pub enum VpmError {
         /// Domain `[xmin, xmax, ymin, ymax]`.
         domain: [f64; 4],
     },
+    /// A body of a refinement patch would come closer to the patch's edge than its clearance
+    /// (the vorticity it makes must stay on the fine level).
+    BodyOutsidePatch {
+        /// Body index (the one it would get, for `add_*`).
+        body: usize,
+        /// Bounding box of the body `[xmin, xmax, ymin, ymax]` including the mollification band.
+        bbox: [f64; 4],
+        /// The patch less the clearance, `[xmin, xmax, ymin, ymax]`: where the box must stay.
+        allowed: [f64; 4],
+    },
     /// No body with this index.
     UnknownBody {
         /// Requested index.
@@ -76,6 +86,13 @@ impl fmt::Display for VpmError {
                 "body {body} (bounding box x in [{:.4}, {:.4}], y in [{:.4}, {:.4}] incl. the \
                  mollification band) is not inside the domain x in [{:.4}, {:.4}], y in [{:.4}, {:.4}]",
                 bbox[0], bbox[1], bbox[2], bbox[3], domain[0], domain[1], domain[2], domain[3]
+            ),
+            VpmError::BodyOutsidePatch { body, bbox, allowed } => write!(
+                f,
+                "body {body} (bounding box x in [{:.4}, {:.4}], y in [{:.4}, {:.4}] incl. the \
+                 mollification band) is not inside the domain x in [{:.4}, {:.4}], y in [{:.4}, {:.4}] \
+                 that the refinement patch keeps for its bodies (the patch less the body clearance)",
+                bbox[0], bbox[1], bbox[2], bbox[3], allowed[0], allowed[1], allowed[2], allowed[3]
             ),
             VpmError::UnknownBody { index, count } => {
                 write!(f, "invalid body index {index}: allowed 0..{count}")

@@ -129,7 +129,7 @@ pub fn cylinder_history<S: crate::Flow + ?Sized>(
     let (mut t, mut cd, mut cl) = (Vec::new(), Vec::new(), Vec::new());
     while s.t() < t_end {
         let om = if kick && s.t() < 2.0 { 0.5 } else { 0.0 };
-        s.set_pose(0, x, y, 0.0, 0.0, 0.0, om)
+        s.set_pose(0, crate::Pose::moving(x, y, 0.0, (0.0, 0.0, om)))
             .expect("cylinder inside the domain");
         s.step_adaptive().expect("finite step");
         let f = s.body_forces(0).expect("body 0").penalization;

@@ -1,12 +1,12 @@
 //! What a body-coupling layer needs of a fluid solver (the coupled step of Algorithm 1 with the
-//! bodies' motion given between its two halves): implemented by the one-level [`FluidSolver`]
+//! bodies' motion given between its two halves): implemented by the one-level [`crate::FluidSolver`]
 //! and the locally refined [`crate::PatchedSolver`] (docs/refinement.md), so that the coupling
 //! (`fsi::CoupledSim`) is written once for both.
 
 use crate::body::{Pose, Shape};
 use crate::error::VpmError;
+use crate::forces::BodyForces;
 use crate::grid::Grid;
-use crate::solver::{BodyForces, FluidSolver};
 
 /// The fluid side of a coupled step: `begin_step` (Poisson (51), Δt, projection momenta (52)),
 /// the caller moves the bodies with `set_pose`, `finish_step` (penalization (55),
@@ -18,18 +18,8 @@ pub trait Flow: Send {
     fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError>;
     /// Add a body; returns its index.
     fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError>;
-    /// Move body `k` and set its rigid velocity.
-    #[allow(clippy::too_many_arguments)]
-    fn set_pose(
-        &mut self,
-        k: usize,
-        x: f64,
-        y: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> Result<(), VpmError>;
+    /// Move body `k` to `pose` (position, angle and rigid velocity).
+    fn set_pose(&mut self, k: usize, pose: Pose) -> Result<(), VpmError>;
     /// Forces on body `k` in the last step.
     fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError>;
     /// First half of a step; `dt = None` is the adaptive step. Returns the step.
@@ -72,7 +62,7 @@ pub trait Flow: Send {
     /// `Ok(None)` and no step once `t_end` is reached.
     fn step_towards(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
         self.check_target(t_end)?;
-        if crate::solver::reached(self.t(), t_end) {
+        if crate::landing::reached(self.t(), t_end) {
             return Ok(None);
         }
         crate::par::on_worker(|| {
@@ -93,72 +83,50 @@ pub trait Flow: Send {
     }
 }
 
-impl Flow for FluidSolver {
-    fn t(&self) -> f64 {
-        FluidSolver::t(self)
-    }
-    fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError> {
-        FluidSolver::set_free_stream(self, ux, uy)
-    }
-    fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
-        FluidSolver::add_body(self, shape, pose)
-    }
-    fn set_pose(
-        &mut self,
-        k: usize,
-        x: f64,
-        y: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> Result<(), VpmError> {
-        FluidSolver::set_pose(self, k, x, y, angle, vx, vy, omega)
-    }
-    fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
-        FluidSolver::body_forces(self, k)
-    }
-    fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        FluidSolver::begin_step(self, dt)
-    }
-    fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
-        FluidSolver::begin_step_to(self, t_end)
-    }
-    fn finish_step(&mut self) -> Result<(), VpmError> {
-        FluidSolver::finish_step(self)
-    }
-    fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
-        FluidSolver::check_target(self, t_end)
-    }
-    fn steps(&self) -> u64 {
-        FluidSolver::steps(self)
-    }
-    fn last_dt(&self) -> f64 {
-        FluidSolver::last_dt(self)
-    }
-    fn domain_grid(&self) -> &Grid {
-        self.grid()
-    }
-    fn vorticity_into(&self, out: &mut [f64]) {
-        out.copy_from_slice(self.vorticity());
-    }
-    fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError> {
-        let t_old = self.t();
-        self.set_t(t)?;
-        self.set_vorticity(omega).inspect_err(|_| {
-            let _ = self.set_t(t_old);
-        })
-    }
-    fn chi_into(&mut self, out: &mut [f64]) {
-        out.copy_from_slice(self.chi());
-    }
-    fn state_len(&self) -> usize {
-        FluidSolver::state_len(self)
-    }
-    fn export_state(&self, out: &mut Vec<f64>) {
-        FluidSolver::export_state(self, out)
-    }
-    fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
-        FluidSolver::import_state(self, s)
-    }
+/// `impl Flow for $solver`: the methods that every solver has under the same inherent name are
+/// forwarded here, once; the solver-specific ones are given as `$item`s.
+macro_rules! forward_flow {
+    ($solver:ty { $($item:item)* }) => {
+        impl $crate::flow::Flow for $solver {
+            fn t(&self) -> f64 {
+                <$solver>::t(self)
+            }
+            fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), $crate::VpmError> {
+                <$solver>::set_free_stream(self, ux, uy)
+            }
+            fn add_body(
+                &mut self,
+                shape: $crate::Shape,
+                pose: $crate::Pose,
+            ) -> Result<usize, $crate::VpmError> {
+                <$solver>::add_body(self, shape, pose)
+            }
+            fn set_pose(&mut self, k: usize, pose: $crate::Pose) -> Result<(), $crate::VpmError> {
+                <$solver>::set_pose(self, k, pose)
+            }
+            fn body_forces(&self, k: usize) -> Result<$crate::BodyForces, $crate::VpmError> {
+                <$solver>::body_forces(self, k)
+            }
+            fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, $crate::VpmError> {
+                <$solver>::begin_step(self, dt)
+            }
+            fn begin_step_to(&mut self, t_end: f64) -> Result<f64, $crate::VpmError> {
+                <$solver>::begin_step_to(self, t_end)
+            }
+            fn finish_step(&mut self) -> Result<(), $crate::VpmError> {
+                <$solver>::finish_step(self)
+            }
+            fn check_target(&self, t_end: f64) -> Result<(), $crate::VpmError> {
+                <$solver>::check_target(self, t_end)
+            }
+            fn export_state(&self, out: &mut Vec<f64>) {
+                <$solver>::export_state(self, out)
+            }
+            fn import_state(&mut self, s: &[f64]) -> Result<(), $crate::VpmError> {
+                <$solver>::import_state(self, s)
+            }
+            $($item)*
+        }
+    };
 }
+pub(crate) use forward_flow;

@@ -18,6 +18,16 @@
 use crate::body::Body;
 use crate::grid::Grid;
 
+/// Forces and moments on a body by the fluid in the last step (per unit depth, N/m and N·m/m),
+/// moments about the body centre.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyForces {
+    /// Penalization `[Fx, Fy, M]`, eqs. (55c–d).
+    pub penalization: [f64; 3],
+    /// Projection `[Fx, Fy, M]`, eqs. (52a–b) (zero on the first step).
+    pub projection: [f64; 3],
+}
+
 /// Eq. (55c–d) for one body: `[Fx, Fy, M about the body centre]`; `u`, `v` are the velocity
 /// before penalization, `rate = β/Δt = min(λf, 1/Δt)`.
 pub fn penalization_force(

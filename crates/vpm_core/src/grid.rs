@@ -12,6 +12,9 @@ pub type Field = Vec<f64>;
 pub const MIN_CELLS: usize = 8;
 /// Largest accepted number of cells per direction (the padded FFT is `2n`).
 pub const MAX_CELLS: usize = 16384;
+/// Largest grid (cells) the scenario parameters accept: 2²⁷ cells, ≈ 1 GB per f64 field. The
+/// solver itself refuses a grid by its memory estimate ([`crate::memory`]).
+pub const MAX_GRID_CELLS: usize = 1 << 27;
 
 /// Uniform, square-celled, cell-centred grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,13 +46,13 @@ impl Grid {
             (MIN_CELLS..=MAX_CELLS).contains(&nx),
             "nx",
             nx as f64,
-            "an integer in [8, 16384]",
+            format!("an integer in [{MIN_CELLS}, {MAX_CELLS}]"),
         )?;
         check(
             (MIN_CELLS..=MAX_CELLS).contains(&ny),
             "ny",
             ny as f64,
-            "an integer in [8, 16384]",
+            format!("an integer in [{MIN_CELLS}, {MAX_CELLS}]"),
         )?;
         check(lx.is_finite() && lx > 0.0, "lx", lx, "finite and > 0")?;
         check(ly.is_finite() && ly > 0.0, "ly", ly, "finite and > 0")?;

@@ -21,6 +21,8 @@
 //! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
 //! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
+//! | [`params`] | the numerics: every default and accepted range | |
+//! | [`landing`] | the step budget of a call and landing on a target time without a sliver | |
 //! | [`memory`] | memory a solver needs vs memory available (checked before allocating) | |
 //! | [`phases`] | wall-clock time per phase of the step (profiling) | Alg. 1 |
 //! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace | Alg. 1 |
@@ -34,8 +36,10 @@ pub mod fixtures;
 pub mod flow;
 pub mod forces;
 pub mod grid;
+pub mod landing;
 pub mod memory;
 pub mod par;
+pub mod params;
 pub mod patch;
 pub mod patch_poisson;
 pub mod patched;
@@ -55,10 +59,13 @@ pub use body::{Pose, SdfFn, Shape};
 pub use error::VpmError;
 pub use flow::Flow;
 pub use forces::drag_lift;
+pub use forces::BodyForces;
 pub use grid::{Field, Grid};
+pub use landing::{next_dt_to, reached};
+pub use params::Params;
 pub use patched::PatchedSolver;
 pub use poisson::{Boundary, PoissonSolver, Precision};
-pub use solver::{next_dt_to, reached, BodyForces, FluidSolver, Params};
+pub use solver::FluidSolver;
 
 /// Crate version, exposed to Python as `usr_rs._core.__version__`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

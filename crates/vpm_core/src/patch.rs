@@ -28,6 +28,8 @@ use crate::grid::Grid;
 /// keep from the coarse domain's edge).
 pub const MARGIN: usize = 2;
 
+/// Smallest accepted refinement ratio.
+pub const MIN_RATIO: usize = 2;
 /// Largest accepted refinement ratio.
 pub const MAX_RATIO: usize = 16;
 
@@ -95,13 +97,23 @@ impl Patch {
         ratio: usize,
     ) -> Result<Self, VpmError> {
         check(
-            (2..=MAX_RATIO).contains(&ratio),
+            (MIN_RATIO..=MAX_RATIO).contains(&ratio),
             "ratio",
             ratio as f64,
-            format!("an integer in [2, {MAX_RATIO}]"),
+            format!("an integer in [{MIN_RATIO}, {MAX_RATIO}]"),
         )?;
-        check(mx >= 4, "mx", mx as f64, "an integer >= 4 (coarse cells)")?;
-        check(my >= 4, "my", my as f64, "an integer >= 4 (coarse cells)")?;
+        for (name, m, n, axis) in [("mx", mx, coarse.nx, "nx"), ("my", my, coarse.ny, "ny")] {
+            let hi = n.saturating_sub(2 * MARGIN);
+            check(
+                (4..=hi).contains(&m),
+                name,
+                m as f64,
+                format!(
+                    "an integer in [4, {hi}] (coarse cells: the patch keeps {MARGIN} cells from \
+                     each edge of {axis} = {n})"
+                ),
+            )?;
+        }
         check(
             i0 >= MARGIN && i0 + mx + MARGIN <= coarse.nx,
             "i0",

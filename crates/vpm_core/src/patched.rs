@@ -23,12 +23,14 @@
 //!
 use crate::body::{Pose, Shape};
 use crate::error::{check, VpmError};
+use crate::forces::BodyForces;
 use crate::grid::Grid;
 use crate::par;
-use crate::patch::Patch;
+use crate::params::{closed, Params, EPS_FACTOR_RANGE};
+use crate::patch::{Patch, MAX_RATIO, MIN_RATIO};
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
-use crate::solver::{BodyForces, FluidSolver, Params};
+use crate::solver::FluidSolver;
 
 /// Two-level VPM solver (module docs).
 pub struct PatchedSolver {
@@ -64,10 +66,10 @@ pub fn body_inset(r: f64, ratio: usize, h_fine: f64, eps_factor: f64) -> Result<
         "a finite bounding radius >= 0 (m)",
     )?;
     check(
-        (2..=crate::patch::MAX_RATIO).contains(&ratio),
+        (MIN_RATIO..=MAX_RATIO).contains(&ratio),
         "ratio",
         ratio as f64,
-        format!("an integer in [2, {}]", crate::patch::MAX_RATIO),
+        format!("an integer in [{MIN_RATIO}, {MAX_RATIO}]"),
     )?;
     check(
         h_fine.is_finite() && h_fine > 0.0,
@@ -76,10 +78,10 @@ pub fn body_inset(r: f64, ratio: usize, h_fine: f64, eps_factor: f64) -> Result<
         "a finite cell size > 0 (m)",
     )?;
     check(
-        crate::solver::EPS_FACTOR_RANGE.contains(&eps_factor),
+        EPS_FACTOR_RANGE.contains(&eps_factor),
         "eps_factor",
         eps_factor,
-        "in [0.5, 8]",
+        closed(&EPS_FACTOR_RANGE),
     )?;
     let eps = eps_factor * h_fine;
     Ok(crate::body::box_half_width(r, eps, h_fine) + clearance_cells(RING, ratio) as f64 * h_fine)
@@ -196,10 +198,10 @@ impl PatchedSolver {
         {
             Ok(())
         } else {
-            Err(VpmError::BodyOutsideDomain {
+            Err(VpmError::BodyOutsidePatch {
                 body: k,
                 bbox,
-                domain: inner,
+                allowed: inner,
             })
         }
     }
@@ -220,29 +222,14 @@ impl PatchedSolver {
         r: f64,
         (vx, vy, omega): (f64, f64, f64),
     ) -> Result<usize, VpmError> {
-        let pose = Pose {
-            x,
-            y,
-            angle: 0.0,
-            vx,
-            vy,
-            omega,
-        };
-        self.add_body(Shape::Circle { r }, pose)
+        self.add_body(
+            Shape::Circle { r },
+            Pose::moving(x, y, 0.0, (vx, vy, omega)),
+        )
     }
 
     /// Move body `k` ([`FluidSolver::set_pose`]), keeping the clearance.
-    #[allow(clippy::too_many_arguments)]
-    pub fn set_pose(
-        &mut self,
-        k: usize,
-        x: f64,
-        y: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> Result<(), VpmError> {
+    pub fn set_pose(&mut self, k: usize, pose: Pose) -> Result<(), VpmError> {
         let count = self.fine.bodies().len();
         let r = self
             .fine
@@ -251,8 +238,8 @@ impl PatchedSolver {
             .ok_or(VpmError::UnknownBody { index: k, count })?
             .shape
             .radius();
-        self.check_clearance(k, x, y, r)?;
-        self.fine.set_pose(k, x, y, angle, vx, vy, omega)
+        self.check_clearance(k, pose.x, pose.y, r)?;
+        self.fine.set_pose(k, pose)
     }
 
     /// Forces on body `k` in the last step (fine level).
@@ -449,43 +436,7 @@ impl PatchedSolver {
     }
 }
 
-impl crate::flow::Flow for PatchedSolver {
-    fn t(&self) -> f64 {
-        PatchedSolver::t(self)
-    }
-    fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), VpmError> {
-        PatchedSolver::set_free_stream(self, ux, uy)
-    }
-    fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
-        PatchedSolver::add_body(self, shape, pose)
-    }
-    fn set_pose(
-        &mut self,
-        k: usize,
-        x: f64,
-        y: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> Result<(), VpmError> {
-        PatchedSolver::set_pose(self, k, x, y, angle, vx, vy, omega)
-    }
-    fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
-        PatchedSolver::body_forces(self, k)
-    }
-    fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        PatchedSolver::begin_step(self, dt)
-    }
-    fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
-        PatchedSolver::begin_step_to(self, t_end)
-    }
-    fn finish_step(&mut self) -> Result<(), VpmError> {
-        PatchedSolver::finish_step(self)
-    }
-    fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
-        PatchedSolver::check_target(self, t_end)
-    }
+crate::flow::forward_flow!(PatchedSolver {
     fn steps(&self) -> u64 {
         self.fine.steps()
     }
@@ -513,13 +464,7 @@ impl crate::flow::Flow for PatchedSolver {
             + self.coarse.grid().len()
             + self.fine.grid().len()
     }
-    fn export_state(&self, out: &mut Vec<f64>) {
-        PatchedSolver::export_state(self, out)
-    }
-    fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
-        PatchedSolver::import_state(self, s)
-    }
-}
+});
 
 #[cfg(test)]
 mod tests {
@@ -550,10 +495,10 @@ mod tests {
         let mut s = PatchedSolver::new(g, (16, 8), (32, 16), 2, params(1e-3)).unwrap();
         // Patch x ∈ [0.5, 1.5], y ∈ [0.25, 0.75]; clearance 2·2 + 4 = 8 fine cells = 0.125 m.
         let e = s.add_circle(0.6, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap_err();
-        assert!(matches!(e, VpmError::BodyOutsideDomain { .. }), "{e}");
+        assert!(matches!(e, VpmError::BodyOutsidePatch { .. }), "{e}");
         let k = s.add_circle(1.0, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
-        assert!(s.set_pose(k, 1.0, 0.3, 0.0, 0.0, 0.0, 0.0).is_err());
-        assert!(s.set_pose(k, 1.1, 0.5, 0.0, 0.0, 0.0, 0.0).is_ok());
+        assert!(s.set_pose(k, Pose::at(1.0, 0.3, 0.0)).is_err());
+        assert!(s.set_pose(k, Pose::at(1.1, 0.5, 0.0)).is_ok());
     }
 
     /// [`body_inset`] is exactly the rule `add_circle` and `set_pose` enforce: a circle whose
@@ -576,9 +521,9 @@ mod tests {
                 (xc, e[2] + m, 0.0, -1.0),
                 (xc, e[3] - m, 0.0, 1.0),
             ] {
-                let ok = s.set_pose(k, x - 1e-9 * dx, y - 1e-9 * dy, 0.0, 0.0, 0.0, 0.0);
+                let ok = s.set_pose(k, Pose::at(x - 1e-9 * dx, y - 1e-9 * dy, 0.0));
                 assert!(ok.is_ok(), "ratio {ratio}: ({x}, {y}) refused: {ok:?}");
-                let bad = s.set_pose(k, x + 1e-6 * dx, y + 1e-6 * dy, 0.0, 0.0, 0.0, 0.0);
+                let bad = s.set_pose(k, Pose::at(x + 1e-6 * dx, y + 1e-6 * dy, 0.0));
                 assert!(bad.is_err(), "ratio {ratio}: ({x}, {y}) + 1e-6 accepted");
             }
         }

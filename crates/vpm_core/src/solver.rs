@@ -32,71 +32,21 @@ use crate::advect::advect_remesh;
 use crate::body::{Body, CellBox, Pose, Shape};
 use crate::diffuse::{diffuse_tapered, stable_dt};
 use crate::error::{check, VpmError};
-use crate::forces::{penalization_force, projection_momentum};
+use crate::flow::Flow;
+use crate::forces::{penalization_force, projection_momentum, BodyForces};
 use crate::grid::{max_abs, Field, Grid};
+use crate::landing::{next_dt_to, MAX_STEPS};
 use crate::memory;
 use crate::par;
+use crate::params::Params;
 use crate::penalize::{compose, penalize, Update};
 use crate::phases::{Phase, PhaseTimes};
-use crate::poisson::{Boundary, PoissonSolver, Precision};
+use crate::poisson::{Boundary, PoissonSolver};
 use crate::taper::Taper;
 use crate::velocity::{velocity_and_gradient, velocity_from_streamfunction};
 use std::time::Instant;
 
-/// Most steps a single time-target call ([`FluidSolver::advance`]) may need, and the largest
-/// simulation time in units of the largest adaptive step (`t ≤ 1e9 Δt`: there the rounding
-/// of `t`, ≈ 2.2e-16 t, is still 2e-7 of a step, so `t + Δt` keeps advancing the clock).
-pub const MAX_STEPS: f64 = 1e9;
-
-/// Whether the time `t` has reached `t_end` (to 1e-12 relative: the rounding of `t` that
-/// accumulates over ~1e5 steps).
-pub fn reached(t: f64, t_end: f64) -> bool {
-    t >= t_end - 1e-12 * t_end.abs().max(1.0)
-}
-
-/// Window (in adaptive steps) before a target time in which [`next_dt_to`] evens out the steps.
-pub const LANDING_STEPS: f64 = 1000.0;
-
-/// The step that lands on a target time without leaving a sliver: `Some(Δt)` to use instead of
-/// the adaptive `dt_auto`, `None` to take `dt_auto`, given `remaining = t_end − t > 0`.
-///
-/// * `dt_auto ≥ remaining`: take the remainder;
-/// * `remaining < LANDING_STEPS · dt_auto`: `n = ⌈remaining/dt_auto⌉` equal steps
-///   `remaining/n` (within two steps: the remainder split in two halves);
-/// * otherwise the adaptive step.
-///
-/// Why: a plain "shorten the last step" leaves a remainder that can be arbitrarily small (a
-/// non-multiple `t_end`, or rounding of `t` over many steps). The projection force `ΔP/Δt`
-/// (eq. 52) divides by that sliver, and the penalization force (eqs. 55c–d) of a step is
-/// about the momentum that leaked into the body during the previous step divided by this
-/// step: with a Brinkman factor `λfΔt ≫ 1` the force scales with `Δt_prev/Δt`. A sliver of
-/// 1e-3 Δt ended every force history with Cd ≈ 20× its value; halving the last two steps
-/// still gives a +60 % bump (ratio 2), and spreading the cut over ten steps a +7.5 % bump
-/// (ratio up to 10/9, measured on `cylinder-re100`), a hundred steps +0.8 %. Spreading it over
-/// up to a thousand steps bounds the ratio by 1000/999 (≈ 0.1 %, the size of the adaptive
-/// step's own step-to-step change), at the cost of at most one extra step per target; a run
-/// shorter than that is stepped evenly from the start. Every returned step is at most `dt_auto` (times 1 + [`LANDING_SLACK`]), so it keeps
-/// every stability limit of the adaptive step.
-///
-/// The step count is taken with a slack of [`LANDING_SLACK`]: a remainder that exceeds a whole
-/// number of adaptive steps only by the rounding of `t` (a run of exactly `n Δt_max`) is covered
-/// by those `n` steps, each longer than `dt_auto` by at most 1e-9 of it, instead of `n + 1`
-/// shorter ones. Without it the last two steps of such a run were halved: the impulsive
-/// Re = 550 start at D/h = 128 (4480 steps of Δt_max) ended with Cd 1.66 instead of 1.03, because
-/// part of the penalization slip does not scale with Δt (the Δt dependence of docs/fluid.md).
-pub fn next_dt_to(dt_auto: f64, remaining: f64) -> Option<f64> {
-    if remaining <= dt_auto * (1.0 + LANDING_SLACK) {
-        Some(remaining)
-    } else if remaining < LANDING_STEPS * dt_auto {
-        Some(remaining / (remaining / dt_auto * (1.0 - LANDING_SLACK)).ceil())
-    } else {
-        None
-    }
-}
-
-/// Relative slack of [`next_dt_to`]'s step count (far above the rounding of `t` over
-/// [`MAX_STEPS`] steps' worth of landings, far below any stability margin).
-pub const LANDING_SLACK: f64 = 1e-9;
+mod checkpoint;
 
 /// How [`FluidSolver::begin_step`] chooses `Δt`.
 #[derive(Debug, Clone, Copy)]
@@ -104,124 +54,6 @@ enum DtRule {
     Auto,
     Fixed(f64),
     To(f64),
-}
-
-/// Default [`Params::surface_offset`] (δ/ε), calibrated in docs/fluid.md ("Body representation").
-pub const SURFACE_OFFSET: f64 = 0.35;
-
-/// Accepted mollification widths `ε / h` ([`Params::eps_factor`]).
-pub const EPS_FACTOR_RANGE: std::ops::RangeInclusive<f64> = 0.5..=8.0;
-
-/// Solver parameters (SI units).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Params {
-    /// Kinematic viscosity ν (m²/s), > 0.
-    pub nu: f64,
-    /// Lagrangian CFL number: `Δt ‖∇u‖∞ ≤ lcfl`, in (0, 1].
-    pub lcfl: f64,
-    /// Largest time step (s), > 0.
-    pub dt_max: f64,
-    /// Penalization factor λf (1/s), > 0 (eq. 55).
-    pub lambda_f: f64,
-    /// Fluid density ρf (kg/m³), > 0 (forces only).
-    pub rho_f: f64,
-    /// Particles are created where `|ω| > threshold · max|ω|`, in [0, 1).
-    pub threshold: f64,
-    /// Taper width at open boundaries (cells), ≤ min(nx, ny)/4.
-    pub taper_cells: usize,
-    /// Mollification width `ε = eps_factor · h`, in [0.5, 8].
-    pub eps_factor: f64,
-    /// Free space (production) or periodic (tests).
-    pub boundary: Boundary,
-    /// Effective-surface offset `δ/ε` of the penalization mask, in [0, 0.5]: eqs. (54a)/(55a)
-    /// penalize with `w = mollify(d + δ, ε)`, `δ = surface_offset · ε` (the body shrunk by δ),
-    /// while `χ = mollify(d, ε)` stays the body for the projection momenta (52a–b). The update
-    /// `u_λ = u + min(1, λfΔt) w (u_s − u)` makes the fringe of the mask no-slip at ≈ δ outside its
-    /// mid-surface; the default is calibrated so that the no-slip surface is the true one
-    /// (docs/fluid.md, "Body representation").
-    pub surface_offset: f64,
-    /// Precision of the Poisson transforms (eq. 51): `F64` (default) or the opt-in `F32`
-    /// (docs/fluid.md, "Single-precision Poisson"). Every other field and all force and
-    /// momentum integrals stay f64.
-    pub precision: Precision,
-}
-
-impl Params {
-    /// The default parameters (docs/fluid.md) for viscosity `nu`.
-    pub fn new(nu: f64) -> Self {
-        Params {
-            nu,
-            lcfl: 0.1,
-            dt_max: 1e-3,
-            lambda_f: 1e4,
-            rho_f: 1000.0,
-            threshold: 1e-6,
-            taper_cells: 8,
-            eps_factor: 2.0 * std::f64::consts::SQRT_2,
-            boundary: Boundary::FreeSpace,
-            surface_offset: SURFACE_OFFSET,
-            precision: Precision::F64,
-        }
-    }
-
-    /// Range checks; the error names the parameter and the allowed range.
-    pub fn validate(&self, grid: &Grid) -> Result<(), VpmError> {
-        check(
-            self.nu.is_finite() && self.nu > 0.0,
-            "nu",
-            self.nu,
-            "finite and > 0",
-        )?;
-        check(
-            self.lcfl > 0.0 && self.lcfl <= 1.0,
-            "lcfl",
-            self.lcfl,
-            "in (0, 1]",
-        )?;
-        check(
-            self.dt_max.is_finite() && self.dt_max > 0.0,
-            "dt_max",
-            self.dt_max,
-            "finite and > 0",
-        )?;
-        check(
-            self.lambda_f.is_finite() && self.lambda_f > 0.0,
-            "lambda_f",
-            self.lambda_f,
-            "finite and > 0",
-        )?;
-        check(
-            self.rho_f.is_finite() && self.rho_f > 0.0,
-            "rho_f",
-            self.rho_f,
-            "finite and > 0",
-        )?;
-        check(
-            (0.0..1.0).contains(&self.threshold),
-            "threshold",
-            self.threshold,
-            "in [0, 1)",
-        )?;
-        check(
-            EPS_FACTOR_RANGE.contains(&self.eps_factor),
-            "eps_factor",
-            self.eps_factor,
-            "in [0.5, 8]",
-        )?;
-        check(
-            (0.0..=0.5).contains(&self.surface_offset),
-            "surface_offset",
-            self.surface_offset,
-            "in [0, 0.5]",
-        )?;
-        let tmax = grid.nx.min(grid.ny) / 4;
-        check(
-            self.taper_cells <= tmax,
-            "taper_cells",
-            self.taper_cells as f64,
-            format!("an integer in [0, min(nx, ny)/4 = {tmax}]"),
-        )
-    }
 }
 
 /// Every buffer a step touches, allocated once.
@@ -262,16 +94,6 @@ impl Workspace {
             taper: Taper::new(grid.nx, grid.ny, taper_cells),
         }
     }
-}
-
-/// Forces and moments on a body by the fluid in the last step (per unit depth, N/m and N·m/m),
-/// moments about the body centre.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BodyForces {
-    /// Penalization `[Fx, Fy, M]`, eqs. (55c–d).
-    pub penalization: [f64; 3],
-    /// Projection `[Fx, Fy, M]`, eqs. (52a–b) (zero on the first step).
-    pub projection: [f64; 3],
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -446,96 +268,6 @@ impl FluidSolver {
         self.pending = None;
         Ok(())
     }
-    /// Number of values in [`Self::export_state`]: 4 + 11 per body.
-    pub fn state_len(&self) -> usize {
-        4 + 11 * self.bodies.len()
-    }
-
-    /// Everything besides ω and the body poses that the next step depends on, for exact
-    /// checkpoints: `[t, steps, last_dt, 0]`, then per
-    /// body `[has_prev, t_prev, P_prev(3), F_proj(3), F_pen(3)]` (the projection momentum history of
-    /// (52) and the last forces). Restore with [`Self::import_state`] after [`Self::set_vorticity`].
-    pub fn export_state(&self, out: &mut Vec<f64>) {
-        out.clear();
-        out.extend_from_slice(&[self.t, self.steps as f64, self.last_dt, 0.0]);
-        for b in &self.bodies {
-            match b.p_prev {
-                Some((tp, p)) => out.extend_from_slice(&[1.0, tp, p[0], p[1], p[2]]),
-                None => out.extend_from_slice(&[0.0; 5]),
-            }
-            out.extend_from_slice(&b.f_proj);
-            out.extend_from_slice(&b.f_pen);
-        }
-    }
-
-    /// Inverse of [`Self::export_state`] (same bodies in the same order).
-    pub fn import_state(&mut self, s: &[f64]) -> Result<(), VpmError> {
-        if s.len() != self.state_len() {
-            return Err(VpmError::FieldSize {
-                name: "solver state",
-                expected: self.state_len(),
-                given: s.len(),
-            });
-        }
-        if let Some(k) = s.iter().position(|v| !v.is_finite()) {
-            return Err(VpmError::InvalidParameter {
-                name: "solver state",
-                value: format!("{} at index {k}", s[k]),
-                allowed: "finite values".into(),
-            });
-        }
-        let bad = |what: &'static str, v: f64, allowed: String| VpmError::InvalidParameter {
-            name: what,
-            value: format!("{v}"),
-            allowed,
-        };
-        let t = s[0];
-        self.check_time("solver state t", t)?;
-        if !(s[1] >= 0.0 && s[1] <= 2f64.powi(53) && s[1].fract() == 0.0) {
-            return Err(bad("solver state steps", s[1], "an integer >= 0".into()));
-        }
-        let dt_lim = stable_dt(self.grid.h, self.params.nu);
-        if !(s[2] >= 0.0 && s[2] <= dt_lim) {
-            return Err(bad(
-                "solver state last_dt",
-                s[2],
-                format!("in [0, h²/(4ν) = {dt_lim:.4e}] s"),
-            ));
-        }
-        if s[3] != 0.0 {
-            return Err(bad("solver state [3]", s[3], "0 (reserved)".into()));
-        }
-        let tol = 1e-9 * t.max(1.0);
-        for k in 0..self.bodies.len() {
-            let r = &s[4 + 11 * k..4 + 11 * (k + 1)];
-            if r[0] != 0.0 && r[0] != 1.0 {
-                return Err(bad("solver state has_prev", r[0], "0 or 1".into()));
-            }
-            if r[0] == 1.0 && !(r[1] >= 0.0 && r[1] <= t + tol) {
-                return Err(bad(
-                    "solver state t_prev",
-                    r[1],
-                    format!("in [0, t = {t}] s (the time of the last momentum evaluation)"),
-                ));
-            }
-        }
-        self.t = t;
-        self.steps = s[1] as u64;
-        self.last_dt = s[2];
-        for (k, b) in self.bodies.iter_mut().enumerate() {
-            let r = &s[4 + 11 * k..4 + 11 * (k + 1)];
-            b.p_prev = if r[0] != 0.0 {
-                Some((r[1], [r[2], r[3], r[4]]))
-            } else {
-                None
-            };
-            b.f_proj = [r[5], r[6], r[7]];
-            b.f_pen = [r[8], r[9], r[10]];
-        }
-        self.pending = None;
-        Ok(())
-    }
-
     /// Velocity `(u, v)` last computed: `u_λ` after a step, `uⁿ` after `begin_step` or
     /// [`Self::update_velocity`].
     pub fn velocity(&self) -> (&[f64], &[f64]) {
@@ -620,7 +352,7 @@ impl FluidSolver {
         r: f64,
         vel: (f64, f64, f64),
     ) -> Result<usize, VpmError> {
-        self.add_body(Shape::Circle { r }, moving_pose(x, y, 0.0, vel))
+        self.add_body(Shape::Circle { r }, Pose::moving(x, y, 0.0, vel))
     }
 
     /// Ellipse with semi-axes `a`, `b` at `(x, y)`, angle `angle` (rad), rigid velocity.
@@ -634,36 +366,18 @@ impl FluidSolver {
         angle: f64,
         vel: (f64, f64, f64),
     ) -> Result<usize, VpmError> {
-        self.add_body(Shape::Ellipse { a, b }, moving_pose(x, y, angle, vel))
+        self.add_body(Shape::Ellipse { a, b }, Pose::moving(x, y, angle, vel))
     }
 
-    /// Move body `k` and set its rigid velocity (cheap: marks the bodies for re-rasterisation at
-    /// the next use). Errors if the body would leave the domain.
-    #[allow(clippy::too_many_arguments)]
-    pub fn set_pose(
-        &mut self,
-        k: usize,
-        x: f64,
-        y: f64,
-        angle: f64,
-        vx: f64,
-        vy: f64,
-        omega: f64,
-    ) -> Result<(), VpmError> {
+    /// Move body `k` to `pose` and set its rigid velocity (cheap: marks the bodies for
+    /// re-rasterisation at the next use). Errors if the body would leave the domain.
+    pub fn set_pose(&mut self, k: usize, pose: Pose) -> Result<(), VpmError> {
         let count = self.bodies.len();
         let eps = self.eps();
         let b = self
             .bodies
             .get_mut(k)
             .ok_or(VpmError::UnknownBody { index: k, count })?;
-        let pose = Pose {
-            x,
-            y,
-            angle,
-            vx,
-            vy,
-            omega,
-        };
         check_pose(&pose)?;
         let old = b.pose;
         b.pose = pose;
@@ -1002,13 +716,13 @@ impl FluidSolver {
     /// `t_end` are never slivers. `Ok(None)` (and no step) once `t_end` is [`reached`];
     /// otherwise the `Δt` taken.
     pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
-        crate::flow::Flow::step_towards(self, t_end)
+        Flow::step_towards(self, t_end)
     }
 
     /// Step with adaptive `Δt` until `t_end` ([`Self::step_to`] until it is reached; the
     /// provided [`crate::flow::Flow::advance`]). Returns the number of steps.
     pub fn advance(&mut self, t_end: f64) -> Result<u64, VpmError> {
-        crate::flow::Flow::advance(self, t_end)
+        Flow::advance(self, t_end)
     }
 
     /// Largest `|ω|` after the last step.
@@ -1032,17 +746,33 @@ impl FluidSolver {
     }
 }
 
-/// The pose at `(x, y)`, angle `angle` (rad), with rigid velocity `vel = (vx, vy, omega)`.
-fn moving_pose(x: f64, y: f64, angle: f64, vel: (f64, f64, f64)) -> Pose {
-    Pose {
-        x,
-        y,
-        angle,
-        vx: vel.0,
-        vy: vel.1,
-        omega: vel.2,
+crate::flow::forward_flow!(FluidSolver {
+    fn steps(&self) -> u64 {
+        FluidSolver::steps(self)
     }
-}
+    fn last_dt(&self) -> f64 {
+        FluidSolver::last_dt(self)
+    }
+    fn domain_grid(&self) -> &Grid {
+        self.grid()
+    }
+    fn vorticity_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(self.vorticity());
+    }
+    fn set_vorticity_at(&mut self, omega: &[f64], t: f64) -> Result<(), VpmError> {
+        let t_old = self.t();
+        self.set_t(t)?;
+        self.set_vorticity(omega).inspect_err(|_| {
+            let _ = self.set_t(t_old);
+        })
+    }
+    fn chi_into(&mut self, out: &mut [f64]) {
+        out.copy_from_slice(self.chi());
+    }
+    fn state_len(&self) -> usize {
+        FluidSolver::state_len(self)
+    }
+});
 
 fn check_pose(p: &Pose) -> Result<(), VpmError> {
     check(p.x.is_finite(), "x", p.x, "finite")?;
@@ -1056,6 +786,7 @@ fn check_pose(p: &Pose) -> Result<(), VpmError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::SURFACE_OFFSET;
     use std::f64::consts::PI;
 
     #[test]
@@ -1170,7 +901,8 @@ mod tests {
         let k = s.add_circle(0.5, 0.5, 0.15, (0.0, 0.0, 0.0)).unwrap();
         for n in 0..60 {
             let t = n as f64 * dt;
-            s.set_pose(k, 0.5, 0.5, 0.0, a * t, 0.0, beta * t).unwrap();
+            s.set_pose(k, Pose::moving(0.5, 0.5, 0.0, (a * t, 0.0, beta * t)))
+                .unwrap();
             s.step(Some(dt)).unwrap();
         }
         s.begin_step(Some(dt)).unwrap();
@@ -1280,41 +1012,6 @@ mod tests {
 mod target_tests {
     use super::*;
     use crate::velocity::grad_norm_inf;
-
-    #[test]
-    fn next_dt_to_takes_the_rest_evens_out_the_last_steps_and_otherwise_is_adaptive() {
-        assert_eq!(next_dt_to(1.0, 0.7), Some(0.7));
-        assert_eq!(next_dt_to(1.0, 1.0), Some(1.0));
-        assert_eq!(next_dt_to(1.0, 1.5), Some(0.75));
-        assert_eq!(next_dt_to(1.0, 9.5), Some(0.95));
-        assert_eq!(next_dt_to(1.0, 10.0), Some(1.0));
-        assert_eq!(next_dt_to(1.0, 999.5), Some(0.9995));
-        assert_eq!(next_dt_to(1.0, 1e3), None);
-        // A remainder a rounding error above whole steps: those steps, not one more.
-        assert_eq!(next_dt_to(1.0, 1.0 + 1e-13), Some(1.0 + 1e-13));
-        assert_eq!(next_dt_to(1.0, 2.0 + 2e-13), Some(1.0 + 1e-13));
-        assert_eq!(next_dt_to(1.0, 2.0 + 1e-6), Some(0.5 * (2.0 + 1e-6) / 1.5));
-        // Landing on t_end from anywhere: each step ≤ dt_auto and ≥ half of it (or of t_end),
-        // never below 9/10 of the step before (no sliver), at most one step more than needed.
-        for k in 1..3000 {
-            let (mut t, t_end, mut prev, mut n) = (0.0, k as f64 * 7.3e-3, f64::NAN, 0);
-            while !reached(t, t_end) {
-                let dt = next_dt_to(1.0, t_end - t).unwrap_or(1.0);
-                assert!(
-                    dt <= 1.0 + 1e-9 && dt >= 0.5 * t_end.min(1.0),
-                    "{t_end}: {dt}"
-                );
-                assert!(
-                    n == 0 || dt >= 0.9 * prev * (1.0 - 1e-12),
-                    "{t_end}: {prev} -> {dt}"
-                );
-                prev = dt;
-                t += dt;
-                n += 1;
-            }
-            assert!(n as f64 <= t_end.ceil() + 1.0, "{t_end}: {n} steps");
-        }
-    }
 
     /// Cylinder (D = 1, U = 1, Re = 100, D/h = 8) at Δt = Δt_max = 5e-3, run to `t_end`;
     /// returns the drag coefficients (penalization force, eqs. 55c–d) and projection x force

@@ -24,7 +24,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-use vpm_core::{FluidSolver, Grid, Params, Precision};
+use vpm_core::{FluidSolver, Grid, Params, Pose, Precision};
 
 #[test]
 fn steps_with_moving_bodies_do_not_allocate() {
@@ -54,12 +54,12 @@ fn steps_do_not_allocate(precision: Precision) {
                 let a = 0.3 * (5.0 * t + k as f64).sin();
                 s.set_pose(
                     1 + k,
-                    0.8 + 0.12 * k as f64,
-                    0.5 + 0.01 * a,
-                    a,
-                    0.0,
-                    0.05 * a,
-                    1.5,
+                    Pose::moving(
+                        0.8 + 0.12 * k as f64,
+                        0.5 + 0.01 * a,
+                        a,
+                        (0.0, 0.05 * a, 1.5),
+                    ),
                 )
                 .unwrap();
             }

@@ -5,7 +5,7 @@
 //! Fast: a Table II link moving across the paper's grid (force ripple at the cell-crossing
 //! frequency). Slow (`--ignored`): the Re = 100 cylinder at D/h = 16 shifted by h/4 steps.
 use std::f64::consts::PI;
-use vpm_core::{FluidSolver, Grid, Params};
+use vpm_core::{FluidSolver, Grid, Params, Pose};
 
 /// Table II link: a = 31.25 mm, b = 0.2a; speed 0.16 m/s, ν = 1e-4 m²/s (Re = U·2a/ν = 100).
 const A: f64 = 0.03125;
@@ -27,7 +27,7 @@ fn moving_link(angle: f64, nx: usize, t_rec: f64) -> (f64, f64) {
     let t_end = t_rec + 20.0 * period;
     let (mut t, mut f) = (Vec::new(), Vec::new());
     while s.t() < t_end {
-        s.set_pose(0, x0 + U * s.t(), y, angle, U, 0.0, 0.0)
+        s.set_pose(0, Pose::moving(x0 + U * s.t(), y, angle, (U, 0.0, 0.0)))
             .unwrap();
         s.step_to(t_end).unwrap();
         if s.t() > t_rec {

@@ -20,14 +20,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import ClassVar
 
+from usr_rs import _core
 from usr_rs.current import SinusoidalCurrent
 from usr_rs.params.base import Params, param
 
+#: The solver's numerics defaults and accepted ranges and caps, owned by the Rust crates.
+_D = _core.defaults()
+_L = _core.limits()
 #: Largest number of links (the MBS builds dense N×N matrices).
-MAX_LINKS = 1000
+MAX_LINKS = _L["n_links"][1]
 #: Largest number of grid cells along one axis, and in the grid (~1 GB per float64 field).
-MAX_CELLS_AXIS = 16384
-MAX_CELLS = 2**27
+MAX_CELLS_AXIS = _L["nx"][1]
+MAX_CELLS = _L["grid_cells"]
+#: Most MBS sub-steps per fluid step.
+MAX_SUBSTEPS = _L["n_sub"][1]
 
 
 @dataclass(frozen=True)
@@ -35,7 +41,11 @@ class LinkChain(Params):
     """The number of links, shared by the swimmer's geometry and the model's coefficients."""
 
     n_links: int = param(
-        8, "", "number of links N (at most 1000: the MBS builds dense N×N matrices)", ge=2, le=MAX_LINKS
+        8,
+        "",
+        f"number of links N (at most {MAX_LINKS}: the MBS builds dense N×N matrices)",
+        ge=_L["n_links"][0],
+        le=MAX_LINKS,
     )
 
 
@@ -223,32 +233,33 @@ class FluidNumerics(Params):
     scenario) and the boundary; the defaults are ``vpm_core::Params::new``'s (and
     ``usr_rs.fluid.FluidSolver``'s)."""
 
-    lcfl: float = param(0.1, "", "Lagrangian CFL number", gt=0.0, le=1.0)
-    dt_max: float = param(0.001, "s", "maximal time step Δt_max", gt=0.0)
-    lambda_f: float = param(1e4, "1/s", "penalization factor λf", gt=0.0)
-    rho_f: float = param(1000.0, "kg/m²", "fluid density (per unit depth)", gt=0.0)
+    lcfl: float = param(_D["lcfl"], "", "Lagrangian CFL number", gt=_L["lcfl"][0], le=_L["lcfl"][1])
+    dt_max: float = param(_D["dt_max"], "s", "maximal time step Δt_max", gt=0.0)
+    lambda_f: float = param(_D["lambda_f"], "1/s", "penalization factor λf", gt=0.0)
+    rho_f: float = param(_D["rho_f"], "kg/m²", "fluid density (per unit depth)", gt=0.0)
     threshold: float = param(
-        1e-6,
+        _D["threshold"],
         "",
         "particles are created where |ω| > threshold·max|ω| (weaker vorticity stays)",
-        ge=0.0,
-        lt=1.0,
+        ge=_L["threshold"][0],
+        lt=_L["threshold"][1],
     )
     taper_cells: int = param(
-        8, "", "width of the vorticity taper at the open boundaries (at most min(nx, ny)/4)", ge=0,
-        le=MAX_CELLS_AXIS // 4,
+        _D["taper_cells"], "", "width of the vorticity taper at the open boundaries (at most min(nx, ny)/4)",
+        ge=_L["taper_cells"][0], le=_L["taper_cells"][1],
     )  # fmt: skip
     eps_factor: float = param(
-        2.0 * math.sqrt(2.0), "", "mollification width ε/h of the bodies' characteristic function", ge=0.5,
-        le=8.0,
+        _D["eps_factor"], "", "mollification width ε/h of the bodies' characteristic function",
+        ge=_L["eps_factor"][0], le=_L["eps_factor"][1],
     )  # fmt: skip
     surface_offset: float = param(
-        0.35, "", "offset δ/ε of the penalization mask inside the body surface (docs/fluid.md)", ge=0.0,
-        le=0.5,
+        _D["surface_offset"], "",
+        "offset δ/ε of the penalization mask inside the body surface (docs/fluid.md)",
+        ge=_L["surface_offset"][0], le=_L["surface_offset"][1],
     )  # fmt: skip
     precision: str = param(
-        "f64", "", "precision of the Poisson transforms (eq. 51); f32 is opt-in (docs/fluid.md)",
-        choices=("f64", "f32"),
+        _D["precision"], "", "precision of the Poisson transforms (eq. 51); f32 is opt-in (docs/fluid.md)",
+        choices=_L["precision"],
     )  # fmt: skip
 
     def solver_numerics(self) -> dict[str, float | int | str]:
@@ -264,7 +275,7 @@ class FluidNumerics(Params):
         if not (nx <= MAX_CELLS_AXIS and ny <= MAX_CELLS_AXIS and nx * ny <= MAX_CELLS):
             raise ValueError(
                 f"length·d_over_h × width·d_over_h = {nx:.6g}×{ny:.6g} cells exceeds the solver's limit "
-                f"({MAX_CELLS_AXIS} per axis, 2^27 cells): reduce length, width or d_over_h"
+                f"({MAX_CELLS_AXIS} per axis, {MAX_CELLS} cells): reduce length, width or d_over_h"
             )
         dt_min = min(self.dt_max, self.lcfl * d / u)
         if not duration <= 1e7 * dt_min:
@@ -275,9 +286,10 @@ class FluidNumerics(Params):
 
     def check_taper(self, nx: int, ny: int) -> None:
         """Refuse a taper wider than a quarter of the grid of ``nx × ny`` cells (as vpm_core does)."""
-        if self.taper_cells > min(nx, ny) // 4:
+        d = _L["taper_divisor"]
+        if self.taper_cells > min(nx, ny) // d:
             raise ValueError(
-                f"taper_cells must be <= min(nx, ny)/4 = {min(nx, ny) // 4} for the {nx}×{ny} grid, "
+                f"taper_cells must be <= min(nx, ny)/{d} = {min(nx, ny) // d} for the {nx}×{ny} grid, "
                 f"got {self.taper_cells!r}"
             )
 
@@ -290,7 +302,11 @@ class CouplingNumerics(Params):
         2.0, "kg/m", "added-mass estimate per link for the partitioned-coupling correction", ge=0.0
     )
     n_sub: int = param(
-        10, "", "MBS sub-steps per fluid step (joint loop closed per sub-step; at most 1000)", ge=1, le=1000
+        10,
+        "",
+        f"MBS sub-steps per fluid step (joint loop closed per sub-step; at most {MAX_SUBSTEPS})",
+        ge=_L["n_sub"][0],
+        le=MAX_SUBSTEPS,
     )
     control_dt: float = param(
         0.01, "s", "control period of the outer (Python) loops (at most duration/2, at least dt_max)", gt=0.0
