@@ -252,7 +252,7 @@ def test_step_and_state_errors_name_the_parameter() -> None:
         s.step(1e-3, np.zeros(3), link_torques=np.zeros(3))
     with pytest.raises(ValueError, match="dt must be a finite number > 0"):
         s.step(0.0, np.zeros(3))
-    with pytest.raises(ValueError, match="n_sub must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"n_sub must be an integer in \[1, 1000\]"):
         s.step(1e-3, np.zeros(3), n_sub=0)
     with pytest.raises(ValueError, match=r"theta must have length 4"):
         s.set_state([0, 0], [0, 0, 0])

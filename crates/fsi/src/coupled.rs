@@ -22,6 +22,7 @@
 //! Exact checkpoints of the coupled state are in [`crate::checkpoint`].
 
 use snake_mbs::{MbsError, SnakeMbs, StepWork};
+use std::time::{Duration, Instant};
 use vpm_core::{reached, Flow, FluidSolver, Pose};
 
 use crate::current::Current;
@@ -117,7 +118,10 @@ impl<F: Flow> CoupledSim<F> {
     /// Number of MBS sub-steps per fluid step, in `[1, snake_mbs::MAX_SUBSTEPS]`.
     pub fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
         if !(1..=snake_mbs::MAX_SUBSTEPS).contains(&n_sub) {
-            return Err(FsiError::Mbs(MbsError::SubSteps { given: n_sub }));
+            return Err(FsiError::Mbs(MbsError::SubSteps {
+                given: n_sub,
+                max: snake_mbs::MAX_SUBSTEPS,
+            }));
         }
         self.n_sub = n_sub;
         Ok(())
@@ -354,13 +358,29 @@ impl<F: Flow> CoupledSim<F> {
 
     /// Step until `t_end` with the in-loop joint controller computing the torques every step.
     pub fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError> {
+        self.advance_pd_for(t_end, None).map(|(n, _)| n)
+    }
+
+    /// [`Self::advance_pd`] for at most `budget` of wall time (`None`: until `t_end`): returns
+    /// the steps taken and whether `t_end` was reached. Calling it again continues with the same
+    /// steps as one uninterrupted call (an interruptible run checks for Ctrl-C in between).
+    pub fn advance_pd_for(
+        &mut self,
+        t_end: f64,
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError> {
         let mut pd = self.pd.take().ok_or(FsiError::Invalid {
             name: "joint controller",
             value: 0.0,
             allowed: "installed with set_joint_pd before advance_pd",
         })?;
         let mut u = std::mem::take(&mut self.u);
-        let res = self.advance_with(t_end, &mut |snake, t, u| pd.torques(snake, t, u), &mut u);
+        let res = self.advance_with(
+            t_end,
+            &mut |snake, t, u| pd.torques(snake, t, u),
+            &mut u,
+            budget,
+        );
         self.u = u;
         self.pd = Some(pd);
         res
@@ -370,8 +390,18 @@ impl<F: Flow> CoupledSim<F> {
     /// are cut by `vpm_core::next_dt_to` to land on `t_end` without a sliver step. Returns the
     /// number of steps.
     pub fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
+        self.advance_for(t_end, u, None).map(|(n, _)| n)
+    }
+
+    /// [`Self::advance`] for at most `budget` of wall time, as [`Self::advance_pd_for`].
+    pub fn advance_for(
+        &mut self,
+        t_end: f64,
+        u: &[f64],
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError> {
         self.with_held(u, |sim, held| {
-            sim.advance_with(t_end, &mut |_, _, _| {}, held)
+            sim.advance_with(t_end, &mut |_, _, _| {}, held, budget)
         })
     }
 
@@ -384,17 +414,22 @@ impl<F: Flow> CoupledSim<F> {
         t_end: f64,
         torques: &mut (dyn FnMut(&SnakeMbs, f64, &mut [f64]) + Send),
         u: &mut [f64],
-    ) -> Result<u64, FsiError> {
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError> {
         self.fluid.check_target(t_end)?;
+        let start = Instant::now();
         // The whole loop on a pool worker: the fluid's parallel loops then split in place
         // instead of handing off from this thread (`vpm_core::par::on_worker`).
         vpm_core::par::on_worker(|| {
             let mut steps = 0;
             while !reached(self.fluid.t(), t_end) {
+                if budget.is_some_and(|b| start.elapsed() >= b) {
+                    return Ok((steps, false));
+                }
                 self.step_with(Dt::To(t_end), torques, u)?;
                 steps += 1;
             }
-            Ok(steps)
+            Ok((steps, true))
         })
     }
 }

@@ -25,8 +25,8 @@ pub enum MbsError {
         expected: usize,
         given: usize,
     },
-    /// `n_sub` must be at least 1.
-    SubSteps { given: usize },
+    /// `n_sub` must be in `[1, max]` (`max` = [`crate::MAX_SUBSTEPS`]).
+    SubSteps { given: usize, max: usize },
     /// The mass matrix lost positive definiteness (only possible with non-finite state).
     Factorization { index: usize },
     /// The state became non-finite during a step; the state was left at the start of the step.
@@ -52,11 +52,9 @@ impl std::fmt::Display for MbsError {
                 expected,
                 given,
             } => write!(f, "{name} must have length {expected}, got {given}"),
-            Self::SubSteps { given } => write!(
-                f,
-                "n_sub must be an integer in [1, {}], got {given}",
-                crate::snake::MAX_SUBSTEPS
-            ),
+            Self::SubSteps { given, max } => {
+                write!(f, "n_sub must be an integer in [1, {max}], got {given}")
+            }
             Self::Factorization { index } => write!(
                 f,
                 "mass matrix M_theta is not positive definite (pivot {index}); the state is not finite"

@@ -298,7 +298,10 @@ impl SnakeMbs {
         let n = self.n_links();
         check_positive("dt", dt)?;
         if !(1..=MAX_SUBSTEPS).contains(&n_sub) {
-            return Err(MbsError::SubSteps { given: n_sub });
+            return Err(MbsError::SubSteps {
+                given: n_sub,
+                max: MAX_SUBSTEPS,
+            });
         }
         check_slice("joint_torques", joint_torques, n - 1)?;
         copy_or_zero("link_forces_x", loads.fx, &mut self.fx)?;

@@ -17,8 +17,36 @@ use nalgebra::{DVector, Vector2};
 use snake_mbs::{MbsError, State};
 use vpm_core::VpmError;
 
-/// Any float-convertible array-like (numpy array of any dtype, list, tuple).
-pub type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+/// A real-valued array-like (numpy array of an integer or float dtype, list, tuple), converted to
+/// f64. Complex, boolean, object and text arrays are a `TypeError` (numpy would drop an imaginary
+/// part with only a warning); pyo3 notes the argument's name.
+pub struct ArrayIn<'py>(PyArrayLikeDyn<'py, f64, AllowTypeChange>);
+
+impl<'py> std::ops::Deref for ArrayIn<'py> {
+    type Target = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for ArrayIn<'py> {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let arr = obj
+            .py()
+            .import("numpy")?
+            .call_method1("asarray", (&*obj,))?;
+        let dtype = arr.getattr("dtype")?;
+        let kind: String = dtype.getattr("kind")?.extract()?;
+        if !matches!(kind.as_str(), "f" | "i" | "u") {
+            return Err(PyTypeError::new_err(format!(
+                "expected a real-valued array (float or integer), got dtype {}",
+                dtype.str()?
+            )));
+        }
+        Ok(ArrayIn(arr.extract()?))
+    }
+}
 
 pyo3::create_exception!(
     _core,

@@ -22,6 +22,7 @@ use crate::spring::{self, PySpringMount};
 use fsi::{CoupledSim, Current, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
 use pyo3::types::PyDict;
 use snake_mbs::SnakeMbs;
+use std::time::Duration;
 use vpm_core::{Flow, Shape};
 
 /// What the bindings use of `fsi::CoupledSim<F>`, for either fluid (`FluidSolver` or the locally
@@ -35,8 +36,17 @@ trait Coupled: Send {
     fn free_stream(&self, t: f64) -> (f64, f64);
     fn sync_bodies(&mut self) -> Result<(), FsiError>;
     fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError>;
-    fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError>;
-    fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError>;
+    fn advance_for(
+        &mut self,
+        t_end: f64,
+        u: &[f64],
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError>;
+    fn advance_pd_for(
+        &mut self,
+        t_end: f64,
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError>;
     fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError>;
     fn joint_pd_mut(&mut self) -> Option<&mut JointPd>;
     fn last_torques(&self) -> &[f64];
@@ -79,11 +89,20 @@ impl<F: Flow + 'static> Coupled for CoupledSim<F> {
     fn step(&mut self, u: &[f64], dt: Option<f64>) -> Result<f64, FsiError> {
         CoupledSim::step(self, u, dt)
     }
-    fn advance(&mut self, t_end: f64, u: &[f64]) -> Result<u64, FsiError> {
-        CoupledSim::advance(self, t_end, u)
+    fn advance_for(
+        &mut self,
+        t_end: f64,
+        u: &[f64],
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError> {
+        CoupledSim::advance_for(self, t_end, u, budget)
     }
-    fn advance_pd(&mut self, t_end: f64) -> Result<u64, FsiError> {
-        CoupledSim::advance_pd(self, t_end)
+    fn advance_pd_for(
+        &mut self,
+        t_end: f64,
+        budget: Option<Duration>,
+    ) -> Result<(u64, bool), FsiError> {
+        CoupledSim::advance_pd_for(self, t_end, budget)
     }
     fn set_joint_pd(&mut self, pd: JointPd) -> Result<(), FsiError> {
         CoupledSim::set_joint_pd(self, pd)
@@ -136,15 +155,19 @@ impl PyCoupledSim {
     /// `U∞(t) = (vx, −vy_amp sin(vy_freq t))`; `n_sub` MBS sub-steps per fluid step. Both objects
     /// are moved in: using them afterwards raises `ValueError`.
     #[new]
-    #[pyo3(signature = (fluid, snake, *, vx = 0.0, vy_amp = 0.0, vy_freq = 0.0, n_sub = 1))]
+    #[pyo3(signature = (fluid, snake, *, vx = convert::Real(0.0), vy_amp = convert::Real(0.0), vy_freq = convert::Real(0.0), n_sub = convert::Count(1)))]
     fn new(
         fluid: &Bound<'_, PyAny>,
         snake: &Bound<'_, PySnakeMbs>,
-        vx: f64,
-        vy_amp: f64,
-        vy_freq: f64,
-        n_sub: usize,
+        vx: convert::Real,
+        vy_amp: convert::Real,
+        vy_freq: convert::Real,
+        n_sub: convert::Count,
     ) -> PyResult<Self> {
+        let n_sub = n_sub.0;
+        let vx = vx.0;
+        let vy_amp = vy_amp.0;
+        let vy_freq = vy_freq.0;
         let current = Current {
             vx,
             vy_amp,
@@ -216,22 +239,33 @@ impl PyCoupledSim {
 
     /// One coupled step with joint torques `u` (N−1); returns Δt.
     #[pyo3(signature = (u, dt = None))]
-    fn step(&mut self, py: Python<'_>, u: ArrayIn<'_>, dt: Option<f64>) -> PyResult<f64> {
+    fn step(&mut self, py: Python<'_>, u: ArrayIn<'_>, dt: Option<convert::Real>) -> PyResult<f64> {
         let u = self.torques(&u)?;
         let inner = &mut self.inner;
-        py.detach(|| inner.step(&u, dt)).map_err(err)
+        py.detach(|| inner.step(&u, dt.map(|d| d.0))).map_err(err)
     }
 
     /// Step until `t_end` holding the joint torques `u`; returns the number of steps.
-    fn advance(&mut self, py: Python<'_>, t_end: f64, u: ArrayIn<'_>) -> PyResult<u64> {
+    fn advance(&mut self, py: Python<'_>, t_end: convert::Real, u: ArrayIn<'_>) -> PyResult<u64> {
+        let t_end = t_end.0;
         let u = self.torques(&u)?;
         let inner = &mut self.inner;
-        py.detach(|| inner.advance(t_end, &u)).map_err(err)
+        crate::signals::chunked(py, |b| inner.advance_for(t_end, &u, Some(b)), err)
     }
 
     /// Install the in-loop joint controller (13) without drag cancellation (Sec. VI-C):
     /// `u = m (DDᵀ)⁻¹ [φ̈d − Kφ1 (φ̇ − φ̇d) − Kφ2 (φ − φd)]`, clamped at ±`u_max`.
-    fn set_joint_pd(&mut self, m: f64, k_phi1: f64, k_phi2: f64, u_max: f64) -> PyResult<()> {
+    fn set_joint_pd(
+        &mut self,
+        m: convert::Real,
+        k_phi1: convert::Real,
+        k_phi2: convert::Real,
+        u_max: convert::Real,
+    ) -> PyResult<()> {
+        let m = m.0;
+        let k_phi1 = k_phi1.0;
+        let k_phi2 = k_phi2.0;
+        let u_max = u_max.0;
         let n = self.inner.snake().n_links();
         let pd = JointPd::new(n, m, k_phi1, k_phi2, u_max).map_err(err)?;
         self.inner.set_joint_pd(pd).map_err(err)
@@ -258,9 +292,10 @@ impl PyCoupledSim {
 
     /// Step until `t_end` (finite, within 1e9 adaptive steps) with the in-loop joint controller;
     /// returns the number of steps.
-    fn advance_pd(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
+    fn advance_pd(&mut self, py: Python<'_>, t_end: convert::Real) -> PyResult<u64> {
+        let t_end = t_end.0;
         let inner = &mut self.inner;
-        py.detach(|| inner.advance_pd(t_end)).map_err(err)
+        crate::signals::chunked(py, |b| inner.advance_pd_for(t_end, Some(b)), err)
     }
 
     /// Joint torques applied in the last step (N−1).
@@ -318,7 +353,12 @@ impl PyCoupledSim {
     }
 
     /// `[Fx, Fy, M]` (penalization + projection) on fluid body `k` (obstacles first, then links).
-    fn body_force<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn body_force<'py>(
+        &self,
+        py: Python<'py>,
+        k: convert::Count,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let k = k.0;
         let f = self.inner.fluid().body_forces(k).map_err(e)?;
         let v: Vec<f64> = (0..3)
             .map(|i| f.penalization[i] + f.projection[i])
@@ -329,21 +369,24 @@ impl PyCoupledSim {
     /// Add an elastically mounted body on `mount` anchored at `(x, y, angle)` (a circle `r` or an
     /// ellipse `a`, `b`; see `SpringSim.add_body`), coupled in every following step (Algorithm 1
     /// with the links). Returns its index among the spring bodies.
-    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = 0.0,
+    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = convert::Real(0.0),
                         offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
     #[allow(clippy::too_many_arguments)]
     fn add_spring_body(
         &mut self,
         mount: &PySpringMount,
-        x: f64,
-        y: f64,
-        r: Option<f64>,
-        a: Option<f64>,
-        b: Option<f64>,
-        angle: f64,
+        x: convert::Real,
+        y: convert::Real,
+        r: Option<convert::Real>,
+        a: Option<convert::Real>,
+        b: Option<convert::Real>,
+        angle: convert::Real,
         offset: (f64, f64, f64),
         velocity: (f64, f64, f64),
     ) -> PyResult<usize> {
+        let x = x.0;
+        let y = y.0;
+        let angle = angle.0;
         self.inner
             .add_spring_body(
                 spring::shape(r, a, b)?,
@@ -354,7 +397,8 @@ impl PyCoupledSim {
     }
 
     /// Spring body `k`'s state and last load (keys as `SpringSim.body`).
-    fn spring_body<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn spring_body<'py>(&self, py: Python<'py>, k: convert::Count) -> PyResult<Bound<'py, PyDict>> {
+        let k = k.0;
         spring::body_dict(py, self.inner.spring_bodies().get(k).map_err(err)?)
     }
 
@@ -371,7 +415,8 @@ impl PyCoupledSim {
     /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the simulation time `t`
     /// (finite, >= 0, within 1e9 adaptive steps) to resume from a checkpoint. On error nothing
     /// changes.
-    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: f64) -> PyResult<()> {
+    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: convert::Real) -> PyResult<()> {
+        let t = t.0;
         fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t)
     }
 

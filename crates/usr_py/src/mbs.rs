@@ -29,20 +29,26 @@ convert::owned_accessors!(PySnakeMbs, SnakeMbs);
 #[pymethods]
 impl PySnakeMbs {
     #[new]
-    #[pyo3(signature = (n_links, a, b, c, rho_s, *, added_mass = 0.0, added_inertia = 0.0,
+    #[pyo3(signature = (n_links, a, b, c, rho_s, *, added_mass = convert::Real(0.0), added_inertia = convert::Real(0.0),
                         added_mass_correction = false, integrator = "rk4"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n_links: &Bound<'_, PyAny>,
-        a: f64,
-        b: f64,
-        c: f64,
-        rho_s: f64,
-        added_mass: f64,
-        added_inertia: f64,
+        a: convert::Real,
+        b: convert::Real,
+        c: convert::Real,
+        rho_s: convert::Real,
+        added_mass: convert::Real,
+        added_inertia: convert::Real,
         added_mass_correction: bool,
         integrator: &str,
     ) -> PyResult<Self> {
+        let a = a.0;
+        let b = b.0;
+        let c = c.0;
+        let rho_s = rho_s.0;
+        let added_mass = added_mass.0;
+        let added_inertia = added_inertia.0;
         // n_links in [2, MAX_LINKS] before anything is allocated (the model is dense in N).
         let n_links = convert::link_count(n_links)?;
         let method = match integrator {
@@ -156,12 +162,13 @@ impl PySnakeMbs {
     fn step(
         &mut self,
         py: Python<'_>,
-        dt: f64,
+        dt: convert::Real,
         joint_torques: ArrayIn<'_>,
         link_forces: Option<ArrayIn<'_>>,
         link_torques: Option<ArrayIn<'_>>,
         n_sub: convert::Count,
     ) -> PyResult<(f64, f64)> {
+        let dt = dt.0;
         let n_sub = n_sub.0;
         let n = self.s_mut()?.n_links();
         if !(dt.is_finite() && dt > 0.0) {

@@ -13,29 +13,17 @@ use vpm_core::{Flow, VpmError};
 /// Wall time of one chunk before the signal handlers run.
 pub const CHUNK: Duration = Duration::from_millis(200);
 
-/// Run `step` (one step; `Ok(false)` once the loop is done) repeatedly with the GIL released,
-/// checking for signals every [`CHUNK`] of wall time. Returns the number of steps that returned
-/// `Ok(true)`.
-pub fn run_in_chunks<E: Send>(
+/// Call `run(CHUNK)` (steps for at most a chunk of wall time; returns the steps taken and whether
+/// the loop is done) with the GIL released until it is done, checking for signals in between.
+/// Returns the total number of steps.
+pub fn chunked<E: Send>(
     py: Python<'_>,
-    mut step: impl FnMut() -> Result<bool, E> + Send,
+    mut run: impl FnMut(Duration) -> Result<(u64, bool), E> + Send,
     map: impl Fn(E) -> PyErr,
 ) -> PyResult<u64> {
     let mut n = 0u64;
     loop {
-        let (taken, done) = py
-            .detach(|| {
-                let t0 = Instant::now();
-                let mut taken = 0u64;
-                while t0.elapsed() < CHUNK {
-                    if !step()? {
-                        return Ok((taken, true));
-                    }
-                    taken += 1;
-                }
-                Ok((taken, false))
-            })
-            .map_err(&map)?;
+        let (taken, done) = py.detach(|| run(CHUNK)).map_err(&map)?;
         n += taken;
         if done {
             return Ok(n);
@@ -47,9 +35,19 @@ pub fn run_in_chunks<E: Send>(
 /// [`Flow::advance`] in interruptible chunks (the same steps).
 pub fn advance_in_chunks<F: Flow>(py: Python<'_>, f: &mut F, t_end: f64) -> PyResult<u64> {
     f.check_target(t_end).map_err(err)?;
-    run_in_chunks(
+    chunked(
         py,
-        || -> Result<bool, VpmError> { Ok(f.step_towards(t_end)?.is_some()) },
+        |budget| -> Result<(u64, bool), VpmError> {
+            let start = Instant::now();
+            let mut n = 0;
+            while start.elapsed() < budget {
+                if f.step_towards(t_end)?.is_none() {
+                    return Ok((n, true));
+                }
+                n += 1;
+            }
+            Ok((n, false))
+        },
         err,
     )
 }

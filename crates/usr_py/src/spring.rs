@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{fsi as err, ArrayIn};
+use crate::convert::{self, fsi as err, ArrayIn};
 use crate::fluid::PyFluidSolver;
 use crate::fluid_view;
 use fsi::{Current, Placement, SpringBody, SpringMount, SpringSim};
@@ -32,13 +32,15 @@ impl PySpringMount {
     #[pyo3(signature = (mass, inertia, *, stiffness = (0.0, 0.0, 0.0), damping = (0.0, 0.0, 0.0),
                         free = (true, true, true), added_mass = (0.0, 0.0, 0.0)))]
     fn new(
-        mass: f64,
-        inertia: f64,
+        mass: convert::Real,
+        inertia: convert::Real,
         stiffness: (f64, f64, f64),
         damping: (f64, f64, f64),
         free: (bool, bool, bool),
         added_mass: (f64, f64, f64),
     ) -> PyResult<Self> {
+        let mass = mass.0;
+        let inertia = inertia.0;
         let inner = SpringMount {
             mass,
             inertia,
@@ -53,7 +55,8 @@ impl PySpringMount {
 
     /// Undamped natural frequency in vacuum `√(kᵢ/mᵢ)/2π` (Hz) of degree of freedom `dof`
     /// (0 = x, 1 = y, 2 = θ).
-    fn natural_frequency(&self, dof: usize) -> PyResult<f64> {
+    fn natural_frequency(&self, dof: convert::Count) -> PyResult<f64> {
+        let dof = dof.0;
         if dof > 2 {
             return Err(PyValueError::new_err(format!(
                 "dof must be 0 (x), 1 (y) or 2 (theta), got {dof}"
@@ -93,11 +96,12 @@ impl PySpringMount {
 #[pyfunction]
 #[pyo3(signature = (rho_f, *, r = None, a = None, b = None))]
 fn potential_added_mass(
-    rho_f: f64,
-    r: Option<f64>,
-    a: Option<f64>,
-    b: Option<f64>,
+    rho_f: convert::Real,
+    r: Option<convert::Real>,
+    a: Option<convert::Real>,
+    b: Option<convert::Real>,
 ) -> PyResult<(f64, f64, f64)> {
+    let rho_f = rho_f.0;
     if !(rho_f.is_finite() && rho_f > 0.0) {
         return Err(PyValueError::new_err(format!(
             "rho_f must be finite and > 0, got {rho_f}"
@@ -124,7 +128,12 @@ pub fn placement(
 }
 
 /// A circle (`r`) or an ellipse (`a`, `b`), exactly one of the two given.
-pub fn shape(r: Option<f64>, a: Option<f64>, b: Option<f64>) -> PyResult<Shape> {
+pub fn shape(
+    r: Option<convert::Real>,
+    a: Option<convert::Real>,
+    b: Option<convert::Real>,
+) -> PyResult<Shape> {
+    let (r, a, b) = (r.map(|v| v.0), a.map(|v| v.0), b.map(|v| v.0));
     for (name, v) in [("r", r), ("a", a), ("b", b)] {
         if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(PyValueError::new_err(format!(
@@ -173,8 +182,16 @@ impl PySpringSim {
     /// afterwards raises `ValueError`) and the current `U∞(t) = (vx, −vy_amp sin(vy_freq t))`, the
     /// fluid's free stream at every step.
     #[new]
-    #[pyo3(signature = (fluid, *, vx = 0.0, vy_amp = 0.0, vy_freq = 0.0))]
-    fn new(fluid: &Bound<'_, PyFluidSolver>, vx: f64, vy_amp: f64, vy_freq: f64) -> PyResult<Self> {
+    #[pyo3(signature = (fluid, *, vx = convert::Real(0.0), vy_amp = convert::Real(0.0), vy_freq = convert::Real(0.0)))]
+    fn new(
+        fluid: &Bound<'_, PyFluidSolver>,
+        vx: convert::Real,
+        vy_amp: convert::Real,
+        vy_freq: convert::Real,
+    ) -> PyResult<Self> {
+        let vx = vx.0;
+        let vy_amp = vy_amp.0;
+        let vy_freq = vy_freq.0;
         let current = Current {
             vx,
             vy_amp,
@@ -189,21 +206,24 @@ impl PySpringSim {
     /// Add a body on `mount` anchored at `(x, y, angle)`: a circle (`r`) or an ellipse (`a`, `b`),
     /// starting at anchor + `offset` (per free degree of freedom) with `velocity`. Returns its
     /// index among the spring bodies.
-    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = 0.0,
+    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = convert::Real(0.0),
                         offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
     #[allow(clippy::too_many_arguments)]
     fn add_body(
         &mut self,
         mount: &PySpringMount,
-        x: f64,
-        y: f64,
-        r: Option<f64>,
-        a: Option<f64>,
-        b: Option<f64>,
-        angle: f64,
+        x: convert::Real,
+        y: convert::Real,
+        r: Option<convert::Real>,
+        a: Option<convert::Real>,
+        b: Option<convert::Real>,
+        angle: convert::Real,
         offset: (f64, f64, f64),
         velocity: (f64, f64, f64),
     ) -> PyResult<usize> {
+        let x = x.0;
+        let y = y.0;
+        let angle = angle.0;
         self.inner
             .add_body(
                 shape(r, a, b)?,
@@ -221,25 +241,28 @@ impl PySpringSim {
 
     /// Body `k`'s state and last load (see the keys in the docs: x, y, theta, vx, vy, omega,
     /// anchor, force, energy).
-    fn body<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn body<'py>(&self, py: Python<'py>, k: convert::Count) -> PyResult<Bound<'py, PyDict>> {
+        let k = k.0;
         body_dict(py, self.inner.body(k).map_err(err)?)
     }
 
     /// One coupled step (`dt = None`: the adaptive step); returns Δt.
     #[pyo3(signature = (dt = None))]
-    fn step(&mut self, py: Python<'_>, dt: Option<f64>) -> PyResult<f64> {
+    fn step(&mut self, py: Python<'_>, dt: Option<convert::Real>) -> PyResult<f64> {
         let inner = &mut self.inner;
-        py.detach(|| inner.step(dt)).map_err(err)
+        py.detach(|| inner.step(dt.map(|d| d.0))).map_err(err)
     }
 
     /// One step towards `t_end` (the adaptive step, the last ones cut to land on it); returns Δt.
-    fn step_to(&mut self, py: Python<'_>, t_end: f64) -> PyResult<f64> {
+    fn step_to(&mut self, py: Python<'_>, t_end: convert::Real) -> PyResult<f64> {
+        let t_end = t_end.0;
         let inner = &mut self.inner;
         py.detach(|| inner.step_to(t_end)).map_err(err)
     }
 
     /// Step until `t_end`; returns the number of steps.
-    fn advance(&mut self, py: Python<'_>, t_end: f64) -> PyResult<u64> {
+    fn advance(&mut self, py: Python<'_>, t_end: convert::Real) -> PyResult<u64> {
+        let t_end = t_end.0;
         let inner = &mut self.inner;
         py.detach(|| inner.advance(t_end)).map_err(err)
     }
@@ -269,7 +292,8 @@ impl PySpringSim {
 
     /// Replace the vorticity (shape `(ny, nx)`, finite) and the time `t` (to resume from a
     /// checkpoint, then `import_state`). On error nothing changes.
-    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: f64) -> PyResult<()> {
+    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: convert::Real) -> PyResult<()> {
+        let t = t.0;
         fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t)
     }
 
