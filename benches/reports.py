@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -56,13 +57,35 @@ class Column:
     def value(self, row: dict[str, Any]) -> Any:
         return self.key(row) if callable(self.key) else lookup(row, self.key)
 
+    def spec(self, row: dict[str, Any]) -> str | list[str]:
+        """The format of this column's value in ``row``: a list of formats for a list value."""
+        if self.fmt != "row":
+            return self.fmt
+        fmt = row.get("fmt", "{}")
+        return fmt.get(self.key, "{}") if isinstance(fmt, dict) else fmt
+
     def cell(self, row: dict[str, Any]) -> str:
         v = self.value(row)
         if v is None:
             return "–"
-        fmt = row.get("fmt", "{}") if self.fmt == "row" else self.fmt
-        text = v if isinstance(v, str) else fmt.format(v)
+        fmt = self.spec(row)
+        typeset = isinstance(row.get("fmt"), dict) and self.fmt == "row"
+        if isinstance(v, list):
+            specs = fmt if isinstance(fmt, list) else [fmt] * len(v)
+            text = " / ".join(_number(s, x, typeset) for s, x in zip(specs, v, strict=True))
+        else:
+            text = v if isinstance(v, str) else _number(fmt, v, typeset)
         return text.replace("|", "\\|")
+
+
+def _number(fmt: str, value: Any, typeset: bool) -> str:
+    """``fmt.format(value)``; ``typeset``: as the guides print numbers (a minus sign "−", exponents
+    without a leading zero: ``5.4e-5``), for the tables transcribed from them."""
+    text = fmt.format(value)
+    if typeset:
+        text = re.sub(r"e([+-])0(\d)", r"e\1\2", text)
+        text = re.sub(r"(?<![\de])-(?=\d)", "−", text)
+    return text
 
 
 @dataclass(frozen=True)
@@ -110,7 +133,84 @@ def _pct(value: float, ref: float) -> float:
     return 100.0 * (value / ref - 1.0)
 
 
+#: The guide each transcribed study belongs to, by the first word of its source's name.
+GUIDES = {
+    "fluid": ("fluid.md", "Fluid solver"),
+    "coupling": ("coupling.md", "Coupling"),
+    "refinement": ("refinement.md", "Local refinement"),
+    "bodies": ("bodies.md", "Mounted bodies and VIV"),
+    "stability": ("stability.md", "Stability tooling"),
+    "ideal": ("ideal.md", "Ideal case"),
+    "wake": ("wake.md", "Cylinder wake"),
+    "hifi": ("hifi.md", "High fidelity"),
+}
+
+
+def _transcribed(source: str, title: str) -> Table:
+    """A study table transcribed from a guide: its columns are the source's ``data.columns``
+    (key: header), each value printed with the row's format for it (``fmt``: key → format)."""
+    columns = load_source(source)["data"]["columns"]
+    guide, guide_title = GUIDES[source.split("-", 1)[0]]
+    return Table(
+        source,
+        title,
+        tuple(C(header.replace("|", "\\|"), key, "row") for key, header in columns.items()),
+        intro=f"Set-up, commands and discussion: [{guide_title}]({guide}).",
+    )
+
+
 C = Column
+# The study tables of the guides, in the guides' order (one source each, transcribed from the
+# guide at the commit its source names; the guides link here).
+STUDY_TABLES: tuple[Table, ...] = (
+    _transcribed(
+        "fluid-body-update", "Fluid: the penalization update and mask shrink on the Re = 100 cylinder"
+    ),
+    _transcribed("fluid-sub-cell-shifts", "Fluid: Re = 100 cylinder under sub-cell shifts"),
+    _transcribed("fluid-link-ripple", "Fluid: cell-crossing drag ripple of a moving Table II link"),
+    _transcribed("fluid-link-drag-resolution", "Fluid: drag of a towed Table II link against its resolution"),
+    _transcribed("fluid-thin-link-candidates", "Fluid: thin-link body representations tried"),
+    _transcribed("fluid-step-fusion", "Fluid: step fusion, instructions and wall time per step"),
+    _transcribed("fluid-thread-scaling", "Fluid: one and two threads"),
+    _transcribed("fluid-step-profile", "Fluid: where a one-thread step goes"),
+    _transcribed("coupling-towed-ellipse-drag", "Coupling: towed ellipse drag on three grids"),
+    _transcribed(
+        "coupling-released-ellipse", "Coupling: a released ellipse in a stream, before the added-mass fix"
+    ),
+    _transcribed("coupling-impulse-balance", "Coupling: penalization force against the vortex impulse"),
+    _transcribed(
+        "coupling-swimmer-two-grids", "Coupling: fixed-gait swimmer on two grids, before the added-mass fix"
+    ),
+    _transcribed("coupling-swimmer-grid-convergence", "Coupling: fixed-gait swimmer, grid convergence"),
+    _transcribed(
+        "coupling-swimmer-three-grids",
+        "Coupling: fixed-gait swimmer, three grids, held added-mass correction",
+    ),
+    _transcribed(
+        "coupling-swimmer-three-grids-rerun",
+        "Coupling: fixed-gait swimmer, three grids, whole-step remainder",
+    ),
+    _transcribed("coupling-swimmer-deficit-scans", "Coupling: where the 512×256 swimming deficit comes from"),
+    _transcribed("coupling-cost", "Coupling: cost of a coupled step"),
+    _transcribed("coupling-added-mass-coasting", "Coupling: coasting chain with added mass, T/T0"),
+    _transcribed(
+        "coupling-added-mass-swimmer", "Coupling: fixed-gait swimmer before and after the held added mass"
+    ),
+    _transcribed("refinement-cylinder", "Refinement: Re = 100 cylinder on one level and with a patch"),
+    _transcribed("refinement-cylinder-shifts", "Refinement: sub-cell shifts with the patch"),
+    _transcribed("refinement-link", "Refinement: towed and moving Table II link with the patch"),
+    _transcribed("refinement-swimmer", "Refinement: fixed-gait swimmer with the patch"),
+    _transcribed("refinement-hifi-windows", "Refinement: paper-hifi window means, patch against one level"),
+    _transcribed("bodies-added-mass-period", "Bodies: free oscillation period of a mounted cylinder"),
+    _transcribed("bodies-viv-amplitude", "Bodies: transverse VIV amplitude against reduced velocity"),
+    _transcribed("stability-gain-sweep", "Stability: the ideal case's ultimate bounds against k"),
+    _transcribed("stability-roa", "Stability: sampled region of attraction"),
+    _transcribed("ideal-fig5-metrics", "Ideal: Fig. 5 tail metrics"),
+    _transcribed("wake-shedding", "Wake: shedding of the upstream cylinder"),
+    _transcribed("wake-distance", "Wake: station keeping against the cylinder distance"),
+    _transcribed("hifi-gain-conditions", "High fidelity: App. D gain conditions of the scenarios"),
+    _transcribed("hifi-windows", "High fidelity: window means, ×2 patch against one level"),
+)
 PAGES: tuple[Page, ...] = (
     Page(
         "results.md",
@@ -311,6 +411,16 @@ PAGES: tuple[Page, ...] = (
                 intro="End-to-end wall times of the scenarios (commands in the first column).",
             ),
         ),
+    ),
+    Page(
+        "study-results.md",
+        "Study results",
+        "The measured tables of the guides' studies (validation, resolution, design choices and "
+        "performance), each generated from its source in `docs/results/`. Most were transcribed "
+        "from the guide that discussed them, at the commit the source names, not rerun; the guide "
+        "linked under each title gives the set-up and the reading. Current validation: "
+        "[Results](results.md); current timings: [Benchmarks](benchmarks.md).",
+        STUDY_TABLES,
     ),
 )
 

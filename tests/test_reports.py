@@ -60,17 +60,41 @@ def test_every_number_in_a_table_equals_its_source(page, table) -> None:
     for cells, row in zip(printed, rows, strict=True):
         for cell, col in zip(cells, table.columns, strict=True):
             value = col.value(row)
+            if isinstance(value, list):  # several numbers in one cell, "a / b / c"
+                specs = col.spec(row)
+                parts = cell.split(" / ")
+                assert len(parts) == len(value), (table.source, col.header, cell)
+                for part, v, spec in zip(parts, value, specs, strict=True):
+                    checked += _check_number(_strip_literals(part, spec), v, f"{table.source}, {col.header}")
+                continue
+            if not isinstance(value, str) and value is not None:
+                cell = _strip_literals(cell, col.spec(row))
             m = NUMBER.match(cell)
             if m is None or isinstance(value, str):
                 assert cell == (value if value is not None else "–"), (table.source, col.header)
                 continue
-            decimals = len(m[1] or "")
-            exponent = int(m[2] or 0)
-            tol = 0.5 * 10.0 ** (exponent - decimals) * (1 + 1e-9)
-            got = float(cell.replace("−", "-"))
-            assert abs(got - value) <= tol, f"{table.source}, {col.header}: page {cell}, source {value}"
-            checked += 1
+            checked += _check_number(cell, value, f"{table.source}, {col.header}")
     assert checked > 0, f"{table.source}: no number checked"
+
+
+def _strip_literals(cell: str, spec: str) -> str:
+    """The number of a printed cell without the text its format puts around it (``**{:.4f}**``,
+    ``{:+.1f} %``, ``holds {:+.2f}``): that text must be on the page as the format gives it."""
+    pre, _, rest = spec.partition("{")
+    post = rest.partition("}")[2]
+    assert cell.startswith(pre) and cell.endswith(post), (cell, spec)
+    return cell[len(pre) : len(cell) - len(post)]
+
+
+def _check_number(cell: str, value: float, where: str) -> int:
+    m = NUMBER.match(cell)
+    assert m is not None, f"{where}: {cell!r} is not a number"
+    decimals = len(m[1] or "")
+    exponent = int(m[2] or 0)
+    tol = 0.5 * 10.0 ** (exponent - decimals) * (1 + 1e-9)
+    got = float(cell.replace("−", "-"))
+    assert abs(got - value) <= tol, f"{where}: page {cell}, source {value}"
+    return 1
 
 
 @pytest.mark.parametrize("name", sorted({t.source for _, t in TABLES}))
