@@ -60,9 +60,11 @@ nav:
       - Gymnasium environments: envs.md
       - Cylinder wake: wake.md
       - Mounted bodies and VIV: bodies.md
+      - Command line and reliability: cli.md
   - Results:
       - Results: results.md
       - Benchmarks: benchmarks.md
+      - Study results: study-results.md
       - How reports are made: reports.md
   - API reference:
       - Overview: api/index.md
