@@ -253,6 +253,25 @@ PAGES: tuple[Page, ...] = (
                 "(`--simulate` or `--result DIR`). See [Stability tooling](stability.md).",
             ),
             Table(
+                "tuning",
+                "Gain tuning against Table I",
+                (
+                    C("gains", "design"),
+                    C("mean P⁺ (W)", "mean_power", "{:.3g}"),
+                    C("P⁺ on station (W)", "station_power", "{:.3g}"),
+                    C("P⁺ in transit (W)", "transit_power", "{:.3g}"),
+                    C("tail max \\|ey\\|, mean (m)", "tail_ey_mean", "{:.3g}"),
+                    C("tail max \\|ey\\|, worst (m)", "tail_ey_max", "{:.3g}"),
+                    C("largest joint force (N)", "u_max", "{:.3g}"),
+                    C("(36a) margin", "m36a", "{:+.3g}"),
+                    C("(36b) margin", "m36b", "{:+.3g}"),
+                    C("binding row", "binding"),
+                ),
+                intro="`usr-rs tune` (CMA-ES over eleven gains, every enforced UPAS row at its margin, the "
+                "tight Q(β) in place of the sufficient (36a)/(36b), which no searched design meets) verified "
+                "on 64 held-out currents and starts. See [Gain tuning](tuning.md).",
+            ),
+            Table(
                 "fluid-validation",
                 "Fluid solver against the literature",
                 (
