@@ -29,11 +29,11 @@
 //! `tests/alloc.rs`).
 
 use crate::advect::advect_remesh;
-use crate::body::{Body, CellBox, Pose, Shape};
+use crate::body::{Body, CellBox};
 use crate::diffuse::{diffuse_tapered, stable_dt};
 use crate::error::{check, VpmError};
 use crate::flow::Flow;
-use crate::forces::{penalization_force, projection_momentum, BodyForces};
+use crate::forces::{penalization_force, projection_momentum};
 use crate::grid::{max_abs, Field, Grid};
 use crate::landing::{next_dt_to, MAX_STEPS};
 use crate::memory;
@@ -46,6 +46,7 @@ use crate::taper::Taper;
 use crate::velocity::{velocity_and_gradient, velocity_from_streamfunction};
 use std::time::Instant;
 
+mod bodies;
 mod checkpoint;
 
 /// How [`FluidSolver::begin_step`] chooses `Δt`.
@@ -313,82 +314,6 @@ impl FluidSolver {
         self.params.surface_offset * self.eps()
     }
 
-    /// Add a body with a rigid motion; returns its index.
-    pub fn add_body(&mut self, shape: Shape, pose: Pose) -> Result<usize, VpmError> {
-        let k = self.bodies.len();
-        check_pose(&pose)?;
-        match &shape {
-            Shape::Circle { r } => {
-                check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?
-            }
-            Shape::Ellipse { a, b } => {
-                check(a.is_finite() && *a > 0.0, "a", *a, "finite and > 0")?;
-                check(b.is_finite() && *b > 0.0, "b", *b, "finite and > 0")?;
-            }
-            Shape::Sdf {
-                radius: Some(r), ..
-            } => check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?,
-            _ => {}
-        }
-        let mut b = Body::new(shape, pose, &self.grid, self.eps(), k)?;
-        b.rasterise(&self.grid, self.eps(), self.surface_delta(), k)?;
-        if b.chi.iter().all(|&c| c == 0.0) {
-            return Err(VpmError::InvalidParameter {
-                name: "body",
-                value: format!("{k}"),
-                allowed: "a shape covering at least one cell (χ > 0 somewhere on the grid)".into(),
-            });
-        }
-        self.bodies.push(b);
-        self.dirty = true;
-        Ok(k)
-    }
-
-    /// Circle of radius `r` at `(x, y)` with rigid velocity `(vx, vy, omega)`.
-    pub fn add_circle(
-        &mut self,
-        x: f64,
-        y: f64,
-        r: f64,
-        vel: (f64, f64, f64),
-    ) -> Result<usize, VpmError> {
-        self.add_body(Shape::Circle { r }, Pose::moving(x, y, 0.0, vel))
-    }
-
-    /// Ellipse with semi-axes `a`, `b` at `(x, y)`, angle `angle` (rad), rigid velocity.
-    #[allow(clippy::too_many_arguments)]
-    pub fn add_ellipse(
-        &mut self,
-        x: f64,
-        y: f64,
-        a: f64,
-        b: f64,
-        angle: f64,
-        vel: (f64, f64, f64),
-    ) -> Result<usize, VpmError> {
-        self.add_body(Shape::Ellipse { a, b }, Pose::moving(x, y, angle, vel))
-    }
-
-    /// Move body `k` to `pose` and set its rigid velocity (cheap: marks the bodies for
-    /// re-rasterisation at the next use). Errors if the body would leave the domain.
-    pub fn set_pose(&mut self, k: usize, pose: Pose) -> Result<(), VpmError> {
-        let count = self.bodies.len();
-        let eps = self.eps();
-        let b = self
-            .bodies
-            .get_mut(k)
-            .ok_or(VpmError::UnknownBody { index: k, count })?;
-        check_pose(&pose)?;
-        let old = b.pose;
-        b.pose = pose;
-        if let Err(e) = b.cell_box(&self.grid, eps, k) {
-            b.pose = old;
-            return Err(e);
-        }
-        self.dirty = true;
-        Ok(())
-    }
-
     /// Move the grid's lower-left corner to `(x0, y0)`, keeping its size and spacing (a refinement
     /// patch that follows its bodies, [`crate::patched::PatchedSolver::follow`]). Only the
     /// geometry moves: the caller moves the vorticity ([`Self::edit_vorticity`]); the Poisson
@@ -406,18 +331,6 @@ impl FluidSolver {
         (self.grid.x0, self.grid.y0) = (x0, y0);
         self.dirty = true;
         Ok(())
-    }
-
-    /// Forces on body `k` in the last step.
-    pub fn body_forces(&self, k: usize) -> Result<BodyForces, VpmError> {
-        let b = self.bodies.get(k).ok_or(VpmError::UnknownBody {
-            index: k,
-            count: self.bodies.len(),
-        })?;
-        Ok(BodyForces {
-            penalization: b.f_pen,
-            projection: b.f_proj,
-        })
     }
 
     fn rasterise(&mut self) -> Result<(), VpmError> {
@@ -793,18 +706,10 @@ crate::flow::forward_flow!(FluidSolver {
     }
 });
 
-fn check_pose(p: &Pose) -> Result<(), VpmError> {
-    check(p.x.is_finite(), "x", p.x, "finite")?;
-    check(p.y.is_finite(), "y", p.y, "finite")?;
-    check(p.angle.is_finite(), "angle", p.angle, "finite")?;
-    check(p.vx.is_finite(), "vx", p.vx, "finite")?;
-    check(p.vy.is_finite(), "vy", p.vy, "finite")?;
-    check(p.omega.is_finite(), "omega", p.omega, "finite")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::body::Pose;
     use crate::params::SURFACE_OFFSET;
     use std::f64::consts::PI;
 
