@@ -430,28 +430,42 @@ def test_early_stops_name_the_likely_parameter(kw, words):
         run_hifi(TableII(**COARSE, x0=1.95, duration=0.05))
 
 
+def _error(cls: type[BaseException], message: str, **attrs: object) -> BaseException:
+    """An error as the bindings raise it: the message and its attributes."""
+    e = cls(message)
+    for k, v in attrs.items():
+        setattr(e, k, v)
+    return e
+
+
 def test_stop_hints_for_the_known_reasons():
+    from usr_rs import _core
     from usr_rs.hifi.run import stop_hint
 
     p = TableII()
-    over = stop_hint("links 5 and 7 overlap at t = 0.1265 s (non-adjacent links must not intersect)", p)
+    overlap = _error(_core.LinkOverlapError, "links 5 and 7 overlap at t = 0.1265 s", links=(4, 6))
+    over = stop_hint(overlap, p)
     assert "k_phi1 = 100" in over and "alpha_deg = 40" in over and "nx = 512" in over
-    out = stop_hint("body 0 (bounding box ...) is not inside the domain x in [0, 2]", p)
+    # the class decides, not the words
+    assert stop_hint(RuntimeError("links 5 and 7 overlap at t = 0.1265 s"), p) is None
+    out = stop_hint(ValueError("body 0 (bounding box ...) is not inside the domain x in [0, 2]"), p)
     assert out.startswith("the current Vx = -0.5 m/s is faster than the swimmer")
-    assert "kx = 0.1" in stop_hint("ux - Vx = -0.01 <= 0 at t = 1.000 s: ...", p)
-    assert stop_hint("something new", p) is None
-    # on the patch (a current the swimmer can beat): the body the Rust message names
+    assert "kx = 0.1" in stop_hint(ValueError("ux - Vx = -0.01 <= 0 at t = 1.000 s: ..."), p)
+    assert stop_hint(ValueError("something new"), p) is None
+    # on the patch (a current the swimmer can beat): the body the error names
     q = TableII(Vx=-0.05)
-    msg = "body {} (bounding box ...) is not inside the domain x in [0.1, 1.6], y in [0.3, 0.75]"
-    assert stop_hint(msg.format(7), q).startswith(
+    edge = "body {} (bounding box ...) is not inside x in [0.1, 1.6], y in [0.3, 0.75]"
+    assert stop_hint(_error(_core.PatchEdgeError, edge.format(7), body=7), q).startswith(
         "link 8 of 8 of the swimmer reached the edge of the refinement"
     )
-    assert stop_hint(msg.format(8), q).startswith(
+    assert stop_hint(_error(_core.PatchEdgeError, edge.format(8), body=8), q).startswith(
         "body 8 (an obstacle or a spring body, added after the 8 links)"
     )
-    assert stop_hint("a body is not inside the domain", q).startswith(
+    assert stop_hint(_core.PatchEdgeError("a body is outside the patch"), q).startswith(
         "a body (link, obstacle or spring body)"
     )
+    # leaving the coarse domain on a patched run is the domain's edge, not the patch's
+    assert stop_hint(ValueError("body 3 is not inside the domain"), q).startswith("the start")
 
 
 def test_per_period_power_is_the_exact_work_counter():

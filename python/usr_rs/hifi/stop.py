@@ -3,14 +3,14 @@
 The solver and the controller refuse a step with an error (links overlapping or leaving the domain,
 an indefinite mass matrix, non-finite values, a controller singularity). :func:`stop_reason` turns
 such an error into the one line a run reports, ``"<reason>; likely cause: <parameters>"``. The
-reason is recognised from the error's text (:func:`stop_hint`); this module is the one place that
-reads it.
+solver's typed errors (:class:`usr_rs._core.LinkOverlapError`, :class:`usr_rs._core.PatchEdgeError`)
+are recognised by their class; the others by their text (:func:`stop_hint`), this module being
+the one place that reads it.
 """
 
 from __future__ import annotations
 
-import re
-
+from usr_rs import _core
 from usr_rs.params.hifi import TableII
 
 #: Measured top speed [m/s] of the 8-link swimmer through the water (Table II gait, up to 2 Hz;
@@ -21,56 +21,65 @@ SWIMMER_TOP_SPEED = 0.22
 def stop_reason(error: BaseException, p: TableII) -> str:
     """The line a run reports for ``error`` (raised by the solver or the controller): its message,
     and the likely cause among the parameters of ``p`` when one is known."""
-    hint = stop_hint(str(error), p)
+    hint = stop_hint(error, p)
     return f"{error}; likely cause: {hint}" if hint else str(error)
 
 
-def _which_body(message: str, n_links: int) -> str:
-    """The body that the solver's "body K … is not inside the domain" names: the links come first
-    (bodies 0 … n_links − 1), then obstacles and spring bodies in the order they were added."""
-    m = re.search(r"\bbody (\d+)\b", message)
-    if m is None:
+def _which_body(k: int | None, n_links: int) -> str:
+    """Body ``k`` of the solver: the links come first (bodies 0 … n_links − 1), then obstacles and
+    spring bodies in the order they were added."""
+    if k is None:
         return "a body (link, obstacle or spring body)"
-    k = int(m.group(1))
     if k < n_links:
         return f"link {k + 1} of {n_links} of the swimmer"
     return f"body {k} (an obstacle or a spring body, added after the {n_links} links)"
 
 
-def stop_hint(message: str, p: TableII) -> str | None:
-    """The parameters most likely at fault for a run that stopped with ``message`` (None: unknown)."""
-    if "overlap" in message:
+def _start_or_target(p: TableII) -> str:
+    return f"the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m"
+
+
+def _carried_out(p: TableII) -> str | None:
+    """A body left the domain or the patch: the current, when the swimmer cannot beat it."""
+    if abs(p.Vx) <= SWIMMER_TOP_SPEED:
+        return None
+    return (
+        f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ "
+        f"{SWIMMER_TOP_SPEED} m/s) and carries it out; otherwise {_start_or_target(p)}"
+    )
+
+
+def stop_hint(error: BaseException, p: TableII) -> str | None:
+    """The parameters most likely at fault for a run that stopped with ``error`` (None: unknown)."""
+    if isinstance(error, _core.LinkOverlapError):
         cells = p.link_cells
         return (
             f"the joint gains or the gait amplitude (k_phi1 = {p.k_phi1:g}, k_phi2 = {p.k_phi2:g}, "
             f"alpha_deg = {p.alpha_deg:g}), or the grid (nx = {p.nx}, ny = {p.ny}: {cells:.1f} cells "
             "across a link; under ~2 the forces on the links are unresolved)"
         )
+    if isinstance(error, _core.PatchEdgeError):
+        if (current := _carried_out(p)) is not None:
+            return current
+        box = f"[{p.patch_x0:g}, {p.patch_x1:g}]×[{p.patch_y0:g}, {p.patch_y1:g}] m"
+        return (
+            f"{_which_body(getattr(error, 'body', None), p.n_links)} reached the edge of the "
+            f"refinement patch {box} (bodies stay a few cells inside it): widen it (patch_x0 … "
+            f"patch_y1), or set patch_ratio=0 for one level; otherwise {_start_or_target(p)}"
+        )
+    message = str(error)
     if "not positive definite" in message:
         return (
             f"lambda_f = {p.lambda_f:g} 1/s (the penalization factor; Table II: 1e4): too stiff a "
             "penalization makes the coupled MBS step indefinite"
         )
     if "not inside the domain" in message:
-        if abs(p.Vx) > SWIMMER_TOP_SPEED:
-            return (
-                f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ "
-                f"{SWIMMER_TOP_SPEED} m/s) and carries it out; otherwise the start (x0, y0) = "
-                f"({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m"
-            )
-        if p.patch_ratio:
-            box = f"[{p.patch_x0:g}, {p.patch_x1:g}]×[{p.patch_y0:g}, {p.patch_y1:g}] m"
-            return (
-                f"{_which_body(message, p.n_links)} reached the edge of the refinement patch {box} "
-                "(bodies stay a few cells "
-                "inside it): widen it (patch_x0 … patch_y1), or set patch_ratio=0 for one level; "
-                f"otherwise the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = "
-                f"({p.xd:g}, {p.yd:g}) m"
-            )
+        if (current := _carried_out(p)) is not None:
+            return current
         return (
-            f"the start (x0, y0) = ({p.x0:g}, {p.y0:g}) m or the target (xd, yd) = ({p.xd:g}, {p.yd:g}) m "
-            f"too close to the domain's edge [0, {p.lx:g}]×[0, {p.ly:g}] m, or the current Vx = {p.Vx:g} m/s "
-            f"against the swimmer's speed (top ≈ {SWIMMER_TOP_SPEED} m/s)"
+            f"{_start_or_target(p)} too close to the domain's edge [0, {p.lx:g}]×[0, {p.ly:g}] m, "
+            f"or the current Vx = {p.Vx:g} m/s against the swimmer's speed (top ≈ "
+            f"{SWIMMER_TOP_SPEED} m/s)"
         )
     if "ux - Vx" in message:
         return (
