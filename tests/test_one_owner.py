@@ -31,6 +31,8 @@ _COPIES = {
     "grid cap 2^27 cells": re.compile(r"2\s*\*\*\s*27|1\s*<<\s*27"),
     "eps_factor range [0.5, 8]": re.compile(r"\[0\.5, 8\]"),
     "n_links cap 1000": re.compile(r"MAX_LINKS\s*=\s*1000"),
+    "patch_ratio range [2, 16]": re.compile(r"\[2, 16\]|\b2…16\b|\ble=16\b"),
+    "patch margin of 2 coarse cells": re.compile(r"\b2(\.0)?\s*[*/]\s*(domain\.h|flow\.d_over_h)"),
 }
 
 

@@ -20,6 +20,7 @@ from usr_rs.params.parts import (
     MAX_CELLS,
     MAX_CELLS_AXIS,
     MAX_LINKS,
+    PATCH_MARGIN,
     CouplingNumerics,
     CurrentParams,
     Domain,
@@ -110,10 +111,11 @@ class PatchBox(Params):
 
 
 def check_patch(refinement: Refinement, box: PatchBox, domain: Domain) -> None:
-    """A refinement patch (``patch_ratio`` ≥ 2) lies inside the domain, 2 cells from its edge."""
+    """A refinement patch (``patch_ratio`` ≥ 2) lies inside the domain, ``PATCH_MARGIN`` cells from
+    its edge."""
     if not refinement.patch_ratio:
         return
-    m = 2.0 * domain.h
+    m = PATCH_MARGIN * domain.h
     for name, lo, hi, v in (
         ("patch_x0", m, box.patch_x1, box.patch_x0),
         ("patch_x1", box.patch_x0, domain.lx - m, box.patch_x1),

@@ -31,6 +31,10 @@ MAX_CELLS_AXIS = _L["nx"][1]
 MAX_CELLS = _L["grid_cells"]
 #: Most MBS sub-steps per fluid step.
 MAX_SUBSTEPS = _L["n_sub"][1]
+#: Accepted refinement ratios h_coarse / h_fine, and the coarse cells a patch keeps from the
+#: domain's edge.
+PATCH_RATIO = _L["patch_ratio"]
+PATCH_MARGIN = _L["patch_margin"]
 
 
 @dataclass(frozen=True)
@@ -317,9 +321,18 @@ class Refinement(Params):
     """Local refinement (docs/refinement.md): a fine patch of ``patch_ratio`` cells per coarse cell."""
 
     patch_ratio: int = param(
-        2, "", "refinement patch around the swimmer: 0 off, or the ratio 2…16", ge=0, le=16, integer=True
+        2,
+        "",
+        f"refinement patch around the swimmer: 0 off, or the ratio {PATCH_RATIO[0]}…{PATCH_RATIO[1]}",
+        ge=0,
+        le=PATCH_RATIO[1],
+        integer=True,
     )
 
     def validate(self) -> None:
-        if self.patch_ratio == 1:
-            raise ValueError("invalid patch_ratio = 1: allowed 0 (no patch) or an integer in [2, 16]")
+        if 0 < self.patch_ratio < PATCH_RATIO[0]:
+            lo, hi = PATCH_RATIO
+            raise ValueError(
+                f"invalid patch_ratio = {self.patch_ratio}: allowed 0 (no patch) or an integer in "
+                f"[{lo}, {hi}]"
+            )

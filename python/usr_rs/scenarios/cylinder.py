@@ -24,7 +24,7 @@ import numpy as np
 from usr_rs.fluid import FluidSolver
 from usr_rs.params.base import Params, param
 from usr_rs.params.compose import Changed, Composite, part
-from usr_rs.params.parts import FluidNumerics, Refinement
+from usr_rs.params.parts import PATCH_MARGIN, PATCH_RATIO, FluidNumerics, Refinement
 from usr_rs.patched import PatchedSolver
 from usr_rs.results import Result
 from usr_rs.scenarios import register
@@ -74,10 +74,10 @@ class CylinderPatch(Params):
 
 
 def check_cylinder_patch(refinement: Refinement, box: CylinderPatch, flow: CylinderFlow) -> None:
-    """With a patch (``patch_ratio`` ≥ 2): the patch 2 coarse cells inside the domain."""
+    """With a patch (``patch_ratio`` ≥ 2): the patch ``PATCH_MARGIN`` coarse cells inside the domain."""
     if not refinement.patch_ratio:
         return
-    margin = 2.0 / flow.d_over_h  # 2 coarse cells, in diameters
+    margin = PATCH_MARGIN / flow.d_over_h  # in diameters
     if flow.x_cyl - box.patch_up < margin or flow.x_cyl + box.patch_down > flow.length - margin:
         raise ValueError(
             f"invalid patch_up = {box.patch_up}, patch_down = {box.patch_down}: allowed "
@@ -111,7 +111,9 @@ class CylinderParams(Composite):
     refinement: Refinement = part(
         Refinement,
         patch_ratio=Changed(
-            0, doc="local refinement around the cylinder (docs/refinement.md): 0 off, or the ratio 2…16"
+            0,
+            doc="local refinement around the cylinder (docs/refinement.md): 0 off, or the ratio "
+            f"{PATCH_RATIO[0]}…{PATCH_RATIO[1]}",
         ),
     )
     patch: CylinderPatch = part(CylinderPatch)
