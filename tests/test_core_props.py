@@ -119,30 +119,40 @@ def test_the_valid_call_is_accepted(name, factory, fn, valid):
     _call(factory, fn, valid)
 
 
+def _draw(data: st.DataObject, valid: dict, values: st.SearchStrategy) -> tuple[str, object]:
+    """One argument of the valid call and the value drawn for it."""
+    return data.draw(st.sampled_from(sorted(valid)), label="argument"), data.draw(values, label="value")
+
+
+def _refused(name: str, factory, fn, kwargs: dict, arg: str) -> bool:
+    """Whether the call raised ``ValueError``/``TypeError``; any other exception (a Rust panic is a
+    ``BaseException``) fails the test."""
+    try:
+        _call(factory, fn, kwargs)
+    except (ValueError, TypeError):
+        return True
+    except BaseException as e:  # noqa: BLE001
+        pytest.fail(f"{name}({arg}={kwargs[arg]!r}) raised {type(e).__name__}: {e}")
+    return False
+
+
 @pytest.mark.parametrize(("name", "factory", "fn", "valid"), CALLS, ids=[c[0] for c in CALLS])
 @settings(max_examples=60, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 @given(data=st.data())
 def test_garbage_is_refused_with_a_value_or_type_error(name, factory, fn, valid, data):
-    arg = data.draw(st.sampled_from(sorted(valid)), label="argument")
-    value = data.draw(_GARBAGE, label="value")
+    arg, value = _draw(data, valid, _GARBAGE)
     if value is None and (name, arg) in _OPTIONAL:
         return
     COUNTS[f"{name} garbage"] += 1
-    try:
-        _call(factory, fn, {**valid, arg: value})
-    except (ValueError, TypeError):
-        return
-    except BaseException as e:  # a Rust panic is a BaseException  # noqa: BLE001
-        pytest.fail(f"{name}({arg}={value!r}) raised {type(e).__name__}: {e}")
-    pytest.fail(f"{name}({arg}={value!r}) accepted garbage")
+    if not _refused(name, factory, fn, {**valid, arg: value}, arg):
+        pytest.fail(f"{name}({arg}={value!r}) accepted garbage")
 
 
 @pytest.mark.parametrize(("name", "factory", "fn", "valid"), CALLS, ids=[c[0] for c in CALLS])
 @settings(max_examples=30, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 @given(data=st.data())
 def test_extreme_values_are_accepted_or_refused_without_a_panic(name, factory, fn, valid, data):
-    arg = data.draw(st.sampled_from(sorted(valid)), label="argument")
-    value = data.draw(_HUGE, label="value")
+    arg, value = _draw(data, valid, _HUGE)
     if name in ("FluidSolver()", "PatchedSolver()", "SnakeMBS()", "snake_matrices") and arg in (
         "nx",
         "ny",
@@ -152,12 +162,7 @@ def test_extreme_values_are_accepted_or_refused_without_a_panic(name, factory, f
     if "advance" in name or name.endswith("step_to"):
         return  # a huge target is refused by the step budget; a valid one runs too long for a property
     COUNTS[f"{name} extreme"] += 1
-    try:
-        _call(factory, fn, {**valid, arg: value})
-    except (ValueError, TypeError):
-        pass
-    except BaseException as e:  # noqa: BLE001
-        pytest.fail(f"{name}({arg}={value!r}) raised {type(e).__name__}: {e}")
+    _refused(name, factory, fn, {**valid, arg: value}, arg)
 
 
 def test_the_refusal_names_the_parameter():

@@ -219,7 +219,37 @@ class PatchedSolver(_Fluid):
     def circulation(self) -> float: ...
     def fine_vorticity(self) -> npt.NDArray[np.float64]: ...
 
-class CoupledSim:
+class MountedBody(TypedDict, total=False):
+    """The shape and start of an elastically mounted body: a circle (``r``) or an ellipse (``a``,
+    ``b``) rotated by ``angle`` (0), displaced by ``offset`` (0, 0, 0) from its anchor and moving
+    with ``velocity`` (0, 0, 0)."""
+
+    r: float | None
+    a: float | None
+    b: float | None
+    angle: float
+    offset: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+
+class _Coupled:
+    """What both coupled solvers share (the fluid's clock, fields and the saved state)."""
+
+    @property
+    def t(self) -> float: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def last_dt(self) -> float: ...
+    def vorticity(self) -> npt.NDArray[np.float64]: ...
+    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None:
+        """Shape exactly (ny, nx), finite; ``t`` finite, >= 0. Nothing changes on error."""
+    def chi(self) -> npt.NDArray[np.float64]: ...
+    def grid(self) -> tuple[int, int, float, float, float]: ...
+    def export_state(self) -> npt.NDArray[np.float64]: ...
+    def import_state(self, s: npt.ArrayLike) -> None:
+        """Validated: length, finite, ``t`` equal to the fluid time (and the MBS clock in [0, t])."""
+
+class CoupledSim(_Coupled):
     """VPM fluid + N-link snake stepped together in Rust (Algorithm 1; crates/fsi).
 
     Use :class:`usr_rs.coupled.CoupledSim` (``from_params`` builds one from a TableII).
@@ -260,12 +290,6 @@ class CoupledSim:
     ) -> None: ...
     def advance_pd(self, t_end: float) -> int: ...
     def last_torques(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
-    @property
-    def last_dt(self) -> float: ...
     def link_poses(self) -> npt.NDArray[np.float64]: ...
     def link_velocities(self) -> npt.NDArray[np.float64]: ...
     def loads(self) -> npt.NDArray[np.float64]: ...
@@ -275,25 +299,11 @@ class CoupledSim:
         mount: SpringMount,
         x: float,
         y: float,
-        *,
-        r: float | None = None,
-        a: float | None = None,
-        b: float | None = None,
-        angle: float = 0.0,
-        offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        **shape: Unpack[MountedBody],
     ) -> int:
         """An elastically mounted body coupled with the links (see ``SpringSim.add_body``)."""
     def spring_body(self, k: int) -> dict[str, object]: ...
     def total_work(self) -> tuple[float, float]: ...
-    def export_state(self) -> npt.NDArray[np.float64]: ...
-    def import_state(self, s: npt.ArrayLike) -> None:
-        """Validated: length, finite, ``t`` equal to the fluid time, MBS clock in [0, t]."""
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
-    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None:
-        """Shape exactly (ny, nx), finite; ``t`` finite, >= 0. Nothing changes on error."""
-    def chi(self) -> npt.NDArray[np.float64]: ...
-    def grid(self) -> tuple[int, int, float, float, float]: ...
 
 def potential_added_mass(
     rho_f: float, *, r: float | None = None, a: float | None = None, b: float | None = None
@@ -330,7 +340,7 @@ class SpringMount:
     @property
     def added_mass(self) -> tuple[float, float, float]: ...
 
-class SpringSim:
+class SpringSim(_Coupled):
     """VPM fluid + elastically mounted rigid bodies stepped together in Rust (no snake; crates/fsi).
 
     Use :class:`usr_rs.spring.SpringSim`.
@@ -345,13 +355,7 @@ class SpringSim:
         mount: SpringMount,
         x: float,
         y: float,
-        *,
-        r: float | None = None,
-        a: float | None = None,
-        b: float | None = None,
-        angle: float = 0.0,
-        offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        **shape: Unpack[MountedBody],
     ) -> int:
         """A circle (``r``) or ellipse (``a``, ``b``) on ``mount`` anchored at (x, y, angle)."""
     @property
@@ -362,15 +366,3 @@ class SpringSim:
     def step_to(self, t_end: float) -> float:
         """One adaptive step towards ``t_end``, the last ones cut to land on it; returns Δt."""
     def advance(self, t_end: float) -> int: ...
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
-    @property
-    def last_dt(self) -> float: ...
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
-    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None: ...
-    def export_state(self) -> npt.NDArray[np.float64]: ...
-    def import_state(self, s: npt.ArrayLike) -> None: ...
-    def chi(self) -> npt.NDArray[np.float64]: ...
-    def grid(self) -> tuple[int, int, float, float, float]: ...
