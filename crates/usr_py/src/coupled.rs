@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{self, fsi as err, mbs as me, vpm as e, ArrayIn};
 use crate::fluid::PyFluidSolver;
-use crate::fluid_view;
+use crate::fluid_view::coupled_class;
 use crate::mbs::PySnakeMbs;
 use crate::patched::PyPatchedSolver;
 use crate::spring::{self, PySpringMount};
@@ -147,8 +147,9 @@ pub struct PyCoupledSim {
     inner: Box<dyn Coupled>,
 }
 
-#[pymethods]
-impl PyCoupledSim {
+coupled_class! {
+    PyCoupledSim;
+
     /// Exactly what `fsi::CoupledSim::new` takes: the `fluid` (a `FluidSolver` with its numerics
     /// and any fixed bodies, e.g. obstacles, already added: fluid bodies `0..n_bodies`, the links
     /// follow), the `snake` (a `SnakeMBS` with its added mass and initial state) and the current
@@ -303,24 +304,6 @@ impl PyCoupledSim {
         Array1::from(self.inner.last_torques().to_vec()).into_pyarray(py)
     }
 
-    /// Simulation time (s).
-    #[getter]
-    fn t(&self) -> f64 {
-        self.inner.t()
-    }
-
-    /// Fluid steps taken.
-    #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.fluid().steps()
-    }
-
-    /// Last Δt (s).
-    #[getter]
-    fn last_dt(&self) -> f64 {
-        self.inner.fluid().last_dt()
-    }
-
     /// Link CM poses `(N, 3)`: x, y, angle.
     fn link_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.snake().n_links();
@@ -405,43 +388,6 @@ impl PyCoupledSim {
     /// Accumulated (joint work, hydrodynamic work) in J per unit depth.
     fn total_work(&self) -> (f64, f64) {
         self.inner.total_work()
-    }
-
-    /// Vorticity `(ny, nx)`.
-    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::vorticity(py, self.inner.fluid())
-    }
-
-    /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the simulation time `t`
-    /// (finite, >= 0, within 1e9 adaptive steps) to resume from a checkpoint. On error nothing
-    /// changes.
-    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: convert::Real) -> PyResult<()> {
-        let t = t.0;
-        fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t)
-    }
-
-    /// Solver state besides ω and the MBS state (projection history, forces, MBS aux, work):
-    /// save it with the vorticity for an exact resume.
-    fn export_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from(self.inner.export_state()).into_pyarray(py)
-    }
-
-    /// Restore [`export_state`]; call after `set_vorticity` (with the checkpoint's `t`) and
-    /// `set_state`. Validated: length as exported, finite, `t` equal to the fluid time, the MBS
-    /// clock within `[0, t]`, counters and histories plausible. On error nothing changes.
-    fn import_state(&mut self, s: ArrayIn<'_>) -> PyResult<()> {
-        let v = fluid_view::state_in(&s, self.inner.export_state().len())?;
-        self.inner.import_state(&v).map_err(err)
-    }
-
-    /// Characteristic function χ `(ny, nx)` of all bodies.
-    fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::chi(py, self.inner.fluid_mut())
-    }
-
-    /// Grid `(nx, ny, h, x0, y0)`.
-    fn grid(&self) -> (usize, usize, f64, f64, f64) {
-        fluid_view::grid(self.inner.fluid())
     }
 }
 

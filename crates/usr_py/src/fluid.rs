@@ -13,15 +13,8 @@ use crate::convert::{self, vpm as err, ArrayIn, Count, Real, Values};
 use crate::solver_surface::{fluid_class, Numerics};
 use vpm_core::{Boundary, Flow, FluidSolver, Grid, Params, Pose, Shape};
 
-/// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
-#[pyclass(name = "FluidSolver", module = "usr_rs._core")]
-pub struct PyFluidSolver {
-    inner: convert::Owned<FluidSolver>,
-}
-
-convert::owned_accessors!(PyFluidSolver, FluidSolver);
-
 fluid_class! {
+    /// 2-D VPM Navier–Stokes solver with Brinkman penalization (Algorithm 1 of the paper).
     PyFluidSolver(FluidSolver, "FluidSolver");
     new(* periodic: bool = false) => |grid, mut p: Params, periodic: bool| {
         p.boundary = if periodic {

@@ -1,6 +1,6 @@
 //! The fluid accessors every coupled simulation class shares (`CoupledSim`, `SpringSim`): the
-//! vorticity out and in (with the time, for checkpoints), χ, the grid and the checked import of
-//! an exported state. One implementation each; the pyclasses forward to them.
+//! clock, the vorticity out and in (with the time, for checkpoints), χ, the grid and the checked
+//! import of an exported state. One implementation each, bound once by [`coupled_class!`].
 
 use numpy::PyArray2;
 use pyo3::prelude::*;
@@ -49,3 +49,82 @@ pub fn state_in(s: &ArrayIn<'_>, len: usize) -> PyResult<Vec<f64>> {
         Values::Finite,
     )
 }
+
+/// `#[pymethods]` of a coupled simulation class `$class` whose `inner` has `t()`, `fluid()`,
+/// `fluid_mut()` (a `vpm_core::Flow`), `export_state()` and `import_state()` (an `FsiError`):
+/// the class's own methods `$own`, then the fluid's clock and fields and the saved state, the
+/// same for every coupled class.
+macro_rules! coupled_class {
+    ($class:ident; $($own:tt)*) => {
+        #[pymethods]
+        impl $class {
+            $($own)*
+
+            /// Simulation time (s).
+            #[getter]
+            fn t(&self) -> f64 {
+                self.inner.t()
+            }
+
+            /// Fluid steps taken.
+            #[getter]
+            fn steps(&self) -> u64 {
+                vpm_core::Flow::steps(self.inner.fluid())
+            }
+
+            /// Last Δt (s).
+            #[getter]
+            fn last_dt(&self) -> f64 {
+                vpm_core::Flow::last_dt(self.inner.fluid())
+            }
+
+            /// Vorticity `(ny, nx)`.
+            fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+                $crate::fluid_view::vorticity(py, self.inner.fluid())
+            }
+
+            /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the simulation time
+            /// `t` (finite, >= 0, within 1e9 adaptive steps) to resume from a checkpoint, then
+            /// `import_state`. On error nothing changes.
+            fn set_vorticity(
+                &mut self,
+                omega: $crate::convert::ArrayIn<'_>,
+                t: $crate::convert::Real,
+            ) -> PyResult<()> {
+                $crate::fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t.0)
+            }
+
+            /// Solver state besides ω (and the MBS state): the fluid's projection history and
+            /// forces, the bodies' held corrections and loads, the work counters. Save it with the
+            /// vorticity for an exact resume.
+            fn export_state<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+                numpy::IntoPyArray::into_pyarray(
+                    numpy::ndarray::Array1::from(self.inner.export_state()),
+                    py,
+                )
+            }
+
+            /// Restore `export_state` (same bodies added); call after `set_vorticity` (with the
+            /// checkpoint's `t`) and, with a snake, `set_state`. Validated: length as exported,
+            /// finite, `t` equal to the fluid time, the MBS clock within `[0, t]`, counters and
+            /// histories plausible. On error nothing changes.
+            fn import_state(&mut self, s: $crate::convert::ArrayIn<'_>) -> PyResult<()> {
+                let v = $crate::fluid_view::state_in(&s, self.inner.export_state().len())?;
+                self.inner
+                    .import_state(&v)
+                    .map_err($crate::convert::fsi)
+            }
+
+            /// Characteristic function χ `(ny, nx)` of all bodies.
+            fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+                $crate::fluid_view::chi(py, self.inner.fluid_mut())
+            }
+
+            /// Grid `(nx, ny, h, x0, y0)`.
+            fn grid(&self) -> (usize, usize, f64, f64, f64) {
+                $crate::fluid_view::grid(self.inner.fluid())
+            }
+        }
+    };
+}
+pub(crate) use coupled_class;

@@ -12,15 +12,8 @@ use crate::convert::{self, vpm as err, Count, Real};
 use crate::solver_surface::{fluid_class, Numerics};
 use vpm_core::{Flow, Grid, Params, PatchedSolver, Pose, Shape};
 
-/// Two-level VPM solver: the coarse grid on the whole domain and a fine patch around the bodies.
-#[pyclass(name = "PatchedSolver", module = "usr_rs._core")]
-pub struct PyPatchedSolver {
-    inner: convert::Owned<PatchedSolver>,
-}
-
-convert::owned_accessors!(PyPatchedSolver, PatchedSolver);
-
 fluid_class! {
+    /// Two-level VPM solver: the coarse grid on the whole domain and a fine patch around the bodies.
     PyPatchedSolver(PatchedSolver, "PatchedSolver");
     new(* cells: (Count, Count), size: (Count, Count), ratio: Count) =>
         |grid, p: Params, cells: (Count, Count), size: (Count, Count), ratio: Count| {

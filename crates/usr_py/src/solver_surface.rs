@@ -59,16 +59,26 @@ pub(crate) fn forces_dict<'py>(
     Ok(d)
 }
 
-/// `#[pymethods]` of a fluid-solver class `$class` owning a `$core: vpm_core::Flow`:
+/// A fluid-solver class `$class` (Python name `$name`) owning a `$core: vpm_core::Flow`: the
+/// `#[pyclass]` with its accessors, then `#[pymethods]` with
 /// `new(nx, ny, lx, ly, nu, *, <$kw>, origin, free_stream, <numerics>, precision)` building the
-/// core with `$build(grid, params, $kw...)`, then every shared method; `$own` are the class's own
+/// core with `$build(grid, params, $kw...)` and every shared method; `$own` are the class's own
 /// methods.
 macro_rules! fluid_class {
     (
-        $class:ident($core:ty, $name:literal);
+        $(#[$attr:meta])*
+        $class:ident($core:ty, $name:tt);
         new(* $($kw:ident: $kwty:ty $(= $kwdef:tt)?),*) => $build:expr;
         $($own:tt)*
     ) => {
+        $(#[$attr])*
+        #[pyclass(name = $name, module = "usr_rs._core")]
+        pub struct $class {
+            inner: $crate::convert::Owned<$core>,
+        }
+
+        $crate::convert::owned_accessors!($class, $core);
+
         #[pymethods]
         impl $class {
             #[new]

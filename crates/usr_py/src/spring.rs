@@ -3,15 +3,13 @@
 //! conversion and GIL release only. The same bodies join a snake simulation through
 //! `CoupledSim.add_spring_body`, which takes the same arguments ([`shape`], [`body_dict`]).
 
-use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{self, fsi as err, ArrayIn};
+use crate::convert::{self, fsi as err};
 use crate::fluid::PyFluidSolver;
-use crate::fluid_view;
+use crate::fluid_view::coupled_class;
 use fsi::{Current, Placement, SpringBody, SpringMount, SpringSim};
 use vpm_core::Shape;
 
@@ -176,8 +174,9 @@ pub struct PySpringSim {
     inner: SpringSim,
 }
 
-#[pymethods]
-impl PySpringSim {
+coupled_class! {
+    PySpringSim;
+
     /// The `fluid` (a `FluidSolver` with its numerics and any fixed bodies, moved in: using it
     /// afterwards raises `ValueError`) and the current `U∞(t) = (vx, −vy_amp sin(vy_freq t))`, the
     /// fluid's free stream at every step.
@@ -265,59 +264,6 @@ impl PySpringSim {
         let t_end = t_end.0;
         let inner = &mut self.inner;
         py.detach(|| inner.advance(t_end)).map_err(err)
-    }
-
-    /// Simulation time (s).
-    #[getter]
-    fn t(&self) -> f64 {
-        self.inner.t()
-    }
-
-    /// Fluid steps taken.
-    #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.fluid().steps()
-    }
-
-    /// Last Δt (s).
-    #[getter]
-    fn last_dt(&self) -> f64 {
-        self.inner.fluid().last_dt()
-    }
-
-    /// Vorticity `(ny, nx)`.
-    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::vorticity(py, self.inner.fluid())
-    }
-
-    /// Replace the vorticity (shape `(ny, nx)`, finite) and the time `t` (to resume from a
-    /// checkpoint, then `import_state`). On error nothing changes.
-    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: convert::Real) -> PyResult<()> {
-        let t = t.0;
-        fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t)
-    }
-
-    /// State besides ω (fluid projection history and forces, each body's state, held correction
-    /// and load): save it with the vorticity for an exact resume.
-    fn export_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from(self.inner.export_state()).into_pyarray(py)
-    }
-
-    /// Restore `export_state` (same bodies added); call after `set_vorticity`. On error nothing
-    /// changes.
-    fn import_state(&mut self, s: ArrayIn<'_>) -> PyResult<()> {
-        let v = fluid_view::state_in(&s, self.inner.export_state().len())?;
-        self.inner.import_state(&v).map_err(err)
-    }
-
-    /// Characteristic function χ `(ny, nx)` of all bodies.
-    fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::chi(py, self.inner.fluid_mut())
-    }
-
-    /// Grid `(nx, ny, h, x0, y0)`.
-    fn grid(&self) -> (usize, usize, f64, f64, f64) {
-        fluid_view::grid(self.inner.fluid())
     }
 }
 
