@@ -18,7 +18,7 @@ use crate::fluid::PyFluidSolver;
 use crate::fluid_view::coupled_class;
 use crate::mbs::PySnakeMbs;
 use crate::patched::PyPatchedSolver;
-use crate::spring::{self, PySpringMount};
+use crate::spring;
 use fsi::{CoupledSim, Current, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
 use pyo3::types::PyDict;
 use snake_mbs::SnakeMbs;
@@ -148,7 +148,7 @@ pub struct PyCoupledSim {
 }
 
 coupled_class! {
-    PyCoupledSim;
+    PyCoupledSim, add_spring_body;
 
     /// Exactly what `fsi::CoupledSim::new` takes: the `fluid` (a `FluidSolver` with its numerics
     /// and any fixed bodies, e.g. obstacles, already added: fluid bodies `0..n_bodies`, the links
@@ -347,36 +347,6 @@ coupled_class! {
             .map(|i| f.penalization[i] + f.projection[i])
             .collect();
         Ok(Array1::from(v).into_pyarray(py))
-    }
-
-    /// Add an elastically mounted body on `mount` anchored at `(x, y, angle)` (a circle `r` or an
-    /// ellipse `a`, `b`; see `SpringSim.add_body`), coupled in every following step (Algorithm 1
-    /// with the links). Returns its index among the spring bodies.
-    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = convert::Real(0.0),
-                        offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_spring_body(
-        &mut self,
-        mount: &PySpringMount,
-        x: convert::Real,
-        y: convert::Real,
-        r: Option<convert::Real>,
-        a: Option<convert::Real>,
-        b: Option<convert::Real>,
-        angle: convert::Real,
-        offset: (f64, f64, f64),
-        velocity: (f64, f64, f64),
-    ) -> PyResult<usize> {
-        let x = x.0;
-        let y = y.0;
-        let angle = angle.0;
-        self.inner
-            .add_spring_body(
-                spring::shape(r, a, b)?,
-                mount.inner,
-                spring::placement(x, y, angle, offset, velocity),
-            )
-            .map_err(err)
     }
 
     /// Spring body `k`'s state and last load (keys as `SpringSim.body`).

@@ -51,14 +51,41 @@ pub fn state_in(s: &ArrayIn<'_>, len: usize) -> PyResult<Vec<f64>> {
 }
 
 /// `#[pymethods]` of a coupled simulation class `$class` whose `inner` has `t()`, `fluid()`,
-/// `fluid_mut()` (a `vpm_core::Flow`), `export_state()` and `import_state()` (an `FsiError`):
-/// the class's own methods `$own`, then the fluid's clock and fields and the saved state, the
-/// same for every coupled class.
+/// `fluid_mut()` (a `vpm_core::Flow`), `export_state()`, `import_state()` and `$add(shape, mount,
+/// placement)` (errors an `FsiError`): the class's own methods `$own`, then the method `$add`
+/// adding a spring body, the fluid's clock and fields and the saved state, the same for every
+/// coupled class.
 macro_rules! coupled_class {
-    ($class:ident; $($own:tt)*) => {
+    ($class:ident, $add:ident; $($own:tt)*) => {
         #[pymethods]
         impl $class {
             $($own)*
+
+            /// Add an elastically mounted body on `mount` anchored at `(x, y, angle)`: a circle
+            /// (`r`) or an ellipse (`a`, `b`), starting at anchor + `offset` (per free degree of
+            /// freedom) with `velocity`, coupled in every following step. Returns its index among
+            /// the spring bodies.
+            #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None,
+                                angle = $crate::convert::Real(0.0),
+                                offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
+            #[allow(clippy::too_many_arguments)]
+            fn $add(
+                &mut self,
+                mount: &$crate::spring::PySpringMount,
+                x: $crate::convert::Real,
+                y: $crate::convert::Real,
+                r: Option<$crate::convert::Real>,
+                a: Option<$crate::convert::Real>,
+                b: Option<$crate::convert::Real>,
+                angle: $crate::convert::Real,
+                offset: (f64, f64, f64),
+                velocity: (f64, f64, f64),
+            ) -> PyResult<usize> {
+                let placement = $crate::spring::placement(x.0, y.0, angle.0, offset, velocity);
+                self.inner
+                    .$add($crate::spring::shape(r, a, b)?, mount.inner, placement)
+                    .map_err($crate::convert::fsi)
+            }
 
             /// Simulation time (s).
             #[getter]

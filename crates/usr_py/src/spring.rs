@@ -175,7 +175,7 @@ pub struct PySpringSim {
 }
 
 coupled_class! {
-    PySpringSim;
+    PySpringSim, add_body;
 
     /// The `fluid` (a `FluidSolver` with its numerics and any fixed bodies, moved in: using it
     /// afterwards raises `ValueError`) and the current `U∞(t) = (vx, −vy_amp sin(vy_freq t))`, the
@@ -200,36 +200,6 @@ coupled_class! {
         Ok(Self {
             inner: SpringSim::new(f, current).map_err(err)?,
         })
-    }
-
-    /// Add a body on `mount` anchored at `(x, y, angle)`: a circle (`r`) or an ellipse (`a`, `b`),
-    /// starting at anchor + `offset` (per free degree of freedom) with `velocity`. Returns its
-    /// index among the spring bodies.
-    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = convert::Real(0.0),
-                        offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_body(
-        &mut self,
-        mount: &PySpringMount,
-        x: convert::Real,
-        y: convert::Real,
-        r: Option<convert::Real>,
-        a: Option<convert::Real>,
-        b: Option<convert::Real>,
-        angle: convert::Real,
-        offset: (f64, f64, f64),
-        velocity: (f64, f64, f64),
-    ) -> PyResult<usize> {
-        let x = x.0;
-        let y = y.0;
-        let angle = angle.0;
-        self.inner
-            .add_body(
-                shape(r, a, b)?,
-                mount.inner,
-                placement(x, y, angle, offset, velocity),
-            )
-            .map_err(err)
     }
 
     /// Number of spring bodies.

@@ -41,12 +41,9 @@ def _start_or_target(p: TableII) -> str:
 
 def _carried_out(p: TableII) -> str | None:
     """A body left the domain or the patch: the current, when the swimmer cannot beat it."""
-    if abs(p.Vx) <= SWIMMER_TOP_SPEED:
-        return None
-    return (
-        f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ "
-        f"{SWIMMER_TOP_SPEED} m/s) and carries it out; otherwise {_start_or_target(p)}"
-    )
+    fast = abs(p.Vx) > SWIMMER_TOP_SPEED
+    why = f"the current Vx = {p.Vx:g} m/s is faster than the swimmer (top speed ≈ {SWIMMER_TOP_SPEED} m/s)"
+    return f"{why} and carries it out; otherwise {_start_or_target(p)}" if fast else None
 
 
 def stop_hint(error: BaseException, p: TableII) -> str | None:
