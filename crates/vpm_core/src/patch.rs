@@ -86,6 +86,16 @@ pub struct Patch {
     ext_y: Axis,
 }
 
+/// The refinement ratio `ratio` in [`MIN_RATIO`, `MAX_RATIO`], or the error naming it.
+pub(crate) fn check_ratio(ratio: usize) -> Result<(), VpmError> {
+    check(
+        (MIN_RATIO..=MAX_RATIO).contains(&ratio),
+        "ratio",
+        ratio as f64,
+        format!("an integer in [{MIN_RATIO}, {MAX_RATIO}]"),
+    )
+}
+
 impl Patch {
     /// Patch over coarse cells `[i0, i0 + mx) × [j0, j0 + my)` of `coarse`, refined `ratio`
     /// times. The patch keeps [`MARGIN`] coarse cells from every edge of `coarse`, spans at least
@@ -96,12 +106,7 @@ impl Patch {
         (mx, my): (usize, usize),
         ratio: usize,
     ) -> Result<Self, VpmError> {
-        check(
-            (MIN_RATIO..=MAX_RATIO).contains(&ratio),
-            "ratio",
-            ratio as f64,
-            format!("an integer in [{MIN_RATIO}, {MAX_RATIO}]"),
-        )?;
+        check_ratio(ratio)?;
         for (name, m, n, axis) in [("mx", mx, coarse.nx, "nx"), ("my", my, coarse.ny, "ny")] {
             let hi = n.saturating_sub(2 * MARGIN);
             check(
@@ -114,26 +119,21 @@ impl Patch {
                 ),
             )?;
         }
-        check(
-            i0 >= MARGIN && i0 + mx + MARGIN <= coarse.nx,
-            "i0",
-            i0 as f64,
-            format!(
-                "an integer in [{MARGIN}, {}] (patch of {mx} cells {MARGIN} cells inside nx = {})",
-                coarse.nx as isize - (mx + MARGIN) as isize,
-                coarse.nx
-            ),
-        )?;
-        check(
-            j0 >= MARGIN && j0 + my + MARGIN <= coarse.ny,
-            "j0",
-            j0 as f64,
-            format!(
-                "an integer in [{MARGIN}, {}] (patch of {my} cells {MARGIN} cells inside ny = {})",
-                coarse.ny as isize - (my + MARGIN) as isize,
-                coarse.ny
-            ),
-        )?;
+        for (name, o, m, n, axis) in [
+            ("i0", i0, mx, coarse.nx, "nx"),
+            ("j0", j0, my, coarse.ny, "ny"),
+        ] {
+            check(
+                o >= MARGIN && o + m + MARGIN <= n,
+                name,
+                o as f64,
+                format!(
+                    "an integer in [{MARGIN}, {}] (patch of {m} cells {MARGIN} cells inside \
+                     {axis} = {n})",
+                    n as isize - (m + MARGIN) as isize
+                ),
+            )?;
+        }
         let hc = coarse.h;
         let fine = Grid::new(
             mx * ratio,

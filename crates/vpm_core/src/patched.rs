@@ -27,7 +27,7 @@ use crate::forces::BodyForces;
 use crate::grid::Grid;
 use crate::par;
 use crate::params::{closed, Params, EPS_FACTOR_RANGE};
-use crate::patch::{Patch, MAX_RATIO, MIN_RATIO};
+use crate::patch::{check_ratio, Patch};
 use crate::patch_follow::Follow;
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
@@ -88,12 +88,7 @@ pub fn body_inset(r: f64, ratio: usize, h_fine: f64, eps_factor: f64) -> Result<
         r,
         "a finite bounding radius >= 0 (m)",
     )?;
-    check(
-        (MIN_RATIO..=MAX_RATIO).contains(&ratio),
-        "ratio",
-        ratio as f64,
-        format!("an integer in [{MIN_RATIO}, {MAX_RATIO}]"),
-    )?;
+    check_ratio(ratio)?;
     check(
         h_fine.is_finite() && h_fine > 0.0,
         "h_fine",
