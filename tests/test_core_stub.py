@@ -45,9 +45,19 @@ def _expand(fn: ast.FunctionDef, typed: dict[str, list[str]]) -> ast.FunctionDef
     return fn
 
 
+def _inherited(node: ast.ClassDef, classes: dict[str, ast.ClassDef]) -> list[ast.stmt]:
+    """The members of ``node``'s stub bases, theirs included."""
+    return [
+        m
+        for b in node.bases
+        if isinstance(b, ast.Name) and b.id in classes
+        for m in classes[b.id].body + _inherited(classes[b.id], classes)
+    ]
+
+
 def _stub() -> dict[str, ast.AST]:
-    """The stub's public names; a class's methods include those of its private stub bases (the
-    surface both fluid solvers share), a ``**kw: Unpack[T]`` is expanded to ``T``'s keywords."""
+    """The stub's public names; a class's methods include those of its private stub bases and
+    theirs (the surface both fluid solvers share), a ``**kw: Unpack[T]`` is expanded to ``T``'s keywords."""
     tree = ast.parse(STUB.read_text(encoding="utf-8"))
     typed = _typed_dicts(tree)
     classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
@@ -56,12 +66,7 @@ def _stub() -> dict[str, ast.AST]:
         if isinstance(node, ast.ClassDef) and (node.name.startswith("_") or _is_typed_dict(node)):
             continue
         if isinstance(node, ast.ClassDef):
-            inherited = [
-                m
-                for b in node.bases
-                if isinstance(b, ast.Name) and b.id in classes
-                for m in classes[b.id].body
-            ]
+            inherited = _inherited(node, classes)
             node.body = [
                 _expand(m, typed) if isinstance(m, ast.FunctionDef) else m for m in node.body + inherited
             ]
