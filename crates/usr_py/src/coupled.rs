@@ -19,7 +19,7 @@ use crate::fluid_view::coupled_class;
 use crate::mbs::PySnakeMbs;
 use crate::patched::PyPatchedSolver;
 use crate::spring;
-use fsi::{CoupledSim, Current, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
+use fsi::{CoupledSim, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
 use pyo3::types::PyDict;
 use snake_mbs::SnakeMbs;
 use std::time::Duration;
@@ -166,14 +166,7 @@ coupled_class! {
         n_sub: convert::Count,
     ) -> PyResult<Self> {
         let n_sub = n_sub.0;
-        let vx = vx.0;
-        let vy_amp = vy_amp.0;
-        let vy_freq = vy_freq.0;
-        let current = Current {
-            vx,
-            vy_amp,
-            vy_freq,
-        };
+        let current = spring::current(vx, vy_amp, vy_freq);
         let mut m = snake.try_borrow_mut()?;
         let mut inner: Box<dyn Coupled> = if let Ok(f) = fluid.cast::<PyFluidSolver>() {
             let f = f.try_borrow_mut()?.take()?;

@@ -110,6 +110,15 @@ fn potential_added_mass(
     Ok((m[0], m[1], m[2]))
 }
 
+/// The current `U∞(t) = (vx, −vy_amp sin(vy_freq t))` of a coupled simulation's constructor.
+pub fn current(vx: convert::Real, vy_amp: convert::Real, vy_freq: convert::Real) -> Current {
+    Current {
+        vx: vx.0,
+        vy_amp: vy_amp.0,
+        vy_freq: vy_freq.0,
+    }
+}
+
 /// The placement of a body anchored at `(x, y, angle)` (see `fsi::Placement`).
 pub fn placement(
     x: f64,
@@ -188,14 +197,7 @@ coupled_class! {
         vy_amp: convert::Real,
         vy_freq: convert::Real,
     ) -> PyResult<Self> {
-        let vx = vx.0;
-        let vy_amp = vy_amp.0;
-        let vy_freq = vy_freq.0;
-        let current = Current {
-            vx,
-            vy_amp,
-            vy_freq,
-        };
+        let current = current(vx, vy_amp, vy_freq);
         let f = fluid.try_borrow_mut()?.take()?;
         Ok(Self {
             inner: SpringSim::new(f, current).map_err(err)?,
