@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from usr_rs import _core
+from usr_rs._forward import core_attr
 from usr_rs.fluid import DEFAULTS, LIMITS, drag_lift
 
 _MARGIN = LIMITS["patch_margin"]
@@ -135,35 +136,14 @@ class PatchedSolver:
         self.origin = origin
         self.rho_f = float(numerics.get("rho_f", DEFAULTS["rho_f"]))
 
-    @property
-    def t(self) -> float:
-        """Simulation time (s)."""
-        return self._core.t
-
-    @property
-    def steps(self) -> int:
-        """Steps taken."""
-        return self._core.steps
-
-    @property
-    def ratio(self) -> int:
-        """Refinement ratio."""
-        return self._core.ratio
-
-    @property
-    def fine_grid(self) -> tuple[int, int, float, float, float]:
-        """``(nx, ny, h, x0, y0)`` of the patch's fine grid."""
-        return self._core.fine_grid
-
-    @property
-    def body_clearance(self) -> int:
-        """Fine cells a body keeps from the patch's edge."""
-        return self._core.body_clearance
-
-    @property
-    def shifts(self) -> int:
-        """Re-placements of a patch that follows its bodies (:meth:`follow`)."""
-        return self._core.shifts
+    t = core_attr[float]("Simulation time (s).")
+    steps = core_attr[int]("Steps taken.")
+    ratio = core_attr[int]("Refinement ratio.")
+    fine_grid = core_attr[tuple[int, int, float, float, float]](
+        "``(nx, ny, h, x0, y0)`` of the patch's fine grid."
+    )
+    body_clearance = core_attr[int]("Fine cells a body keeps from the patch's edge.")
+    shifts = core_attr[int]("Re-placements of a patch that follows its bodies (:meth:`follow`).")
 
     def follow(self, trigger: float = FOLLOW_TRIGGER) -> None:
         """From now on the patch follows its bodies (docs/moving-patch.md): before a step, when a
