@@ -100,7 +100,19 @@ def defaults() -> dict[str, float | int | str]:
 def limits() -> dict[str, Any]:
     """Accepted ranges ``name -> (lo, hi)`` and caps ``name -> value`` (owned by the crates)."""
 
-class _Fluid:
+class _Clock:
+    """What every solver and coupled simulation has: its clock and the fields out."""
+
+    @property
+    def t(self) -> float: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def last_dt(self) -> float: ...
+    def vorticity(self) -> npt.NDArray[np.float64]: ...
+    def chi(self) -> npt.NDArray[np.float64]: ...
+
+class _Fluid(_Clock):
     """What both fluid solvers share (one binding surface in ``usr_py/src/solver_surface.rs``)."""
 
     def add_circle(
@@ -132,14 +144,6 @@ class _Fluid:
         """One step towards ``t_end`` (no sliver); ``None`` and no step once it is reached."""
     def advance(self, t_end: float) -> int:
         """Adaptive steps up to ``t_end``; Ctrl-C raises ``KeyboardInterrupt`` between chunks."""
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
-    @property
-    def last_dt(self) -> float: ...
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
-    def chi(self) -> npt.NDArray[np.float64]: ...
     def forces(self, k: int) -> dict[str, float]: ...
 
 class FluidSolver(_Fluid):
@@ -219,7 +223,29 @@ class PatchedSolver(_Fluid):
     def circulation(self) -> float: ...
     def fine_vorticity(self) -> npt.NDArray[np.float64]: ...
 
-class CoupledSim:
+class MountedBody(TypedDict, total=False):
+    """The shape and start of an elastically mounted body: a circle (``r``) or an ellipse (``a``,
+    ``b``) rotated by ``angle`` (0), displaced by ``offset`` (0, 0, 0) from its anchor and moving
+    with ``velocity`` (0, 0, 0)."""
+
+    r: float | None
+    a: float | None
+    b: float | None
+    angle: float
+    offset: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+
+class _Coupled(_Clock):
+    """What both coupled solvers share besides the clock: the fields in and the saved state."""
+
+    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None:
+        """Shape exactly (ny, nx), finite; ``t`` finite, >= 0. Nothing changes on error."""
+    def grid(self) -> tuple[int, int, float, float, float]: ...
+    def export_state(self) -> npt.NDArray[np.float64]: ...
+    def import_state(self, s: npt.ArrayLike) -> None:
+        """Validated: length, finite, ``t`` equal to the fluid time (and the MBS clock in [0, t])."""
+
+class CoupledSim(_Coupled):
     """VPM fluid + N-link snake stepped together in Rust (Algorithm 1; crates/fsi).
 
     Use :class:`usr_rs.coupled.CoupledSim` (``from_params`` builds one from a TableII).
@@ -260,12 +286,6 @@ class CoupledSim:
     ) -> None: ...
     def advance_pd(self, t_end: float) -> int: ...
     def last_torques(self) -> npt.NDArray[np.float64]: ...
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
-    @property
-    def last_dt(self) -> float: ...
     def link_poses(self) -> npt.NDArray[np.float64]: ...
     def link_velocities(self) -> npt.NDArray[np.float64]: ...
     def loads(self) -> npt.NDArray[np.float64]: ...
@@ -275,25 +295,11 @@ class CoupledSim:
         mount: SpringMount,
         x: float,
         y: float,
-        *,
-        r: float | None = None,
-        a: float | None = None,
-        b: float | None = None,
-        angle: float = 0.0,
-        offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        **shape: Unpack[MountedBody],
     ) -> int:
         """An elastically mounted body coupled with the links (see ``SpringSim.add_body``)."""
     def spring_body(self, k: int) -> dict[str, object]: ...
     def total_work(self) -> tuple[float, float]: ...
-    def export_state(self) -> npt.NDArray[np.float64]: ...
-    def import_state(self, s: npt.ArrayLike) -> None:
-        """Validated: length, finite, ``t`` equal to the fluid time, MBS clock in [0, t]."""
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
-    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None:
-        """Shape exactly (ny, nx), finite; ``t`` finite, >= 0. Nothing changes on error."""
-    def chi(self) -> npt.NDArray[np.float64]: ...
-    def grid(self) -> tuple[int, int, float, float, float]: ...
 
 def potential_added_mass(
     rho_f: float, *, r: float | None = None, a: float | None = None, b: float | None = None
@@ -330,7 +336,7 @@ class SpringMount:
     @property
     def added_mass(self) -> tuple[float, float, float]: ...
 
-class SpringSim:
+class SpringSim(_Coupled):
     """VPM fluid + elastically mounted rigid bodies stepped together in Rust (no snake; crates/fsi).
 
     Use :class:`usr_rs.spring.SpringSim`.
@@ -345,13 +351,7 @@ class SpringSim:
         mount: SpringMount,
         x: float,
         y: float,
-        *,
-        r: float | None = None,
-        a: float | None = None,
-        b: float | None = None,
-        angle: float = 0.0,
-        offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        **shape: Unpack[MountedBody],
     ) -> int:
         """A circle (``r``) or ellipse (``a``, ``b``) on ``mount`` anchored at (x, y, angle)."""
     @property
@@ -362,15 +362,3 @@ class SpringSim:
     def step_to(self, t_end: float) -> float:
         """One adaptive step towards ``t_end``, the last ones cut to land on it; returns Δt."""
     def advance(self, t_end: float) -> int: ...
-    @property
-    def t(self) -> float: ...
-    @property
-    def steps(self) -> int: ...
-    @property
-    def last_dt(self) -> float: ...
-    def vorticity(self) -> npt.NDArray[np.float64]: ...
-    def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None: ...
-    def export_state(self) -> npt.NDArray[np.float64]: ...
-    def import_state(self, s: npt.ArrayLike) -> None: ...
-    def chi(self) -> npt.NDArray[np.float64]: ...
-    def grid(self) -> tuple[int, int, float, float, float]: ...

@@ -15,11 +15,11 @@ use pyo3::prelude::*;
 
 use crate::convert::{self, fsi as err, mbs as me, vpm as e, ArrayIn};
 use crate::fluid::PyFluidSolver;
-use crate::fluid_view;
+use crate::fluid_view::coupled_class;
 use crate::mbs::PySnakeMbs;
 use crate::patched::PyPatchedSolver;
-use crate::spring::{self, PySpringMount};
-use fsi::{CoupledSim, Current, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
+use crate::spring;
+use fsi::{CoupledSim, FsiError, JointPd, LinkLoad, Placement, SpringBodies, SpringMount};
 use pyo3::types::PyDict;
 use snake_mbs::SnakeMbs;
 use std::time::Duration;
@@ -147,8 +147,9 @@ pub struct PyCoupledSim {
     inner: Box<dyn Coupled>,
 }
 
-#[pymethods]
-impl PyCoupledSim {
+coupled_class! {
+    PyCoupledSim, add_spring_body;
+
     /// Exactly what `fsi::CoupledSim::new` takes: the `fluid` (a `FluidSolver` with its numerics
     /// and any fixed bodies, e.g. obstacles, already added: fluid bodies `0..n_bodies`, the links
     /// follow), the `snake` (a `SnakeMBS` with its added mass and initial state) and the current
@@ -165,14 +166,7 @@ impl PyCoupledSim {
         n_sub: convert::Count,
     ) -> PyResult<Self> {
         let n_sub = n_sub.0;
-        let vx = vx.0;
-        let vy_amp = vy_amp.0;
-        let vy_freq = vy_freq.0;
-        let current = Current {
-            vx,
-            vy_amp,
-            vy_freq,
-        };
+        let current = spring::current(vx, vy_amp, vy_freq);
         let mut m = snake.try_borrow_mut()?;
         let mut inner: Box<dyn Coupled> = if let Ok(f) = fluid.cast::<PyFluidSolver>() {
             let f = f.try_borrow_mut()?.take()?;
@@ -303,24 +297,6 @@ impl PyCoupledSim {
         Array1::from(self.inner.last_torques().to_vec()).into_pyarray(py)
     }
 
-    /// Simulation time (s).
-    #[getter]
-    fn t(&self) -> f64 {
-        self.inner.t()
-    }
-
-    /// Fluid steps taken.
-    #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.fluid().steps()
-    }
-
-    /// Last Δt (s).
-    #[getter]
-    fn last_dt(&self) -> f64 {
-        self.inner.fluid().last_dt()
-    }
-
     /// Link CM poses `(N, 3)`: x, y, angle.
     fn link_poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.snake().n_links();
@@ -366,36 +342,6 @@ impl PyCoupledSim {
         Ok(Array1::from(v).into_pyarray(py))
     }
 
-    /// Add an elastically mounted body on `mount` anchored at `(x, y, angle)` (a circle `r` or an
-    /// ellipse `a`, `b`; see `SpringSim.add_body`), coupled in every following step (Algorithm 1
-    /// with the links). Returns its index among the spring bodies.
-    #[pyo3(signature = (mount, x, y, *, r = None, a = None, b = None, angle = convert::Real(0.0),
-                        offset = (0.0, 0.0, 0.0), velocity = (0.0, 0.0, 0.0)))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_spring_body(
-        &mut self,
-        mount: &PySpringMount,
-        x: convert::Real,
-        y: convert::Real,
-        r: Option<convert::Real>,
-        a: Option<convert::Real>,
-        b: Option<convert::Real>,
-        angle: convert::Real,
-        offset: (f64, f64, f64),
-        velocity: (f64, f64, f64),
-    ) -> PyResult<usize> {
-        let x = x.0;
-        let y = y.0;
-        let angle = angle.0;
-        self.inner
-            .add_spring_body(
-                spring::shape(r, a, b)?,
-                mount.inner,
-                spring::placement(x, y, angle, offset, velocity),
-            )
-            .map_err(err)
-    }
-
     /// Spring body `k`'s state and last load (keys as `SpringSim.body`).
     fn spring_body<'py>(&self, py: Python<'py>, k: convert::Count) -> PyResult<Bound<'py, PyDict>> {
         let k = k.0;
@@ -405,43 +351,6 @@ impl PyCoupledSim {
     /// Accumulated (joint work, hydrodynamic work) in J per unit depth.
     fn total_work(&self) -> (f64, f64) {
         self.inner.total_work()
-    }
-
-    /// Vorticity `(ny, nx)`.
-    fn vorticity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::vorticity(py, self.inner.fluid())
-    }
-
-    /// Replace the vorticity (shape exactly `(ny, nx)`, finite) and the simulation time `t`
-    /// (finite, >= 0, within 1e9 adaptive steps) to resume from a checkpoint. On error nothing
-    /// changes.
-    fn set_vorticity(&mut self, omega: ArrayIn<'_>, t: convert::Real) -> PyResult<()> {
-        let t = t.0;
-        fluid_view::set_vorticity(self.inner.fluid_mut(), &omega, t)
-    }
-
-    /// Solver state besides ω and the MBS state (projection history, forces, MBS aux, work):
-    /// save it with the vorticity for an exact resume.
-    fn export_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from(self.inner.export_state()).into_pyarray(py)
-    }
-
-    /// Restore [`export_state`]; call after `set_vorticity` (with the checkpoint's `t`) and
-    /// `set_state`. Validated: length as exported, finite, `t` equal to the fluid time, the MBS
-    /// clock within `[0, t]`, counters and histories plausible. On error nothing changes.
-    fn import_state(&mut self, s: ArrayIn<'_>) -> PyResult<()> {
-        let v = fluid_view::state_in(&s, self.inner.export_state().len())?;
-        self.inner.import_state(&v).map_err(err)
-    }
-
-    /// Characteristic function χ `(ny, nx)` of all bodies.
-    fn chi<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        fluid_view::chi(py, self.inner.fluid_mut())
-    }
-
-    /// Grid `(nx, ny, h, x0, y0)`.
-    fn grid(&self) -> (usize, usize, f64, f64, f64) {
-        fluid_view::grid(self.inner.fluid())
     }
 }
 
