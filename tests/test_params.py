@@ -264,7 +264,7 @@ def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
     from usr_rs.fluid import FluidSolver
     from usr_rs.params.parts import FluidNumerics
 
-    src = (Path(__file__).parents[1] / "crates/vpm_core/src/solver.rs").read_text()
+    src = (Path(__file__).parents[1] / "crates/vpm_core/src/params.rs").read_text()
     body = re.search(r"pub struct Params \{(.*?)\n\}", src, re.S).group(1)
     rust = re.findall(r"pub (\w+):", body)
     names = [f.name for f in dataclasses.fields(FluidNumerics)]

@@ -7,7 +7,14 @@
 //! the nodes carry particles, as in a developed wake.
 
 use crate::advect::advect_remesh;
-use crate::{Boundary, FluidSolver, Grid, Params};
+use crate::body::Pose;
+use crate::flow::Flow;
+use crate::forces::drag_lift;
+use crate::grid::Grid;
+use crate::params::Params;
+use crate::patched::PatchedSolver;
+use crate::poisson::{Boundary, Precision};
+use crate::solver::FluidSolver;
 
 /// Kinematic viscosity of the fixture [m²/s] (Re = 100 for D = 0.1 m at 0.16 m/s).
 pub const NU: f64 = 1.6e-4;
@@ -31,11 +38,11 @@ pub fn vortex_street(g: &Grid) -> Vec<f64> {
 /// A solver on [0, 2] × [0, 1] m at `nx × ny` with the cylinder, the stream and the street,
 /// after 20 warm-up steps of 1 ms.
 pub fn developed_wake(nx: usize, ny: usize) -> FluidSolver {
-    developed_wake_in(nx, ny, crate::Precision::F64)
+    developed_wake_in(nx, ny, Precision::F64)
 }
 
 /// [`developed_wake`] with the Poisson transforms in `precision`.
-pub fn developed_wake_in(nx: usize, ny: usize, precision: crate::Precision) -> FluidSolver {
+pub fn developed_wake_in(nx: usize, ny: usize, precision: Precision) -> FluidSolver {
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
     let mut p = Params::new(NU);
     p.precision = precision;
@@ -63,7 +70,7 @@ pub fn developed_wake_patched(
     ny: usize,
     ratio: usize,
     bx: (f64, f64, f64, f64),
-) -> crate::PatchedSolver {
+) -> PatchedSolver {
     let g = Grid::new(nx, ny, 2.0, 1.0, (0.0, 0.0)).expect("fixture grid");
     let h = g.h;
     let (i0, j0) = ((bx.0 / h).floor() as usize, (bx.2 / h).floor() as usize);
@@ -71,8 +78,8 @@ pub fn developed_wake_patched(
         (bx.1 / h).ceil() as usize - i0,
         (bx.3 / h).ceil() as usize - j0,
     );
-    let mut s = crate::PatchedSolver::new(g, (i0, j0), (mx, my), ratio, Params::new(NU))
-        .expect("fixture patch");
+    let mut s =
+        PatchedSolver::new(g, (i0, j0), (mx, my), ratio, Params::new(NU)).expect("fixture patch");
     s.set_free_stream(U_INF, 0.0).expect("fixture stream");
     s.add_circle(0.5, 0.5, 0.05, (0.0, 0.0, 0.0))
         .expect("fixture cylinder");
@@ -120,7 +127,7 @@ pub fn trapezoid_mean(t: &[f64], y: &[f64], a: usize, b: usize) -> f64 {
 /// Step a unit-stream solver with its cylinder (body 0, D = 1) at `(x, y)` to `t_end`, spinning it
 /// at 0.5 rad for t < 2 when `kick` (breaks the symmetry); returns t, Cd and Cl of every step
 /// (penalization force, eqs. 55c–d).
-pub fn cylinder_history<S: crate::Flow + ?Sized>(
+pub fn cylinder_history<S: Flow + ?Sized>(
     s: &mut S,
     (x, y): (f64, f64),
     t_end: f64,
@@ -129,11 +136,11 @@ pub fn cylinder_history<S: crate::Flow + ?Sized>(
     let (mut t, mut cd, mut cl) = (Vec::new(), Vec::new(), Vec::new());
     while s.t() < t_end {
         let om = if kick && s.t() < 2.0 { 0.5 } else { 0.0 };
-        s.set_pose(0, crate::Pose::moving(x, y, 0.0, (0.0, 0.0, om)))
+        s.set_pose(0, Pose::moving(x, y, 0.0, (0.0, 0.0, om)))
             .expect("cylinder inside the domain");
         s.step_adaptive().expect("finite step");
         let f = s.body_forces(0).expect("body 0").penalization;
-        let (d, l) = crate::drag_lift(f, 1.0, 1.0, 1.0);
+        let (d, l) = drag_lift(f, 1.0, 1.0, 1.0);
         t.push(s.t());
         cd.push(d);
         cl.push(l);

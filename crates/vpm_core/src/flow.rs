@@ -91,38 +91,38 @@ macro_rules! forward_flow {
             fn t(&self) -> f64 {
                 <$solver>::t(self)
             }
-            fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), $crate::VpmError> {
+            fn set_free_stream(&mut self, ux: f64, uy: f64) -> Result<(), $crate::error::VpmError> {
                 <$solver>::set_free_stream(self, ux, uy)
             }
             fn add_body(
                 &mut self,
-                shape: $crate::Shape,
-                pose: $crate::Pose,
-            ) -> Result<usize, $crate::VpmError> {
+                shape: $crate::body::Shape,
+                pose: $crate::body::Pose,
+            ) -> Result<usize, $crate::error::VpmError> {
                 <$solver>::add_body(self, shape, pose)
             }
-            fn set_pose(&mut self, k: usize, pose: $crate::Pose) -> Result<(), $crate::VpmError> {
+            fn set_pose(&mut self, k: usize, pose: $crate::body::Pose) -> Result<(), $crate::error::VpmError> {
                 <$solver>::set_pose(self, k, pose)
             }
-            fn body_forces(&self, k: usize) -> Result<$crate::BodyForces, $crate::VpmError> {
+            fn body_forces(&self, k: usize) -> Result<$crate::forces::BodyForces, $crate::error::VpmError> {
                 <$solver>::body_forces(self, k)
             }
-            fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, $crate::VpmError> {
+            fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, $crate::error::VpmError> {
                 <$solver>::begin_step(self, dt)
             }
-            fn begin_step_to(&mut self, t_end: f64) -> Result<f64, $crate::VpmError> {
+            fn begin_step_to(&mut self, t_end: f64) -> Result<f64, $crate::error::VpmError> {
                 <$solver>::begin_step_to(self, t_end)
             }
-            fn finish_step(&mut self) -> Result<(), $crate::VpmError> {
+            fn finish_step(&mut self) -> Result<(), $crate::error::VpmError> {
                 <$solver>::finish_step(self)
             }
-            fn check_target(&self, t_end: f64) -> Result<(), $crate::VpmError> {
+            fn check_target(&self, t_end: f64) -> Result<(), $crate::error::VpmError> {
                 <$solver>::check_target(self, t_end)
             }
             fn export_state(&self, out: &mut Vec<f64>) {
                 <$solver>::export_state(self, out)
             }
-            fn import_state(&mut self, s: &[f64]) -> Result<(), $crate::VpmError> {
+            fn import_state(&mut self, s: &[f64]) -> Result<(), $crate::error::VpmError> {
                 <$solver>::import_state(self, s)
             }
             $($item)*

@@ -68,7 +68,7 @@ impl OuterStreamfunction {
 
     /// Move the patch by `(di, dj)` whole coarse cells ([`Patch::translate`]); the box solve
     /// depends on the box's size and spacing only, so its plans and kernel are kept.
-    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), crate::VpmError> {
+    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), crate::error::VpmError> {
         self.patch.translate(di, dj)
     }
 

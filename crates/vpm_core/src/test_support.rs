@@ -28,7 +28,7 @@ pub fn lcg(seed: &mut u64) -> f64 {
 
 /// Moments 0 and 1 of the vorticity on several grids together: `[Σ ω h², Σ x ω h², Σ y ω h²]`
 /// (circulation and linear impulse of a refinement patch's two levels).
-pub fn moments(levels: &[(&crate::Grid, &[f64])]) -> [f64; 3] {
+pub fn moments(levels: &[(&crate::grid::Grid, &[f64])]) -> [f64; 3] {
     let mut m = [0.0; 3];
     for (g, w) in levels {
         for j in 0..g.ny {
