@@ -81,3 +81,49 @@ def test_the_transit_scenario_starts_far_from_its_target_and_runs_on_a_following
     assert res.params["patch_follow"] is True
     assert "fig8" in res.figures
     assert res.metrics["status"] == "ok"
+
+
+#: The transit on a coarse grid in still water (the swimmer leaves the patch's starting place sooner).
+TRANSIT_SETS = ["--set=nx=192", "--set=ny=64", "--set=Vx=0.0", "--set=checkpoint_every=0.5", "--no-progress"]
+
+
+def _transit(cwd, *args: str) -> None:
+    import shutil
+    import subprocess
+
+    usr_rs = shutil.which("usr-rs")
+    if usr_rs is None:
+        pytest.skip("the usr-rs console script is not on PATH")
+    proc = subprocess.run([usr_rs, "run", "paper-hifi-transit", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_a_transit_resumed_after_the_patch_moved_is_the_uninterrupted_run_bit_for_bit(tmp_path):
+    from usr_rs.coupled import CoupledSim
+    from usr_rs.hifi.checkpoint import read_checkpoint
+    from usr_rs.scenarios.transit import TableIITransit
+
+    part, straight = tmp_path / "part", tmp_path / "straight"
+    _transit(tmp_path, "--out", str(part), "--duration", "2.0", *TRANSIT_SETS)
+    ck = read_checkpoint(part / "checkpoint.npz")
+    # The patch's place and re-placements end the fluid part of the solver state
+    # (crates/fsi/src/checkpoint.rs: then MBS aux 1 + 3N, work 2, loads 6N).
+    n = ck["theta"].size
+    s = ck["solver_state"]
+    shifts = s[s.size - (1 + 3 * n + 2 + 6 * n) - 4]
+    assert shifts >= 1, "the patch moved before the checkpoint"
+    # Posed in the patch where it starts, the swimmer of the checkpoint is refused: the resume
+    # has to put the patch back first.
+    sim = CoupledSim.from_params(TableIITransit(nx=192, ny=64, Vx=0.0))
+    sim.set_vorticity(ck["omega"], float(ck["t"]))
+    with pytest.raises(ValueError):
+        sim.set_state(ck["p_cm"], ck["theta"], ck["p_cm_dot"], ck["theta_dot"])
+
+    _transit(tmp_path, "--resume", str(part), "--duration", "2.5", "--no-progress")
+    _transit(tmp_path, "--out", str(straight), "--duration", "2.5", *TRANSIT_SETS)
+    a, b = np.load(part / "result.npz"), np.load(straight / "result.npz")
+    assert sorted(a.files) == sorted(b.files)
+    assert float(a["t"][-1]) > 2.4
+    for k in a.files:
+        assert np.array_equal(a[k], b[k]), k

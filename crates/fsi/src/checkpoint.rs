@@ -37,8 +37,58 @@ impl<F: Flow> CoupledSim<F> {
         v
     }
 
-    /// Inverse of [`Self::export_state`]; call after restoring ω and the MBS state.
+    /// Inverse of [`Self::export_state`]; call after restoring ω and the MBS state. With a
+    /// refinement patch that follows the bodies use [`Self::restore`] instead: the MBS state
+    /// poses the links in the patch where it started, not where the checkpoint left it.
     pub fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
+        let nf = self.check_state(s)?;
+        self.fluid.import_state(&s[..nf])?;
+        self.import_rest(&s[nf..])?;
+        self.springs.push(&mut self.fluid)
+    }
+
+    /// Restore a checkpoint's MBS state and [`Self::export_state`] together, after
+    /// `set_vorticity_at(ω, t)` of the same checkpoint: the fluid part first, which puts a
+    /// refinement patch that follows the bodies back where the checkpoint left it
+    /// (`PatchedSolver::import_state`); then the MBS state, whose link poses are checked
+    /// against that patch; then the MBS clock and added-mass accelerations (which setting the
+    /// MBS state resets), the work, the loads and the spring bodies. The patch is placed from
+    /// the checkpoint rather than re-placed around the bodies by the follow rule: the rule's
+    /// placement depends on the path (it moves only on a trigger), so only the exported
+    /// position resumes the run bit for bit. For a fixed patch or one level this is
+    /// `snake.set_state` + [`Self::sync_bodies`] + [`Self::import_state`] (the fluid state holds
+    /// no pose, so the order does not change the result). On error nothing changes.
+    pub fn restore(&mut self, state: snake_mbs::State, s: &[f64]) -> Result<(), FsiError> {
+        let nf = self.check_state(s)?;
+        state.validate(self.snake.n_links())?;
+        let before = (self.snake.state().clone(), self.export_state());
+        self.fluid.import_state(&s[..nf])?;
+        let posed = self.pose_and_import(state, nf, s);
+        if posed.is_err() {
+            // The saved state was this simulation's own: putting it back cannot fail.
+            let (state, s) = before;
+            let _ = self.fluid.import_state(&s[..nf]);
+            let _ = self.pose_and_import(state, nf, &s);
+        }
+        posed
+    }
+
+    /// The MBS state, the rest of an exported state after its fluid part (`nf` values) and the
+    /// bodies' poses.
+    fn pose_and_import(
+        &mut self,
+        state: snake_mbs::State,
+        nf: usize,
+        s: &[f64],
+    ) -> Result<(), FsiError> {
+        self.snake.set_state(state)?;
+        self.import_rest(&s[nf..])?;
+        self.sync_bodies()
+    }
+
+    /// Length, finiteness and time consistency of an exported state; returns the length of
+    /// its fluid part.
+    fn check_state(&self, s: &[f64]) -> Result<usize, FsiError> {
         let nf = self.fluid.state_len();
         let n = self.snake.n_links();
         let want = nf + (1 + 3 * n) + 2 + 6 * n + self.springs.state_len();
@@ -76,9 +126,14 @@ impl<F: Flow> CoupledSim<F> {
                 allowed: "in [0, t] (the MBS clock starts at set_state and runs with the fluid)",
             });
         }
-        self.fluid.import_state(&s[..nf])?;
-        self.snake.import_aux(&s[nf..nf + 1 + 3 * n])?;
-        let mut k = nf + 1 + 3 * n;
+        Ok(nf)
+    }
+
+    /// The MBS aux, work, loads and spring bodies of an exported state (after its fluid part).
+    fn import_rest(&mut self, s: &[f64]) -> Result<(), FsiError> {
+        let n = self.snake.n_links();
+        self.snake.import_aux(&s[..1 + 3 * n])?;
+        let mut k = 1 + 3 * n;
         self.joint_work_total = s[k];
         self.external_work_total = s[k + 1];
         k += 2;
@@ -90,13 +145,14 @@ impl<F: Flow> CoupledSim<F> {
             k += 6;
         }
         self.springs.import_state(&s[k..]);
-        self.springs.push(&mut self.fluid)
+        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use crate::coupled::tests::sim;
+    use vpm_core::Flow;
 
     /// Resume: a fresh simulation given ω, t, the MBS state and the exported state continues
     /// exactly as the original does.
@@ -124,6 +180,87 @@ mod tests {
         assert_eq!(a.export_state(), b.export_state());
         assert_eq!(a.fluid().vorticity(), b.fluid().vorticity());
         assert_eq!(a.snake().state(), b.snake().state());
+    }
+
+    /// A 3-link snake carried by a 0.5 m/s current on a ×2 patch that follows it.
+    fn following() -> crate::CoupledSim<vpm_core::PatchedSolver> {
+        use snake_mbs::{AddedMass, LinkGeometry, SnakeMbs};
+        let g = vpm_core::Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let mut p = vpm_core::Params::new(1e-4);
+        p.dt_max = 2e-3;
+        let mut fluid = vpm_core::PatchedSolver::new(g, (8, 8), (24, 16), 2, p).unwrap();
+        fluid.follow(0.02).unwrap();
+        let geom = LinkGeometry::new(0.03125, 0.00625, 0.01, 1000.0).unwrap();
+        let mut snake = SnakeMbs::new(3, geom, AddedMass::default()).unwrap();
+        let mut st = snake.state().clone();
+        st.p_cm = nalgebra::Vector2::new(0.7, 0.5);
+        st.p_cm_dot = nalgebra::Vector2::new(0.5, 0.0);
+        snake.set_state(st).unwrap();
+        let cur = crate::Current {
+            vx: 0.5,
+            ..Default::default()
+        };
+        crate::CoupledSim::new(fluid, snake, cur).unwrap()
+    }
+
+    /// Resume on a following patch: the swimmer has left the patch's starting place, so the
+    /// patch must go back before the links are posed; the resumed run then takes the same
+    /// steps, re-placements included, bit for bit.
+    #[test]
+    fn a_following_patch_restores_where_it_was_and_resumes_bit_for_bit() {
+        let u = [0.0; 2];
+        let mut a = following();
+        while a.fluid().shifts() < 3 {
+            a.step(&u, None).unwrap();
+        }
+        let s = a.export_state();
+        let mut b = following();
+        let mut w = vec![0.0; a.fluid().coarse().grid().len()];
+        a.fluid().vorticity_into(&mut w);
+        b.fluid_mut().set_vorticity_at(&w, a.t()).unwrap();
+        let state = a.snake().state().clone();
+        // The links posed in the patch where it started are refused...
+        let mut c = following();
+        c.fluid_mut().set_vorticity_at(&w, a.t()).unwrap();
+        c.snake_mut().set_state(state.clone()).unwrap();
+        assert!(c.sync_bodies().is_err());
+        // ...and restored together with the state they are accepted, and nothing is lost.
+        let mut bad = s.clone();
+        bad[0] += 1.0;
+        // (bit patterns: the anchor of a patch not yet anchored is NaN)
+        let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+        let before = bits(b.export_state());
+        let pose0 = b.snake().state().clone();
+        assert!(b.restore(state.clone(), &bad).is_err());
+        assert!(
+            bits(b.export_state()) == before,
+            "a refused restore changes nothing"
+        );
+        // A swimmer outside even the restored patch is refused after the patch moved: undone.
+        let mut far = state.clone();
+        far.p_cm.x += 0.5;
+        assert!(b.restore(far, &s).is_err());
+        assert!(
+            bits(b.export_state()) == before,
+            "a refused restore changes nothing"
+        );
+        assert_eq!(b.fluid().patch().cells(), c.fluid().patch().cells());
+        assert_eq!(b.snake().state(), &pose0);
+        b.restore(state, &s).unwrap();
+        assert!(b.export_state() == s);
+        assert_eq!(b.fluid().patch().cells(), a.fluid().patch().cells());
+        let shifts = a.fluid().shifts();
+        for _ in 0..80 {
+            a.step(&u, None).unwrap();
+            b.step(&u, None).unwrap();
+        }
+        assert!(
+            a.fluid().shifts() > shifts,
+            "the patch moved again after the checkpoint"
+        );
+        assert!(a.export_state() == b.export_state());
+        assert_eq!(a.snake().state(), b.snake().state());
+        assert!(a.fluid().fine().vorticity() == b.fluid().fine().vorticity());
     }
 
     #[test]

@@ -61,6 +61,7 @@ trait Coupled: Send {
     fn total_work(&self) -> (f64, f64);
     fn export_state(&self) -> Vec<f64>;
     fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError>;
+    fn restore(&mut self, state: snake_mbs::State, s: &[f64]) -> Result<(), FsiError>;
     fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError>;
 }
 
@@ -135,6 +136,9 @@ impl<F: Flow + 'static> Coupled for CoupledSim<F> {
     }
     fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
         CoupledSim::import_state(self, s)
+    }
+    fn restore(&mut self, state: snake_mbs::State, s: &[f64]) -> Result<(), FsiError> {
+        CoupledSim::restore(self, state, s)
     }
     fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
         CoupledSim::set_substeps(self, n_sub)
@@ -432,6 +436,25 @@ impl PyCoupledSim {
     fn import_state(&mut self, s: ArrayIn<'_>) -> PyResult<()> {
         let v = fluid_view::state_in(&s, self.inner.export_state().len())?;
         self.inner.import_state(&v).map_err(err)
+    }
+
+    /// `set_state` and `import_state` of one checkpoint together, after `set_vorticity`: the
+    /// order a refinement patch that follows the bodies needs (`fsi::CoupledSim::restore`: the
+    /// patch goes back where the checkpoint left it before the links are posed in it). Validated
+    /// as both; on error nothing changes.
+    fn restore_state(
+        &mut self,
+        p_cm: ArrayIn<'_>,
+        theta: ArrayIn<'_>,
+        p_cm_dot: ArrayIn<'_>,
+        theta_dot: ArrayIn<'_>,
+        solver_state: ArrayIn<'_>,
+    ) -> PyResult<()> {
+        let n = self.inner.snake().n_links();
+        let state =
+            convert::snake_state(n, &p_cm, Some(&theta), Some(&p_cm_dot), Some(&theta_dot))?;
+        let v = fluid_view::state_in(&solver_state, self.inner.export_state().len())?;
+        self.inner.restore(state, &v).map_err(err)
     }
 
     /// Characteristic function χ `(ny, nx)` of all bodies.

@@ -61,13 +61,14 @@ def transit_metrics(a: dict[str, np.ndarray]) -> dict[str, float]:
     "paper-hifi-transit",
     TableIITransit,
     "Fig. 8 for a transit: the swimmer crosses 1.7 m of coupled flow to its target on a following patch",
-    resumable=False,
+    resumable=True,
     writes_out_dir=True,
 )
 def paper_hifi_transit(
-    params: TableIITransit, *, progress: bool = False, out_dir: Path | None = None
+    params: TableIITransit, *, progress: bool = False, out_dir: Path | None = None, resume: bool = False
 ) -> Result:
-    """The transit (module docs): ``paper-hifi``'s run and figures plus the transit metrics."""
-    res = _run("paper-hifi-transit", params, progress=progress, out_dir=out_dir, resume=False)
+    """The transit (module docs): ``paper-hifi``'s run and figures plus the transit metrics;
+    ``resume`` continues from ``out_dir/checkpoint.npz`` (the patch goes back where it was)."""
+    res = _run("paper-hifi-transit", params, progress=progress, out_dir=out_dir, resume=resume)
     res.metrics.update(transit_metrics(res.arrays))
     return res
