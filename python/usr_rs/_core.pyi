@@ -291,14 +291,12 @@ class CoupledSim:
         """Validated: length, finite, ``t`` equal to the fluid time, MBS clock in [0, t]."""
     def restore_state(
         self,
-        p_cm: npt.ArrayLike,
-        theta: npt.ArrayLike,
-        p_cm_dot: npt.ArrayLike,
-        theta_dot: npt.ArrayLike,
+        state: tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, npt.ArrayLike],
         solver_state: npt.ArrayLike,
     ) -> None:
-        """``set_state`` and ``import_state`` of one checkpoint, after ``set_vorticity``; a following
-        patch goes back where the checkpoint left it before the links are posed in it."""
+        """``set_state(*state)`` and ``import_state(solver_state)`` of one checkpoint, after
+        ``set_vorticity``; a following patch goes back where the checkpoint left it before the links
+        are posed in it."""
     def vorticity(self) -> npt.NDArray[np.float64]: ...
     def set_vorticity(self, omega: npt.ArrayLike, t: float) -> None:
         """Shape exactly (ny, nx), finite; ``t`` finite, >= 0. Nothing changes on error."""

@@ -438,21 +438,19 @@ impl PyCoupledSim {
         self.inner.import_state(&v).map_err(err)
     }
 
-    /// `set_state` and `import_state` of one checkpoint together, after `set_vorticity`: the
-    /// order a refinement patch that follows the bodies needs (`fsi::CoupledSim::restore`: the
-    /// patch goes back where the checkpoint left it before the links are posed in it). Validated
-    /// as both; on error nothing changes.
+    /// `set_state(*state)` and `import_state(solver_state)` of one checkpoint together, after
+    /// `set_vorticity`, with `state` as `state()` returns it: the order a refinement patch that
+    /// follows the bodies needs (`fsi::CoupledSim::restore`: the patch goes back where the
+    /// checkpoint left it before the links are posed in it). Validated as both; on error nothing
+    /// changes.
     fn restore_state(
         &mut self,
-        p_cm: ArrayIn<'_>,
-        theta: ArrayIn<'_>,
-        p_cm_dot: ArrayIn<'_>,
-        theta_dot: ArrayIn<'_>,
+        state: (ArrayIn<'_>, ArrayIn<'_>, ArrayIn<'_>, ArrayIn<'_>),
         solver_state: ArrayIn<'_>,
     ) -> PyResult<()> {
         let n = self.inner.snake().n_links();
-        let state =
-            convert::snake_state(n, &p_cm, Some(&theta), Some(&p_cm_dot), Some(&theta_dot))?;
+        let (p, th, p_dot, th_dot) = &state;
+        let state = convert::snake_state(n, p, Some(th), Some(p_dot), Some(th_dot))?;
         let v = fluid_view::state_in(&solver_state, self.inner.export_state().len())?;
         self.inner.restore(state, &v).map_err(err)
     }

@@ -231,7 +231,8 @@ def restore(
     try:
         sim.set_vorticity(ck["omega"], float(ck["t"]))
         # One call: a patch that follows the bodies is put back before the links are posed in it.
-        sim.restore_state(ck["p_cm"], ck["theta"], ck["p_cm_dot"], ck["theta_dot"], ck["solver_state"])
+        state = (ck["p_cm"], ck["theta"], ck["p_cm_dot"], ck["theta_dot"])
+        sim.restore_state(state, ck["solver_state"])
         ctl.set_state(ck["controller"])
     except (ValueError, RuntimeError) as e:
         raise bad(f"cannot be restored ({e})") from None
