@@ -300,6 +300,14 @@ class CoupledSim(_Coupled):
         """An elastically mounted body coupled with the links (see ``SpringSim.add_body``)."""
     def spring_body(self, k: int) -> dict[str, object]: ...
     def total_work(self) -> tuple[float, float]: ...
+    def restore_state(
+        self,
+        state: tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike, npt.ArrayLike],
+        solver_state: npt.ArrayLike,
+    ) -> None:
+        """``set_state(*state)`` and ``import_state(solver_state)`` of one checkpoint, after
+        ``set_vorticity``; a following patch goes back where the checkpoint left it before the links
+        are posed in it."""
 
 def potential_added_mass(
     rho_f: float, *, r: float | None = None, a: float | None = None, b: float | None = None

@@ -61,6 +61,7 @@ trait Coupled: Send {
     fn total_work(&self) -> (f64, f64);
     fn export_state(&self) -> Vec<f64>;
     fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError>;
+    fn restore(&mut self, state: snake_mbs::State, s: &[f64]) -> Result<(), FsiError>;
     fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError>;
 }
 
@@ -135,6 +136,9 @@ impl<F: Flow + 'static> Coupled for CoupledSim<F> {
     }
     fn import_state(&mut self, s: &[f64]) -> Result<(), FsiError> {
         CoupledSim::import_state(self, s)
+    }
+    fn restore(&mut self, state: snake_mbs::State, s: &[f64]) -> Result<(), FsiError> {
+        CoupledSim::restore(self, state, s)
     }
     fn set_substeps(&mut self, n_sub: usize) -> Result<(), FsiError> {
         CoupledSim::set_substeps(self, n_sub)
@@ -351,6 +355,23 @@ coupled_class! {
     /// Accumulated (joint work, hydrodynamic work) in J per unit depth.
     fn total_work(&self) -> (f64, f64) {
         self.inner.total_work()
+    }
+
+    /// `set_state(*state)` and `import_state(solver_state)` of one checkpoint together, after
+    /// `set_vorticity`, with `state` as `state()` returns it: the order a refinement patch that
+    /// follows the bodies needs (`fsi::CoupledSim::restore`: the patch goes back where the
+    /// checkpoint left it before the links are posed in it). Validated as both; on error nothing
+    /// changes.
+    fn restore_state(
+        &mut self,
+        state: (ArrayIn<'_>, ArrayIn<'_>, ArrayIn<'_>, ArrayIn<'_>),
+        solver_state: ArrayIn<'_>,
+    ) -> PyResult<()> {
+        let n = self.inner.snake().n_links();
+        let (p, th, p_dot, th_dot) = &state;
+        let state = convert::snake_state(n, p, Some(th), Some(p_dot), Some(th_dot))?;
+        let v = crate::fluid_view::state_in(&solver_state, self.inner.export_state().len())?;
+        self.inner.restore(state, &v).map_err(err)
     }
 }
 
