@@ -138,11 +138,11 @@ def _cli(out: Path, *extra: str) -> list[str]:
 @needs_cli
 def test_sigint_ends_the_run_with_130_and_a_checkpoint_that_resumes_bit_identically(tmp_path):
     full = tmp_path / "full"
-    ref = subprocess.run([*_cli(full), "--out", str(full), "--duration", "0.6"], capture_output=True,
+    ref = subprocess.run([*_cli(full), "--out", str(full), "--duration", "2.0"], capture_output=True,
                          text=True, timeout=900)  # fmt: skip
     assert ref.returncode == 0, ref.stderr
     out = tmp_path / "cut"
-    proc = subprocess.Popen([*_cli(out), "--out", str(out), "--duration", "0.6"], stderr=subprocess.PIPE,
+    proc = subprocess.Popen([*_cli(out), "--out", str(out), "--duration", "2.0"], stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     try:
         t0 = time.perf_counter()

@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import EllipsisType
@@ -221,27 +222,30 @@ def run_hifi(
                has_out_dir=out_dir is not None)  # fmt: skip
     warnings = [w for w in [resolution_warning(p)] if w] + plan_warnings(p, snapshot_times)
     out = _output_dir(out_dir, resume)
-    sim, ctl, rec, snapshots, prior = _start(p, out, resume, scenario, obstacles, initial_vorticity)
-    if out is not None:  # after the checkpoint was accepted: a refused resume changes no file
-        remove_stale_temporaries(out)
-    n_ctrl = round(p.duration / p.control_dt)
-    k0 = round(sim.t / p.control_dt)
-    if resume and k0 > n_ctrl:
-        warnings.append(
-            f"the checkpoint is at t = {sim.t:.3f} s, past duration = {p.duration:g} s: nothing to run, "
-            "the records end at the checkpoint"
-        )
-    clock = _Clock(p, scenario, obstacles, sim, prior)
-    ckpt = out / "checkpoint.npz" if out is not None else None
+    # Ctrl-C from here on (the set-up included) ends the run at a control period's end
+    with ExitStack() as stack:
+        stop = stack.enter_context(StopRequest())
+        sim, ctl, rec, snapshots, prior = _start(p, out, resume, scenario, obstacles, initial_vorticity)
+        if out is not None:  # after the checkpoint was accepted: a refused resume changes no file
+            remove_stale_temporaries(out)
+        n_ctrl = round(p.duration / p.control_dt)
+        k0 = round(sim.t / p.control_dt)
+        if resume and k0 > n_ctrl:
+            warnings.append(
+                f"the checkpoint is at t = {sim.t:.3f} s, past duration = {p.duration:g} s: nothing to run, "
+                "the records end at the checkpoint"
+            )
+        clock = _Clock(p, scenario, obstacles, sim, prior)
+        ckpt = out / "checkpoint.npz" if out is not None else None
 
-    def save() -> None:
-        write_checkpoint(ckpt, sim, ctl, rec, snapshots, clock.meta(), p)  # type: ignore[arg-type]
+        def save() -> None:
+            write_checkpoint(ckpt, sim, ctl, rec, snapshots, clock.meta(), p)  # type: ignore[arg-type]
 
-    events = _Events(out, sim, snapshots, snapshot_times, frame_every, dump_every, ck_every)
-    status, interrupted, work_done = "ok", False, sim.total_work()[0]
-    loop = ControlLoop(sim, ctl, p.control_dt, n_obstacles=len(obstacles))
-    with sim_progress(n_ctrl * p.control_dt, enabled=progress, desc=desc, t0=sim.t,
-                      position=progress_position) as bar, StopRequest() as stop:  # fmt: skip
+        events = _Events(out, sim, snapshots, snapshot_times, frame_every, dump_every, ck_every)
+        status, interrupted, work_done = "ok", False, sim.total_work()[0]
+        loop = ControlLoop(sim, ctl, p.control_dt, n_obstacles=len(obstacles))
+        bar = stack.enter_context(sim_progress(n_ctrl * p.control_dt, enabled=progress, desc=desc, t0=sim.t,
+                                           position=progress_position))  # fmt: skip
         for k in range(k0, n_ctrl):
             if stop.requested:
                 interrupted = True
