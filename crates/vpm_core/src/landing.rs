@@ -2,7 +2,7 @@
 //! steps before a target (no sliver step), used by every runner of both fluid solvers and of the
 //! coupling.
 
-/// Most steps a single time-target call ([`FluidSolver::advance`]) may need, and the largest
+/// Most steps a single time-target call ([`crate::FluidSolver::advance`]) may need, and the largest
 /// simulation time in units of the largest adaptive step (`t ≤ 1e9 Δt`: there the rounding
 /// of `t`, ≈ 2.2e-16 t, is still 2e-7 of a step, so `t + Δt` keeps advancing the clock).
 pub const MAX_STEPS: f64 = 1e9;

@@ -645,7 +645,7 @@ impl FluidSolver {
     }
 
     /// One adaptive step towards `t_end`, cut by [`next_dt_to`] so that the last steps before
-    /// `t_end` are never slivers. `Ok(None)` (and no step) once `t_end` is [`reached`];
+    /// `t_end` are never slivers. `Ok(None)` (and no step) once `t_end` is [`crate::landing::reached`];
     /// otherwise the `Δt` taken.
     pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {
         Flow::step_towards(self, t_end)
