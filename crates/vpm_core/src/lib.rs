@@ -19,6 +19,8 @@
 //! | [`flow`] | the `Flow` trait: what a body-coupling layer needs of a fluid solver | Alg. 1 |
 //! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
 //! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
+//! | [`sine_transform`] | DST-I by a real FFT; fast 5-point Dirichlet Poisson solver | (51) |
+//! | [`patch_dirichlet`] | ψ on the patch as a Dirichlet problem with coarse boundary data | (51) |
 //! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
 //! | [`memory`] | memory a solver needs vs memory available (checked before allocating) | |
@@ -37,6 +39,7 @@ pub mod grid;
 pub mod memory;
 pub mod par;
 pub mod patch;
+pub mod patch_dirichlet;
 pub mod patch_poisson;
 pub mod patched;
 pub mod penalize;
@@ -45,6 +48,7 @@ pub mod poisson;
 mod real_fft;
 pub mod remesh;
 pub mod simd;
+pub mod sine_transform;
 pub mod solver;
 pub mod taper;
 #[cfg(test)]

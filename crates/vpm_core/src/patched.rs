@@ -26,6 +26,7 @@ use crate::error::{check, VpmError};
 use crate::grid::Grid;
 use crate::par;
 use crate::patch::Patch;
+use crate::patch_dirichlet::{PatchDirichlet, PatchPoisson};
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
 use crate::solver::{BodyForces, FluidSolver, Params};
@@ -37,6 +38,9 @@ pub struct PatchedSolver {
     outer: OuterStreamfunction,
     /// Coarse cells along the patch edge owned by the coarse level.
     ring: usize,
+    /// The fine streamfunction by a Dirichlet solve ([`PatchPoisson::Dirichlet`]); `None` is
+    /// the superposition of `outer`.
+    dirichlet: Option<PatchDirichlet>,
 }
 
 /// Default ring width (coarse cells).
@@ -131,7 +135,27 @@ impl PatchedSolver {
             fine,
             outer: OuterStreamfunction::new_in(patch, params.precision),
             ring: RING,
+            dirichlet: None,
         })
+    }
+
+    /// Choose how the fine level gets its streamfunction ([`PatchPoisson`]; the default is the
+    /// superposition). The Dirichlet solver's plans and buffers are allocated here.
+    pub fn set_patch_poisson(&mut self, method: PatchPoisson) {
+        self.dirichlet = match method {
+            PatchPoisson::Superposition => None,
+            PatchPoisson::Dirichlet => Some(PatchDirichlet::new(self.patch().clone())),
+        };
+        self.fine.set_background_only(self.dirichlet.is_some());
+    }
+
+    /// How the fine level gets its streamfunction.
+    pub fn patch_poisson(&self) -> PatchPoisson {
+        if self.dirichlet.is_some() {
+            PatchPoisson::Dirichlet
+        } else {
+            PatchPoisson::Superposition
+        }
     }
 
     /// The patch geometry.
@@ -293,6 +317,7 @@ impl PatchedSolver {
             coarse,
             fine,
             outer,
+            dirichlet,
             ..
         } = self;
         let patch = outer.patch();
@@ -307,8 +332,13 @@ impl PatchedSolver {
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
         let dt_c = dt_c?;
         // 2. The fine level's background: the field of the coarse level's vorticity.
-        outer.prepare(fine.vorticity());
-        outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        if let Some(d) = dirichlet {
+            d.prepare(coarse.vorticity(), fine.vorticity());
+            d.write(coarse.psi_ext(), fine.background_psi_mut());
+        } else {
+            outer.prepare(fine.vorticity());
+            outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        }
         let dt_f = begin(fine)?;
         // 3. One common step.
         let dt = dt_c.min(dt_f);
@@ -335,6 +365,7 @@ impl PatchedSolver {
             fine,
             outer,
             ring,
+            ..
         } = self;
         // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
         let wmax = coarse.omega_max().max(fine.omega_max());

@@ -300,6 +300,9 @@ pub struct FluidSolver {
     /// Streamfunction added to `G∗ω` before the velocity (ghosted layout): the field of the
     /// vorticity outside a refinement patch (docs/refinement.md); `None` for a one-level solver.
     background_psi: Option<Vec<f64>>,
+    /// The background streamfunction is the whole `ψ` (no `G∗ω` solve): a refinement patch whose
+    /// fine streamfunction comes from a Dirichlet solve ([`crate::patch_dirichlet`]).
+    background_only: bool,
     /// Lower bound of the `max|ω|` that the particle threshold is relative to (the other level's
     /// maximum in a refinement patch); 0 for a one-level solver.
     cut_reference: f64,
@@ -340,6 +343,7 @@ impl FluidSolver {
             implicit: false,
             phases: PhaseTimes::default(),
             background_psi: None,
+            background_only: false,
             cut_reference: 0.0,
         })
     }
@@ -708,6 +712,12 @@ impl FluidSolver {
 
     /// `ψ = G∗ω` (+ the background streamfunction, if set) into the workspace (eq. 51).
     fn solve_streamfunction(&mut self) {
+        if self.background_only {
+            if let Some(bg) = &self.background_psi {
+                self.ws.psi_ext.copy_from_slice(bg);
+            }
+            return;
+        }
         self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
         if let Some(bg) = &self.background_psi {
             self.ws
@@ -730,6 +740,13 @@ impl FluidSolver {
     pub fn background_psi_mut(&mut self) -> &mut [f64] {
         let n = self.poisson.ext_len();
         self.background_psi.get_or_insert_with(|| vec![0.0; n])
+    }
+
+    /// Take the background streamfunction ([`Self::background_psi_mut`]) as the whole `ψ` and skip
+    /// the level's own `G∗ω` solve (`true`), or add it to that solve (`false`, the default).
+    pub fn set_background_only(&mut self, on: bool) {
+        self.background_only = on;
+        self.background_psi_mut();
     }
 
     /// Edit the vorticity in place (a refinement patch's level transfers); `max|ω|` is updated
