@@ -6,6 +6,7 @@
 //!   (padded box solve) — what the fine level's Poisson phase costs by default;
 //! * `patch_poisson/dirichlet`: the sine-transform Dirichlet solve that replaces both;
 //! * `patch_poisson/coarse`: the coarse solve both methods share, for scale;
+//! * `patch_poisson/prolong`: the cubic prolongation `P` onto the ghosted fine nodes (inside both);
 //! * `patched_step/{superposition,dirichlet}`: the whole patched step of the developed wake.
 //!
 //! `cargo bench -p vpm_core --bench patch_poisson` (two cores); prefix `RAYON_NUM_THREADS=1` for
@@ -77,6 +78,11 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("dirichlet", |b| {
         b.iter(|| dirichlet.compute(&psi_c, &wc, &wf, &mut pf))
+    });
+    // The cubic prolongation onto every ghosted fine node (one per step in either method).
+    let pbox = patch.box_grid().zeros();
+    group.bench_function("prolong", |b| {
+        b.iter(|| patch.prolong_ext(&pbox, &mut po, false))
     });
     for m in [PatchPoisson::Superposition, PatchPoisson::Dirichlet] {
         let mut s = developed_wake_patched(512, 256, 2, TABLEII_BOX);

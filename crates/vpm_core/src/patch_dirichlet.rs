@@ -64,9 +64,22 @@ pub struct PatchDirichlet {
     dirichlet: DirichletPoisson,
     /// Ghosted fine index of the first unknown, `(ax, ay)` (`−1 ≤ ax − 1`).
     first: (isize, isize),
-    /// `ψ_c` on the box nodes.
-    boxed: Vec<f64>,
+    /// The four edge strips of the patch (bottom, top, left, right; `STRIP`-wide or wider),
+    /// each a [`Patch`] of its own: `P ψ_c` is needed on the nodes outside the Dirichlet box only,
+    /// and the prolongation of a strip gives the patch's values on its nodes (the stencil of a
+    /// fine node depends on its place in its coarse cell only).
+    strips: Vec<Strip>,
 }
+
+/// An edge strip: its patch, `ψ_c` on its box, `P ψ_c` on its ghosted fine nodes.
+struct Strip {
+    patch: Patch,
+    boxed: Vec<f64>,
+    psi: Vec<f64>,
+}
+
+/// Narrowest strip, coarse cells ([`Patch::new`]'s minimum size).
+const STRIP: usize = 4;
 
 impl PatchDirichlet {
     /// Plans and buffers for `patch`.
@@ -77,8 +90,30 @@ impl PatchDirichlet {
         let dirichlet = DirichletPoisson::new(tx, ty, f.h);
         let (mx, my) = dirichlet.unknowns();
         let first = (((f.nx - mx) / 2) as isize, ((f.ny - my) / 2) as isize);
+        // A strip holds the ghost layer and the nodes up to the Dirichlet boundary.
+        let r = patch.ratio();
+        let ((i0, j0), (pmx, pmy)) = patch.cells();
+        let gap = (f.nx - mx).max(f.ny - my);
+        let k = STRIP.max((gap + 1).div_ceil(r)).min(pmx.min(pmy));
+        let strips = [
+            ((i0, j0), (pmx, k)),
+            ((i0, j0 + pmy - k), (pmx, k)),
+            ((i0, j0), (k, pmy)),
+            ((i0 + pmx - k, j0), (k, pmy)),
+        ]
+        .into_iter()
+        .map(|(cells, size)| {
+            let sp = Patch::new(*patch.coarse(), cells, size, r).expect("a strip of a valid patch");
+            let sf = *sp.fine();
+            Strip {
+                boxed: sp.box_grid().zeros(),
+                psi: vec![0.0; (sf.nx + 2) * (sf.ny + 2)],
+                patch: sp,
+            }
+        })
+        .collect();
         PatchDirichlet {
-            boxed: patch.box_grid().zeros(),
+            strips,
             dirichlet,
             first,
             patch,
@@ -142,16 +177,48 @@ impl PatchDirichlet {
             "ghosted coarse ψ size"
         );
         assert_eq!(out.len(), (f.nx + 2) * (f.ny + 2), "ghosted fine ψ size");
-        let bg = p.box_grid();
-        for b in 0..bg.ny {
-            for a in 0..bg.nx {
-                let (i, j) = p.box_to_coarse(a, b);
-                self.boxed[b * bg.nx + a] = psi_c_ext[ext_index(c.nx, i as isize, j as isize)];
-            }
-        }
-        p.prolong_ext(&self.boxed, out, false);
         let (mx, my) = self.dirichlet.unknowns();
         let (ax, ay) = self.first;
+        let (nxe, nye) = (f.nx + 2, f.ny + 2);
+        // P ψ_c on the ghosted fine nodes outside the Dirichlet box, strip by strip.
+        for (side, st) in self.strips.iter_mut().enumerate() {
+            let sp = &st.patch;
+            let bg = sp.box_grid();
+            for b in 0..bg.ny {
+                for a in 0..bg.nx {
+                    let (i, j) = sp.box_to_coarse(a, b);
+                    st.boxed[b * bg.nx + a] = psi_c_ext[ext_index(c.nx, i as isize, j as isize)];
+                }
+            }
+            sp.prolong_ext(&st.boxed, &mut st.psi, false);
+            let sw = sp.fine().nx + 2;
+            let sh = sp.fine().ny + 2;
+            match side {
+                // Bottom: ghosted rows 0 ..= ay (fine rows −1 … ay − 1), full width.
+                0 => out[..(ay as usize + 1) * nxe]
+                    .copy_from_slice(&st.psi[..(ay as usize + 1) * nxe]),
+                // Top: the last nye − (ay + my + 1) ghosted rows.
+                1 => {
+                    let rows = nye - (ay as usize + my + 1);
+                    out[(nye - rows) * nxe..].copy_from_slice(&st.psi[(sh - rows) * sw..]);
+                }
+                // Left and right: the columns outside the box on every ghosted row.
+                2 => {
+                    let cols = ax as usize + 1;
+                    for l in 0..nye {
+                        out[l * nxe..l * nxe + cols]
+                            .copy_from_slice(&st.psi[l * sw..l * sw + cols]);
+                    }
+                }
+                _ => {
+                    let cols = nxe - (ax as usize + mx + 1);
+                    for l in 0..nye {
+                        out[(l + 1) * nxe - cols..(l + 1) * nxe]
+                            .copy_from_slice(&st.psi[(l + 1) * sw - cols..(l + 1) * sw]);
+                    }
+                }
+            }
+        }
         let ih2 = 1.0 / (f.h * f.h);
         let nx = f.nx;
         let rhs = self.dirichlet.rhs_mut();
@@ -231,6 +298,56 @@ mod tests {
             (2, 2),
         ] {
             assert_eq!(dst_len(n), m, "dst_len({n})");
+        }
+    }
+
+    /// The strips give the patch's own prolongation on every ghosted fine node outside the
+    /// Dirichlet box (bit for bit), on patches whose Dirichlet box is and is not the ghost layer.
+    #[test]
+    fn edge_strips_reproduce_the_patch_prolongation() {
+        for (cells, size, r) in [
+            ((10, 6), (20, 10), 2),
+            ((9, 5), (23, 11), 3),
+            ((8, 6), (16, 8), 4),
+        ] {
+            let c = Grid::new(48, 24, 2.0, 1.0, (-1.0, -0.5)).unwrap();
+            let p = Patch::new(c, cells, size, r).unwrap();
+            let psi_c = c.sample(|x, y| (3.0 * x).sin() * (2.0 * y).cos() + x * y * y);
+            let mut psi_ext = vec![0.0; (c.nx + 2) * (c.ny + 2)];
+            for j in -1..=c.ny as isize {
+                for i in -1..=c.nx as isize {
+                    let (x, y) = (c.x0 + (i as f64 + 0.5) * c.h, c.y0 + (j as f64 + 0.5) * c.h);
+                    psi_ext[ext_index(c.nx, i, j)] = (3.0 * x).sin() * (2.0 * y).cos() + x * y * y;
+                }
+            }
+            let _ = psi_c;
+            let mut boxed = p.box_grid().zeros();
+            let bg = p.box_grid();
+            for b in 0..bg.ny {
+                for a in 0..bg.nx {
+                    let (i, j) = p.box_to_coarse(a, b);
+                    boxed[b * bg.nx + a] = psi_ext[ext_index(c.nx, i as isize, j as isize)];
+                }
+            }
+            let mut full = ghosted(&p);
+            p.prolong_ext(&boxed, &mut full, false);
+            let mut d = PatchDirichlet::new(p.clone());
+            let f = *p.fine();
+            d.prepare(&c.zeros(), &f.zeros());
+            let mut out = vec![f64::NAN; full.len()];
+            d.write(&psi_ext, &mut out);
+            let (mx, my) = d.unknowns();
+            let (ax, ay) = d.first;
+            for l in -1..=f.ny as isize {
+                for k in -1..=f.nx as isize {
+                    let inside =
+                        (ax..ax + mx as isize).contains(&k) && (ay..ay + my as isize).contains(&l);
+                    let e = ext_index(f.nx, k, l);
+                    if !inside {
+                        assert_eq!(out[e], full[e], "node ({k}, {l}) of {size:?} x{r}");
+                    }
+                }
+            }
         }
     }
 

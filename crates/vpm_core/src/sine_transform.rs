@@ -132,14 +132,21 @@ pub struct DirichletPoisson {
     chunks: Vec<Chunk>,
 }
 
-/// `dst[c][r] = src[r][c]` for a `nr × nc` row-major `src`, rows of `dst` on the pool.
+/// `dst[c][r] = src[r][c]` for a `nr × nc` row-major `src`, rows of `dst` on the pool, in
+/// groups of 8 (each source row is read 8 contiguous values at a time, not one per cache line).
 fn transpose(src: &[f64], nr: usize, nc: usize, dst: &mut [f64]) {
-    let per = nc.div_ceil(4 * par::threads().max(1)).max(1);
+    const G: usize = 8;
+    let per = nc.div_ceil(4 * par::threads().max(1)).next_multiple_of(G);
     par::for_chunks(dst, per * nr, |k, out| {
-        for (cc, row) in out.chunks_mut(nr).enumerate() {
-            let c = k * per + cc;
-            for (r, d) in row.iter_mut().enumerate() {
-                *d = src[r * nc + c];
+        let c0 = k * per;
+        let ncols = out.len() / nr;
+        for g in (0..ncols).step_by(G) {
+            let w = G.min(ncols - g);
+            for r in 0..nr {
+                let row = &src[r * nc + c0 + g..r * nc + c0 + g + w];
+                for (cc, &v) in row.iter().enumerate() {
+                    out[(g + cc) * nr + r] = v;
+                }
             }
         }
     });
