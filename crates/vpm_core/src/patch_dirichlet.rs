@@ -657,4 +657,59 @@ mod tests {
             pairs(&[sup])
         );
     }
+
+    /// In the patched step: a Lamb–Oseen vortex carried through the patch by a uniform stream
+    /// keeps its circulation (the transfers are the same) and ends where the superposition's run
+    /// ends, within 2 % of a coarse cell, with the same peak to 0.2 %; the exact centroid is
+    /// `x0 + U t`.
+    #[test]
+    fn a_vortex_carried_through_the_patch_follows_the_superposition_run() {
+        use crate::solver::Params;
+        use crate::PatchedSolver;
+        let (nu, u) = (5e-4, 0.5);
+        let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        let (x0, y0, core, t_end) = (0.45, 0.5, 0.06, 1.6);
+        let run = |m: PatchPoisson| {
+            let mut prm = Params::new(nu);
+            prm.dt_max = 0.01;
+            prm.rho_f = 1.0;
+            let mut s = PatchedSolver::new(g, (40, 16), (32, 32), 2, prm).unwrap();
+            s.set_patch_poisson(m);
+            assert_eq!(s.patch_poisson(), m);
+            s.set_free_stream(u, 0.0).unwrap();
+            s.set_vorticity_from(|x, y| {
+                (-((x - x0).powi(2) + (y - y0).powi(2)) / (core * core)).exp() / (PI * core * core)
+            })
+            .unwrap();
+            let gam0 = s.circulation();
+            let mut drift: f64 = 0.0;
+            while s.step_to(t_end).unwrap().is_some() {
+                drift = drift.max((s.circulation() - gam0).abs());
+            }
+            let mut w = g.zeros();
+            s.composite_vorticity(&mut w).unwrap();
+            let (mut m0, mut mx, mut peak) = (0.0, 0.0, 0.0f64);
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    let a = w[j * g.nx + i];
+                    m0 += a;
+                    mx += a * g.x(i);
+                    peak = peak.max(a);
+                }
+            }
+            (drift / gam0, mx / m0, peak)
+        };
+        let (d_drift, d_x, d_peak) = run(PatchPoisson::Dirichlet);
+        let (s_drift, s_x, s_peak) = run(PatchPoisson::Superposition);
+        let xe = x0 + u * t_end;
+        eprintln!(
+            "dirichlet: drift {d_drift:.2e}, centroid {d_x:.5}, peak {d_peak:.4}; \
+             superposition: drift {s_drift:.2e}, centroid {s_x:.5}, peak {s_peak:.4}; exact centroid {xe:.5}"
+        );
+        assert!(d_drift < 5e-9, "circulation drift {d_drift:.3e}");
+        assert!(
+            (d_x - s_x).abs() < 0.02 * g.h && (d_peak - s_peak).abs() < 2e-3 * s_peak,
+            "centroid {d_x:.5} vs {s_x:.5}, peak {d_peak:.4} vs {s_peak:.4}"
+        );
+    }
 }
