@@ -275,6 +275,7 @@ mod tests {
     use crate::patch_poisson::OuterStreamfunction;
     use crate::patched::RING;
     use crate::poisson::PoissonSolver;
+    use crate::test_support::Blob;
     use crate::velocity::velocity_from_streamfunction;
     use std::f64::consts::PI;
 
@@ -348,28 +349,6 @@ mod tests {
                     }
                 }
             }
-        }
-    }
-
-    /// Gaussian vortex of circulation `gam`, core `s`: ω, the exact velocity.
-    #[derive(Clone, Copy)]
-    struct Blob {
-        xc: f64,
-        yc: f64,
-        s: f64,
-        gam: f64,
-    }
-
-    impl Blob {
-        fn omega(&self, x: f64, y: f64) -> f64 {
-            let r2 = (x - self.xc).powi(2) + (y - self.yc).powi(2);
-            self.gam / (PI * self.s * self.s) * (-r2 / (self.s * self.s)).exp()
-        }
-        fn vel(&self, x: f64, y: f64) -> (f64, f64) {
-            let (dx, dy) = (x - self.xc, y - self.yc);
-            let r2 = dx * dx + dy * dy;
-            let k = self.gam / (2.0 * PI * r2) * (1.0 - (-r2 / (self.s * self.s)).exp());
-            (-k * dy, k * dx)
         }
     }
 
@@ -480,24 +459,9 @@ mod tests {
     fn three(n: usize) -> [Blob; 3] {
         let hc = 1.0 / n as f64;
         [
-            Blob {
-                xc: 0.02,
-                yc: -0.03,
-                s: 0.05,
-                gam: 1.0,
-            },
-            Blob {
-                xc: -0.6,
-                yc: 0.1,
-                s: 0.12,
-                gam: -0.7,
-            },
-            Blob {
-                xc: 0.25 - 0.5 * hc,
-                yc: 0.05,
-                s: 0.04,
-                gam: 0.3,
-            },
+            Blob::new(0.02, -0.03, 0.05, 1.0),
+            Blob::new(-0.6, 0.1, 0.12, -0.7),
+            Blob::new(0.25 - 0.5 * hc, 0.05, 0.04, 0.3),
         ]
     }
 
@@ -592,18 +556,8 @@ mod tests {
         let (c, f) = (*p.coarse(), *p.fine());
         let hc = 1.0 / n as f64;
         let blobs = [
-            Blob {
-                xc: 0.03,
-                yc: -0.02,
-                s: 3.0 * hc,
-                gam: 1.0,
-            },
-            Blob {
-                xc: -0.55,
-                yc: 0.1,
-                s: 0.12,
-                gam: -0.7,
-            },
+            Blob::new(0.03, -0.02, 3.0 * hc, 1.0),
+            Blob::new(-0.55, 0.1, 0.12, -0.7),
         ];
         let (wc, wf) = split(&p, &blobs);
         let g = |dx: f64, dy: f64, h: f64| {
@@ -688,15 +642,10 @@ mod tests {
             }
             let mut w = g.zeros();
             s.composite_vorticity(&mut w).unwrap();
-            let (mut m0, mut mx, mut peak) = (0.0, 0.0, 0.0f64);
-            for j in 0..g.ny {
-                for i in 0..g.nx {
-                    let a = w[j * g.nx + i];
-                    m0 += a;
-                    mx += a * g.x(i);
-                    peak = peak.max(a);
-                }
-            }
+            let xs = g.sample(|x, _| x);
+            let m0: f64 = w.iter().sum();
+            let mx: f64 = w.iter().zip(&xs).map(|(a, x)| a * x).sum();
+            let peak = w.iter().fold(0.0f64, |m, &a| m.max(a));
             (drift / gam0, mx / m0, peak)
         };
         let (d_drift, d_x, d_peak) = run(PatchPoisson::Dirichlet);

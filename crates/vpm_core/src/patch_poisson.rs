@@ -110,30 +110,8 @@ impl OuterStreamfunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::Blob;
     use crate::velocity::velocity_from_streamfunction;
-    use std::f64::consts::PI;
-
-    /// Gaussian vortex of circulation `gam`, core `s`, at `(xc, yc)`: ω and the exact (u, v).
-    #[derive(Clone, Copy)]
-    struct Blob {
-        xc: f64,
-        yc: f64,
-        s: f64,
-        gam: f64,
-    }
-
-    impl Blob {
-        fn omega(&self, x: f64, y: f64) -> f64 {
-            let r2 = (x - self.xc).powi(2) + (y - self.yc).powi(2);
-            self.gam / (PI * self.s * self.s) * (-r2 / (self.s * self.s)).exp()
-        }
-        fn vel(&self, x: f64, y: f64) -> (f64, f64) {
-            let (dx, dy) = (x - self.xc, y - self.yc);
-            let r2 = dx * dx + dy * dy;
-            let k = self.gam / (2.0 * PI * r2) * (1.0 - (-r2 / (self.s * self.s)).exp());
-            (-k * dy, k * dx)
-        }
-    }
 
     fn field(g: &Grid, blobs: &[Blob]) -> Vec<f64> {
         g.sample(|x, y| blobs.iter().map(|b| b.omega(x, y)).sum())

@@ -1,5 +1,7 @@
 //! Helpers shared by the unit tests of several modules.
 
+use std::f64::consts::PI;
+
 /// Errors of `err(n)` on the 32², 64² and 128² refinements, coarse to fine.
 pub fn errors_on_refinements(err: impl Fn(usize) -> f64) -> Vec<f64> {
     [32, 64, 128].iter().map(|&n| err(n)).collect()
@@ -24,4 +26,29 @@ pub fn lcg(seed: &mut u64) -> f64 {
         .wrapping_mul(6364136223846793005)
         .wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Gaussian vortex of circulation `gam`, core `s`, at `(xc, yc)`: ω and the exact (u, v).
+#[derive(Clone, Copy)]
+pub struct Blob {
+    pub xc: f64,
+    pub yc: f64,
+    pub s: f64,
+    pub gam: f64,
+}
+
+impl Blob {
+    pub const fn new(xc: f64, yc: f64, s: f64, gam: f64) -> Self {
+        Blob { xc, yc, s, gam }
+    }
+    pub fn omega(&self, x: f64, y: f64) -> f64 {
+        let r2 = (x - self.xc).powi(2) + (y - self.yc).powi(2);
+        self.gam / (PI * self.s * self.s) * (-r2 / (self.s * self.s)).exp()
+    }
+    pub fn vel(&self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.xc, y - self.yc);
+        let r2 = dx * dx + dy * dy;
+        let k = self.gam / (2.0 * PI * r2) * (1.0 - (-r2 / (self.s * self.s)).exp());
+        (-k * dy, k * dx)
+    }
 }
