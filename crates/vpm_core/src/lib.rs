@@ -20,6 +20,8 @@
 //! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
 //! | [`patch_follow`] | a patch that follows its bodies: when and where it is re-placed | |
 //! | [`patch_poisson`] | ψ on coarse grid + patch by Biot–Savart superposition | (51) |
+//! | [`sine_transform`] | DST-I by a real FFT; fast 5-point Dirichlet Poisson solver | (51) |
+//! | [`patch_dirichlet`] | ψ on the patch as a Dirichlet problem with coarse boundary data | (51) |
 //! | [`patched`] | `PatchedSolver`: coarse + fine level advanced together (local refinement) | Alg. 1 |
 //! | [`forces`] | penalization and projection forces, Cd/Cl | (55c–d), (52) |
 //! | [`params`] | the numerics: every default and accepted range | |
@@ -42,6 +44,7 @@ pub mod memory;
 pub mod par;
 pub mod params;
 pub mod patch;
+pub mod patch_dirichlet;
 pub mod patch_follow;
 pub mod patch_poisson;
 pub mod patched;
@@ -51,6 +54,7 @@ pub mod poisson;
 mod real_fft;
 pub mod remesh;
 pub mod simd;
+pub mod sine_transform;
 pub mod solver;
 pub mod taper;
 #[cfg(test)]

@@ -28,6 +28,7 @@ use crate::grid::Grid;
 use crate::par;
 use crate::params::{closed, Params, EPS_FACTOR_RANGE};
 use crate::patch::{check_ratio, Patch};
+use crate::patch_dirichlet::{PatchDirichlet, PatchPoisson};
 use crate::patch_follow::Follow;
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
@@ -48,6 +49,9 @@ pub struct PatchedSolver {
     moved: Vec<f64>,
     /// Re-placements so far.
     shifts: u64,
+    /// The fine streamfunction by a Dirichlet solve ([`PatchPoisson::Dirichlet`]); `None` is
+    /// the superposition of `outer`.
+    dirichlet: Option<PatchDirichlet>,
     /// Wall-clock time of the two-level parts of the step ([`LevelTimes`]).
     times: LevelTimes,
 }
@@ -156,7 +160,37 @@ impl PatchedSolver {
             moved: Vec::new(),
             shifts: 0,
             times: LevelTimes::default(),
+            dirichlet: None,
         })
+    }
+
+    /// Choose how the fine level gets its streamfunction ([`PatchPoisson`]; the default is the
+    /// superposition). The Dirichlet solver's plans and buffers are allocated here.
+    pub fn set_patch_poisson(&mut self, method: PatchPoisson) -> Result<(), VpmError> {
+        if matches!(method, PatchPoisson::Dirichlet) && self.follows() {
+            return Err(VpmError::InvalidParameter {
+                name: "patch_poisson",
+                value: "Dirichlet".into(),
+                allowed: "Superposition on a patch that follows its bodies (the Dirichlet solve's \
+                          strips do not move with the patch)"
+                    .into(),
+            });
+        }
+        self.dirichlet = match method {
+            PatchPoisson::Superposition => None,
+            PatchPoisson::Dirichlet => Some(PatchDirichlet::new(self.patch().clone())),
+        };
+        self.fine.set_background_only(self.dirichlet.is_some());
+        Ok(())
+    }
+
+    /// How the fine level gets its streamfunction.
+    pub fn patch_poisson(&self) -> PatchPoisson {
+        if self.dirichlet.is_some() {
+            PatchPoisson::Dirichlet
+        } else {
+            PatchPoisson::Superposition
+        }
     }
 
     /// The patch geometry.
@@ -198,6 +232,15 @@ impl PatchedSolver {
     /// of range (finite, ≥ 0, and leaving the bodies room to move).
     pub fn follow(&mut self, trigger: f64) -> Result<(), VpmError> {
         crate::patch_follow::check_trigger(trigger)?;
+        if self.dirichlet.is_some() {
+            return Err(VpmError::InvalidParameter {
+                name: "follow",
+                value: format!("{trigger}"),
+                allowed: "a patch solved by superposition (set_patch_poisson(Superposition) \
+                          first: the Dirichlet solve's strips do not move with the patch)"
+                    .into(),
+            });
+        }
         let f = *self.patch().fine();
         let Some(bodies) = self.bodies_box() else {
             self.follow_request = Some(trigger);
@@ -445,6 +488,7 @@ impl PatchedSolver {
             fine,
             outer,
             times,
+            dirichlet,
             ..
         } = self;
         let patch = outer.patch();
@@ -462,8 +506,13 @@ impl PatchedSolver {
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
         let dt_c = dt_c?;
         // 2. The fine level's background: the field of the coarse level's vorticity.
-        outer.prepare(fine.vorticity());
-        outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        if let Some(d) = dirichlet {
+            d.prepare(coarse.vorticity(), fine.vorticity());
+            d.write(coarse.psi_ext(), fine.background_psi_mut());
+        } else {
+            outer.prepare(fine.vorticity());
+            outer.write(coarse.psi_ext(), fine.background_psi_mut());
+        }
         times.coupling += (t1 - t0) + t2.elapsed();
         let dt_f = begin(fine)?;
         // 3. One common step.
