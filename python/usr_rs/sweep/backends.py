@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from usr_rs.extras import missing
 from usr_rs.sweep.store import WORKER_DIED
 from usr_rs.trajectory import arrays_of, select_case, time_axis, ultimate_bound
 
@@ -241,9 +242,7 @@ def _import_distributed():
     try:
         import distributed
     except ImportError:
-        raise ImportError(
-            "backend='dask' needs dask.distributed, an optional extra: pip install 'usr_rs[dask]'"
-        ) from None
+        raise missing("backend='dask'", "dask.distributed", "dask") from None
     return distributed
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from usr_rs.extras import missing
 from usr_rs.params import TableI
 from usr_rs.params.base import Params, param
 from usr_rs.sweep import backends
@@ -130,7 +131,7 @@ def tune(
     try:
         import cma
     except ImportError:
-        raise ImportError("usr_rs.tune needs cma, an optional extra: pip install 'usr_rs[tune]'") from None
+        raise missing("usr_rs.tune", "cma", "tune") from None
     space = DesignSpace() if space is None else space
     cost = CostSettings() if cost is None else cost
     search = SearchSettings() if search is None else search
