@@ -418,6 +418,37 @@ PAGES: tuple[Page, ...] = (
                 "shared machine.",
             ),
             Table(
+                "bench-patched-step",
+                "Local refinement: the patched step by phase",
+                (
+                    C("patch", "patch"),
+                    C("threads", "threads"),
+                    C("coarse Poisson", "coarse_poisson", "{:.2f}"),
+                    C("fine Poisson", "fine_poisson", "{:.2f}"),
+                    C("coupling (R ω_f, box, P)", "coupling", "{:.2f}"),
+                    C("fine advect + remesh", "fine_advect_remesh", "{:.2f}"),
+                    C("wall (ms/step)", "wall_per_step", "{:.2f}"),
+                    C("ratio to one level", "ratio_to_one_level", "{:.2f}"),
+                ),
+                intro="The paper's 512 × 256 grid at ×2 with Table II's straight swimmer towed at "
+                "0.2 m/s (benches/bench_patched_step.py); ms/step from the solvers' phase timers. "
+                '"fixed": TableII\'s box (770 × 232 fine cells); "following": the box from the '
+                'swimmer, re-placed as it moves (554 × 206); "one level": no patch.',
+            ),
+            Table(
+                "bench-vector-env",
+                "Batched environment: env steps per second",
+                (
+                    C("env", "env"),
+                    C("N", "n"),
+                    C("env steps/s (one core)", "steps_per_s"),
+                    C("ratio to the single env", "ratio", "{:.2f}"),
+                ),
+                intro="usr_rs/PositionHold-v0 stepped with seeded random actions "
+                "(benches/bench_vector_env.py): the native vector env of N robots against one single "
+                "env.",
+            ),
+            Table(
                 "run-times",
                 "Whole runs",
                 (
