@@ -18,17 +18,20 @@ from usr_rs.params.hifi import TableII
 STUB = Path(usr_rs.__file__).with_name("_core.pyi")
 
 
-def _is_typed_dict(node: ast.ClassDef) -> bool:
-    return any(isinstance(b, ast.Name) and b.id == "TypedDict" for b in node.bases)
+def _is_typed_dict(node: ast.ClassDef, known: dict[str, list[str]] | None = None) -> bool:
+    """A ``TypedDict``, or a class of the stub derived from one (``known``: those found so far)."""
+    return any(isinstance(b, ast.Name) and (b.id == "TypedDict" or b.id in (known or {})) for b in node.bases)
 
 
 def _typed_dicts(tree: ast.Module) -> dict[str, list[str]]:
-    """Keys of each ``TypedDict`` of the stub (the keyword sets shared by several signatures)."""
-    return {
-        n.name: [a.target.id for a in n.body if isinstance(a, ast.AnnAssign)]
-        for n in tree.body
-        if isinstance(n, ast.ClassDef) and _is_typed_dict(n)
-    }
+    """Keys of each ``TypedDict`` of the stub (the keyword sets shared by several signatures), its
+    bases' keys first."""
+    out: dict[str, list[str]] = {}
+    for n in tree.body:
+        if isinstance(n, ast.ClassDef) and _is_typed_dict(n, out):
+            inherited = [k for b in n.bases if isinstance(b, ast.Name) for k in out.get(b.id, [])]
+            out[n.name] = inherited + [a.target.id for a in n.body if isinstance(a, ast.AnnAssign)]
+    return out
 
 
 def _expand(fn: ast.FunctionDef, typed: dict[str, list[str]]) -> ast.FunctionDef:
@@ -63,7 +66,7 @@ def _stub() -> dict[str, ast.AST]:
     classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
     out: dict[str, ast.AST] = {}
     for node in tree.body:
-        if isinstance(node, ast.ClassDef) and (node.name.startswith("_") or _is_typed_dict(node)):
+        if isinstance(node, ast.ClassDef) and (node.name.startswith("_") or node.name in typed):
             continue
         if isinstance(node, ast.ClassDef):
             inherited = _inherited(node, classes)
@@ -207,13 +210,16 @@ def test_the_numerics_defaults_and_ranges_are_read_from_the_crates():
     """The pyo3 constructors, the typed wrappers and the parameter parts take every fluid numerics
     default and range from ``_core.defaults()`` / ``_core.limits()`` (vpm_core owns them); CoupledSim
     takes a FluidSolver and restates none of them."""
-    from usr_rs.fluid import FluidSolver
+    from usr_rs.fluid import FluidSolver, solver_numerics
     from usr_rs.params.parts import FluidNumerics
 
     d, lim = _core.defaults(), _core.limits()
-    wrapper = inspect.signature(FluidSolver.__init__).parameters
-    assert {k: wrapper[k].default for k in d} == d
+    assert solver_numerics(64, 32) == d
     assert FluidNumerics().solver_numerics() == d
+    typed = _typed_dicts(ast.parse(STUB.read_text(encoding="utf-8")))
+    assert typed["Numerics"] == list(d)
+    wrapper = inspect.signature(FluidSolver.__init__).parameters
+    assert not set(d) & set(wrapper) and wrapper["numerics"].kind is inspect.Parameter.VAR_KEYWORD
     spec = {f.name: f.metadata for f in dataclasses.fields(FluidNumerics)}
     for name in ("lcfl", "threshold", "eps_factor", "surface_offset"):
         lo = [spec[name][k] for k in ("ge", "gt") if spec[name].get(k) is not None]
@@ -270,7 +276,7 @@ def test_every_rust_class_has_its_typed_python_wrapper():
     assert issubclass(SpringMount, _core.SpringMount) and issubclass(SpringSim, _core.SpringSim)
     sim = build_sim(TableII(nx=64, ny=32, patch_ratio=0))
     assert type(sim) is CoupledSim and repr(sim).startswith("CoupledSim(64x32")
-    assert isinstance(FluidSolver(64, 32, 2.0, 1.0, 1e-3)._s, _core.FluidSolver)
+    assert isinstance(FluidSolver(64, 32, 2.0, 1.0, 1e-3)._core, _core.FluidSolver)
     assert isinstance(SnakeMBS(3, 0.03, 0.006, 0.01, 1000.0)._core, _core.SnakeMBS)
     from usr_rs.patched import PatchedSolver
 

@@ -14,7 +14,7 @@ from usr_rs.patched import FOLLOW_AHEAD, FOLLOW_SIDE, FOLLOW_WAKE, PatchedSolver
 def test_the_patch_follows_a_towed_circle_and_keeps_it_inside():
     ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2, dt_max=0.01)
     x = 0.45
-    k = ps.add_circle(x, 0.5, 0.05, 0.5)
+    k = ps.add_circle(x, 0.5, 0.05, velocity=(0.5, 0.0, 0.0))
     ps.follow(0.02)
     x_patch = ps.fine_grid[3]
     while x < 1.5:

@@ -6,7 +6,6 @@ the Python package and the bindings crate for restated numbers."""
 
 from __future__ import annotations
 
-import inspect
 import re
 from pathlib import Path
 
@@ -56,12 +55,11 @@ def test_the_defaults_and_limits_are_published_by_the_extension():
 
 
 def test_the_readers_agree_with_the_owner():
-    from usr_rs.fluid import FluidSolver
+    from usr_rs.fluid import solver_numerics
     from usr_rs.params import parts
 
     d, lim = _core.defaults(), _core.limits()
-    sig = inspect.signature(FluidSolver.__init__).parameters
-    assert {k: sig[k].default for k in d} == d
+    assert solver_numerics(64, 64) == d
     assert parts.FluidNumerics().solver_numerics() == d
     assert (parts.MAX_LINKS, parts.MAX_CELLS_AXIS, parts.MAX_CELLS, parts.MAX_SUBSTEPS) == (
         lim["n_links"][1], lim["nx"][1], lim["grid_cells"], lim["n_sub"][1],

@@ -37,7 +37,7 @@ def _cylinder(t_end: float, *, old_rule: bool = False, callable_stream: bool = F
     cd = []
     while fs.t < t_end - 1e-12:
         if old_rule:  # the former step_until: the last step shortened to the rest
-            s = fs._s
+            s = fs._core
             dt = s.begin_step(None)
             if s.t + dt > t_end:
                 s.begin_step(t_end - s.t)
@@ -86,9 +86,9 @@ class TestSliverFinalStep:
             with pytest.raises(ValueError, match="t_end"):
                 fs.advance(bad)
             with pytest.raises(ValueError, match="t_end"):
-                fs._s.advance(bad)
+                fs._core.advance(bad)
             with pytest.raises(ValueError, match="t_end"):
-                fs._s.step_to(bad)
+                fs._core.step_to(bad)
         with pytest.raises(ValueError, match="steps"):
             fs.advance(1e300)  # would need ~1e302 steps: refused instead of looping forever
         assert fs.t == 0.0

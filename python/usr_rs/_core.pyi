@@ -80,10 +80,8 @@ class SnakeMBS:
     def heading(self) -> float: ...
 
 class Numerics(TypedDict, total=False):
-    """The keywords both fluid solvers take after their own; the defaults are ``defaults()``."""
+    """The fluid numerics both solvers take, ``defaults()`` their defaults (``vpm_core``)."""
 
-    origin: tuple[float, float]
-    free_stream: tuple[float, float]
     dt_max: float
     lcfl: float
     lambda_f: float
@@ -93,6 +91,15 @@ class Numerics(TypedDict, total=False):
     eps_factor: float
     surface_offset: float
     precision: str
+
+class _Where(TypedDict, total=False):
+    """Where the flow is: the domain's lower-left ``origin`` and its free stream."""
+
+    origin: tuple[float, float]
+    free_stream: tuple[float, float]
+
+class _Placed(_Where, Numerics, total=False):
+    """The keywords both fluid solvers take after their own."""
 
 def defaults() -> dict[str, float | int | str]:
     """The fluid numerics defaults, ``name -> value`` (``vpm_core::Params::DEFAULT``)."""
@@ -161,7 +168,7 @@ class FluidSolver(_Fluid):
         nu: float,
         *,
         periodic: bool = False,
-        **numerics: Unpack[Numerics],
+        **numerics: Unpack[_Placed],
     ) -> None: ...
     def add_body_sampled(
         self,
@@ -205,7 +212,7 @@ class PatchedSolver(_Fluid):
         cells: tuple[int, int],
         size: tuple[int, int],
         ratio: int,
-        **numerics: Unpack[Numerics],
+        **numerics: Unpack[_Placed],
     ) -> None: ...
     @property
     def coarse_grid(self) -> tuple[int, int, float]: ...

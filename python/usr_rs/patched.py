@@ -22,12 +22,18 @@ step (naming the step and the time).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from usr_rs import _core
 from usr_rs._forward import core_attr
-from usr_rs.fluid import DEFAULTS, LIMITS, drag_lift
+from usr_rs.fluid import LIMITS, FreeStream, _Flow
+
+if TYPE_CHECKING:
+    from typing import Unpack
+
+    from usr_rs._core import Numerics
 
 _MARGIN = LIMITS["patch_margin"]
 _RATIO = LIMITS["patch_ratio"]
@@ -75,16 +81,18 @@ def follow_box(
     )
 
 
-class PatchedSolver:
+class PatchedSolver(_Flow):
     """Coarse grid ``nx × ny`` over ``lx × ly`` (m) with a refinement patch.
 
     Args:
-        nx, ny, lx, ly, nu, origin, free_stream (a constant), and the numerics keywords: as
+        nx, ny, lx, ly, nu, origin, free_stream and the numerics keywords: as
             :class:`usr_rs.fluid.FluidSolver` (each level with its own h; no taper on the fine one).
         patch: ``(x0, x1, y0, y1)`` (m): the patch is the smallest block of whole coarse cells that
             covers it; it must keep ``LIMITS["patch_margin"]`` coarse cells from the domain's edge.
         ratio: refinement ratio h_coarse / h_fine, an integer in ``LIMITS["patch_ratio"]``.
     """
+
+    _core: _core.PatchedSolver
 
     def __init__(
         self,
@@ -97,47 +105,16 @@ class PatchedSolver:
         patch: tuple[float, float, float, float],
         ratio: int,
         origin: tuple[float, float] = (0.0, 0.0),
-        free_stream: tuple[float, float] = (0.0, 0.0),
-        **numerics: float | int | str,
+        free_stream: FreeStream = (0.0, 0.0),
+        **numerics: Unpack[Numerics],
     ) -> None:
-        if len(patch) != 4 or not all(math.isfinite(float(v)) for v in patch):
-            raise ValueError(f"invalid patch = {patch!r}: allowed four finite numbers (x0, x1, y0, y1) in m")
-        x0, x1, y0, y1 = (float(v) for v in patch)
-        if not (x1 > x0 and y1 > y0):
-            raise ValueError(f"invalid patch = {patch!r}: allowed x0 < x1 and y0 < y1")
+        grid, kw = self._start((nx, ny, lx, ly, nu), origin, free_stream, dict(numerics))
+        cells, size = _patch_cells(patch, grid, self.origin)
         if isinstance(ratio, bool) or not isinstance(ratio, (int, np.integer)):
             raise ValueError(f"invalid ratio = {ratio!r}: allowed an integer in [{_RATIO[0]}, {_RATIO[1]}]")
-        h = lx / nx
-        i0 = math.floor((x0 - origin[0]) / h + 1e-9)
-        j0 = math.floor((y0 - origin[1]) / h + 1e-9)
-        mx = math.ceil((x1 - origin[0]) / h - 1e-9) - i0
-        my = math.ceil((y1 - origin[1]) / h - 1e-9) - j0
-        m = _MARGIN
-        if i0 < m or j0 < m or i0 + mx + m > nx or j0 + my + m > ny:
-            lo, hi = (origin[0] + m * h, origin[1] + m * h), (origin[0] + lx - m * h, origin[1] + ly - m * h)
-            raise ValueError(
-                f"invalid patch = {patch!r}: allowed inside x in [{lo[0]:.6g}, {hi[0]:.6g}], "
-                f"y in [{lo[1]:.6g}, {hi[1]:.6g}] m ({m} coarse cells from the domain's edge)"
-            )
-        self._core = _core.PatchedSolver(
-            nx,
-            ny,
-            lx,
-            ly,
-            nu,
-            cells=(i0, j0),
-            size=(mx, my),
-            ratio=int(ratio),
-            origin=origin,
-            free_stream=free_stream,
-            **numerics,
-        )
-        self.nx, self.ny, self.h = self._core.coarse_grid
-        self.origin = origin
-        self.rho_f = float(numerics.get("rho_f", DEFAULTS["rho_f"]))
+        self._core = _core.PatchedSolver(*grid, cells=cells, size=size, ratio=int(ratio), **kw)
+        self.h = self._core.coarse_grid[2]
 
-    t = core_attr[float]("Simulation time (s).")
-    steps = core_attr[int]("Steps taken.")
     ratio = core_attr[int]("Refinement ratio.")
     fine_grid = core_attr[tuple[int, int, float, float, float]](
         "``(nx, ny, h, x0, y0)`` of the patch's fine grid."
@@ -163,52 +140,6 @@ class PatchedSolver:
         """Zero :meth:`phase_times`."""
         self._core.reset_phase_times()
 
-    def add_circle(
-        self, x: float, y: float, r: float, vx: float = 0.0, vy: float = 0.0, omega: float = 0.0
-    ) -> int:
-        """Circle of radius ``r`` (m) at ``(x, y)`` with rigid velocity; returns its index."""
-        return self._core.add_circle(x, y, r, vx, vy, omega)
-
-    def add_ellipse(
-        self,
-        x: float,
-        y: float,
-        a: float,
-        b: float,
-        angle: float = 0.0,
-        vx: float = 0.0,
-        vy: float = 0.0,
-        omega: float = 0.0,
-    ) -> int:
-        """Ellipse with semi-axes ``a``, ``b`` (m) rotated by ``angle`` (rad); returns its index."""
-        return self._core.add_ellipse(x, y, a, b, angle, vx, vy, omega)
-
-    def set_pose(self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float) -> None:
-        """Move body ``k`` and set its rigid velocity (it keeps the clearance)."""
-        self._core.set_pose(k, (x, y, angle), (vx, vy, omega))
-
-    def set_free_stream(self, ux: float, uy: float) -> None:
-        """Free stream U∞ (m/s) on both levels."""
-        self._core.set_free_stream(ux, uy)
-
-    def step(self, dt: float | None = None) -> float:
-        """One step on both levels; ``dt=None`` adaptive. Returns Δt (s)."""
-        return self._core.step(dt)
-
-    def step_until(self, t_end: float) -> float:
-        """One adaptive step towards ``t_end`` (no sliver); 0.0 once it is reached."""
-        dt = self._core.step_to(t_end)
-        return 0.0 if dt is None else dt
-
-    def advance(self, t_end: float) -> int:
-        """Adaptive steps up to ``t_end`` (in Rust, GIL released); returns the number of steps."""
-        return self._core.advance(t_end)
-
-    @property
-    def vorticity(self) -> np.ndarray:
-        """The total vorticity on the coarse grid (1/s), (ny, nx): coarse level + restricted fine."""
-        return self._core.vorticity()
-
     @property
     def fine_vorticity(self) -> np.ndarray:
         """The fine level's vorticity (1/s) on the patch, (ny_f, nx_f)."""
@@ -218,17 +149,37 @@ class PatchedSolver:
         """Total circulation of both levels (m²/s)."""
         return self._core.circulation()
 
-    def forces(self, body: int) -> dict[str, float]:
-        """Forces on ``body`` in the last step: penalization (55c–d) and projection (52a–b)."""
-        return self._core.forces(body)
-
-    def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
-        """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
-        return drag_lift(self.forces(body), self.rho_f, u_ref, length)
-
     def __repr__(self) -> str:
         nxf, nyf = self.fine_grid[:2]
         return (
             f"PatchedSolver({self.nx}x{self.ny}, h={self.h:.4g}; "
             f"patch {nxf}x{nyf} x{self.ratio}, t={self.t:.4g})"
         )
+
+
+def _patch_cells(
+    patch: tuple[float, float, float, float],
+    grid: tuple[int, int, float, float, float],
+    origin: tuple[float, float],
+) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The first coarse cell and the size in coarse cells of the smallest block of whole cells that
+    covers ``patch`` ``(x0, x1, y0, y1)`` (m); ``ValueError`` unless it keeps the margin."""
+    if len(patch) != 4 or not all(math.isfinite(float(v)) for v in patch):
+        raise ValueError(f"invalid patch = {patch!r}: allowed four finite numbers (x0, x1, y0, y1) in m")
+    x0, x1, y0, y1 = (float(v) for v in patch)
+    if not (x1 > x0 and y1 > y0):
+        raise ValueError(f"invalid patch = {patch!r}: allowed x0 < x1 and y0 < y1")
+    nx, ny, lx, ly, _ = grid
+    h = lx / nx
+    i0 = math.floor((x0 - origin[0]) / h + 1e-9)
+    j0 = math.floor((y0 - origin[1]) / h + 1e-9)
+    mx = math.ceil((x1 - origin[0]) / h - 1e-9) - i0
+    my = math.ceil((y1 - origin[1]) / h - 1e-9) - j0
+    m = _MARGIN
+    if i0 < m or j0 < m or i0 + mx + m > nx or j0 + my + m > ny:
+        lo, hi = (origin[0] + m * h, origin[1] + m * h), (origin[0] + lx - m * h, origin[1] + ly - m * h)
+        raise ValueError(
+            f"invalid patch = {patch!r}: allowed inside x in [{lo[0]:.6g}, {hi[0]:.6g}], "
+            f"y in [{lo[1]:.6g}, {hi[1]:.6g}] m ({m} coarse cells from the domain's edge)"
+        )
+    return (i0, j0), (mx, my)
