@@ -257,11 +257,10 @@ def _composed():
 
 
 def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
-    import inspect
     import re
     from pathlib import Path
 
-    from usr_rs.fluid import FluidSolver
+    from usr_rs.fluid import solver_numerics
     from usr_rs.params.parts import FluidNumerics
 
     src = (Path(__file__).parents[1] / "crates/vpm_core/src/params.rs").read_text()
@@ -270,10 +269,10 @@ def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
     names = [f.name for f in dataclasses.fields(FluidNumerics)]
     # ν is derived by each scenario, the boundary is not a user parameter
     assert names == [n for n in rust if n not in ("nu", "boundary")]
-    # the defaults are vpm_core::Params::new's, which FluidSolver repeats
-    sig = inspect.signature(FluidSolver).parameters
+    # the defaults are vpm_core::Params::DEFAULT, which the FluidSolver wrapper fills in
+    given = solver_numerics(64, 64)
     for f in dataclasses.fields(FluidNumerics):
-        assert getattr(FluidNumerics(), f.name) == sig[f.name].default, f.name
+        assert getattr(FluidNumerics(), f.name) == given[f.name], f.name
 
 
 def test_shared_fields_are_declared_once_in_their_part():

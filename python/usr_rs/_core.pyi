@@ -23,7 +23,20 @@ class LinkOverlapError(RuntimeError):
 def snake_matrices(n_links: int) -> list[tuple[str, npt.NDArray[np.float64]]]:
     """Structural matrices D, A, (DDᵀ)⁻¹, D̄, B̄, V, K for ``n_links`` links (eqs. 10, 57)."""
 
-class SnakeMBS:
+class _Links:
+    """What holds the swimmer's links: their state in, their poses and velocities out."""
+
+    def set_state(
+        self,
+        p_cm: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        p_cm_dot: npt.ArrayLike,
+        theta_dot: npt.ArrayLike,
+    ) -> None: ...
+    def link_poses(self) -> npt.NDArray[np.float64]: ...
+    def link_velocities(self) -> npt.NDArray[np.float64]: ...
+
+class SnakeMBS(_Links):
     """N-link snake multibody model, eqs. (57)-(62); see ``usr_rs.mbs.SnakeMBS``."""
 
     def __init__(
@@ -51,18 +64,9 @@ class SnakeMBS:
     def time(self) -> float: ...
     @property
     def state(self) -> dict[str, npt.NDArray[np.float64]]: ...
-    def set_state(
-        self,
-        p_cm: npt.ArrayLike,
-        theta: npt.ArrayLike,
-        p_cm_dot: npt.ArrayLike,
-        theta_dot: npt.ArrayLike,
-    ) -> None: ...
     def generalized_coordinates(
         self,
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-    def link_poses(self) -> npt.NDArray[np.float64]: ...
-    def link_velocities(self) -> npt.NDArray[np.float64]: ...
     def step(
         self,
         dt: float,
@@ -252,7 +256,7 @@ class _Coupled(_Clock):
     def import_state(self, s: npt.ArrayLike) -> None:
         """Validated: length, finite, ``t`` equal to the fluid time (and the MBS clock in [0, t])."""
 
-class CoupledSim(_Coupled):
+class CoupledSim(_Coupled, _Links):
     """VPM fluid + N-link snake stepped together in Rust (Algorithm 1; crates/fsi).
 
     Use :class:`usr_rs.coupled.CoupledSim` (``from_params`` builds one from a TableII).
@@ -274,13 +278,6 @@ class CoupledSim(_Coupled):
         ``U∞(t) = (vx, -vy_amp sin(vy_freq t))``; ``n_sub`` MBS sub-steps per fluid step."""
     def free_stream(self, t: float) -> tuple[float, float]:
         """The current's ``U∞(t) = (ux, uy)``, the fluid's free stream for a step starting at ``t``."""
-    def set_state(
-        self,
-        p_cm: npt.ArrayLike,
-        theta: npt.ArrayLike,
-        p_cm_dot: npt.ArrayLike,
-        theta_dot: npt.ArrayLike,
-    ) -> None: ...
     def state(self) -> tuple[npt.NDArray[np.float64], ...]: ...
     def step(self, u: npt.ArrayLike, dt: float | None = None) -> float: ...
     def advance(self, t_end: float, u: npt.ArrayLike) -> int: ...
@@ -293,8 +290,6 @@ class CoupledSim(_Coupled):
     ) -> None: ...
     def advance_pd(self, t_end: float) -> int: ...
     def last_torques(self) -> npt.NDArray[np.float64]: ...
-    def link_poses(self) -> npt.NDArray[np.float64]: ...
-    def link_velocities(self) -> npt.NDArray[np.float64]: ...
     def loads(self) -> npt.NDArray[np.float64]: ...
     def body_force(self, k: int) -> npt.NDArray[np.float64]: ...
     def add_spring_body(

@@ -71,7 +71,7 @@ def check_sets(params_cls: type, sets: list[str], duration: float | None = None)
     ``duration`` (the ``--duration`` option). Malformed assignments and bad values are left to
     the parameter class, which names them."""
     byname = {f.name: f for f in params_cls.flat_fields()}
-    renamed = params_cls._renamed()
+    renamed = params_cls.renamed_fields()
     hints = params_cls.field_types()
     seen: dict[str, str] = {}
     for a in sets:

@@ -380,7 +380,10 @@ class Params:
         return cls.flat_fields()
 
     @classmethod
-    def _renamed(cls) -> Mapping[str, str]:
+    def renamed_fields(cls) -> Mapping[str, str]:
+        """Every name this class accepts for another, ``old -> current`` (:attr:`renamed`; for a
+        composed class its parts' too): :meth:`from_dict` and ``--set`` take the old name with a
+        ``DeprecationWarning``."""
         return cls.renamed
 
     @classmethod
@@ -434,7 +437,7 @@ class Params:
         """``data`` with former field names (:attr:`renamed`) replaced by the current ones."""
         out: dict[Any, Any] = {}
         for k, v in data.items():
-            new = cls._renamed().get(k, k) if isinstance(k, str) else k
+            new = cls.renamed_fields().get(k, k) if isinstance(k, str) else k
             if new != k:
                 warnings.warn(
                     f"{cls.__name__}: parameter {k!r} was renamed {new!r}; use {new!r}",

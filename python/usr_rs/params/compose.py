@@ -250,7 +250,7 @@ class Composite(Params):
         return tuple(f.field for f in schema(cls).flat.values())
 
     @classmethod
-    def _renamed(cls) -> Mapping[str, str]:
+    def renamed_fields(cls) -> Mapping[str, str]:
         return schema(cls).renamed
 
     @classmethod

@@ -31,37 +31,58 @@ from usr_rs.scenarios import register
 
 
 @dataclass(frozen=True)
-class CylinderFlow(Params):
-    """The cylinder, the stream and the domain (in diameters), the run and its window."""
+class CylinderStream(Params):
+    """A circular cylinder in a uniform stream and the grid's resolution: what every
+    cylinder-in-a-stream scenario (``cylinder-re100``, ``viv-*``) is made of."""
 
     re: float = param(100.0, "", "Reynolds number u d / ν", gt=0.0, le=2000.0)
     d: float = param(0.1, "m", "cylinder diameter", gt=0.0)
     u: float = param(0.1, "m/s", "free-stream speed (along +x)", gt=0.0)
     d_over_h: int = param(32, "", "resolution: cells per diameter", ge=8, le=512, integer=True)
-    length: float = param(20.0, "diameters", "domain length (x)", gt=2.0)
-    width: float = param(5.0, "diameters", "domain width (y)", gt=2.0)
-    x_cyl: float = param(2.5, "diameters", "cylinder centre behind the inflow edge", gt=1.0)
-    duration: float = param(60.0, "s", "simulated time", gt=0.0)
-    window_start: float = param(30.0, "s", "start of the converged averaging window", ge=0.0)
-    kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
-    impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
-    snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
-
-    def validate(self) -> None:
-        if self.x_cyl + 1.0 > self.length:
-            raise ValueError(f"x_cyl must be < length - 1 = {self.length - 1}, got {self.x_cyl}")
-        if self.window_start >= self.duration and not self.impulsive:
-            raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
-
-    @property
-    def grid(self) -> tuple[int, int]:
-        """Grid cells (nx, ny) = (length, width)·d_over_h."""
-        return round(self.length * self.d_over_h), round(self.width * self.d_over_h)
 
     @property
     def nu(self) -> float:
         """Kinematic viscosity ν = u d / Re (m²/s)."""
         return self.u * self.d / self.re
+
+    @property
+    def h(self) -> float:
+        """Cell size h = d / d_over_h (m)."""
+        return self.d / self.d_over_h
+
+    def cells(self, length: float, width: float) -> tuple[int, int]:
+        """Grid cells (nx, ny) of a domain of ``length × width`` diameters, ny made even (the
+        cylinder on the centre line between two rows of cells)."""
+        nx, ny = round(length * self.d_over_h), round(width * self.d_over_h)
+        return nx, ny + ny % 2
+
+
+@dataclass(frozen=True)
+class CylinderDomain(Params):
+    """The domain (in diameters) around the cylinder, the run and its window."""
+
+    length: float = param(20.0, "diameters", "domain length (x)", gt=2.0)
+    width: float = param(5.0, "diameters", "domain width (y)", gt=2.0)
+    x_cyl: float = param(2.5, "diameters", "cylinder centre behind the inflow edge", gt=1.0)
+    duration: float = param(60.0, "s", "simulated time", gt=0.0)
+    window_start: float = param(30.0, "s", "start of the converged averaging window", ge=0.0)
+    snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
+
+    def check(self, wake: float, *, windowed: bool = True) -> None:
+        """``ValueError`` unless the cylinder keeps ``wake`` diameters of domain behind it and, when
+        ``windowed``, the averaging window starts before the end of the run."""
+        if self.x_cyl + wake > self.length:
+            raise ValueError(f"x_cyl must be < length - {wake:g} = {self.length - wake}, got {self.x_cyl}")
+        if windowed and self.window_start >= self.duration:
+            raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
+
+
+@dataclass(frozen=True)
+class SpinUp(Params):
+    """How the fixed cylinder's shedding is started."""
+
+    kick: float = param(2.0, "s", "spin-up time that breaks the symmetry (0: none)", ge=0.0)
+    impulsive: bool = param(False, "", "record from t = 0 without kick (impulsive start)")
 
 
 @dataclass(frozen=True)
@@ -73,11 +94,13 @@ class CylinderPatch(Params):
     patch_half: float = param(1.5, "diameters", "refinement patch: half-width across the stream", gt=0.5)
 
 
-def check_cylinder_patch(refinement: Refinement, box: CylinderPatch, flow: CylinderFlow) -> None:
+def check_cylinder_patch(
+    refinement: Refinement, box: CylinderPatch, stream: CylinderStream, flow: CylinderDomain
+) -> None:
     """With a patch (``patch_ratio`` ≥ 2): the patch ``PATCH_MARGIN`` coarse cells inside the domain."""
     if not refinement.patch_ratio:
         return
-    margin = PATCH_MARGIN / flow.d_over_h  # in diameters
+    margin = PATCH_MARGIN / stream.d_over_h  # in diameters
     if flow.x_cyl - box.patch_up < margin or flow.x_cyl + box.patch_down > flow.length - margin:
         raise ValueError(
             f"invalid patch_up = {box.patch_up}, patch_down = {box.patch_down}: allowed "
@@ -96,8 +119,9 @@ class CylinderParams(Composite):
     """Fixed cylinder in a uniform stream (defaults: Re = 100, D/h = 32, 20 D × 5 D domain).
 
     Parts: the solver ``numerics`` (:class:`~usr_rs.params.parts.FluidNumerics`, vpm_core's
-    defaults but the step and ρ), the ``flow`` (:class:`CylinderFlow`), the ``refinement`` (off by
-    default) and its ``patch`` (:class:`CylinderPatch`)."""
+    defaults but the step and ρ), the cylinder's ``stream`` (:class:`CylinderStream`), the
+    ``flow`` domain and run (:class:`CylinderDomain`), the ``start`` (:class:`SpinUp`), the
+    ``refinement`` (off by default) and its ``patch`` (:class:`CylinderPatch`)."""
 
     # Δt·U/D = 0.0028 with the defaults d = u = 0.1: the production hi-fi step (1 ms) on the paper's
     # grid, where the body representation (ε = 2√2 h, surface offset 0.35ε: the production one, no
@@ -107,7 +131,9 @@ class CylinderParams(Composite):
         dt_max=Changed(0.0028, doc="largest time step (0.0028 D/U)"),
         rho_f=Changed(1000.0, unit="kg/m³", doc="fluid density"),
     )
-    flow: CylinderFlow = part(CylinderFlow)
+    stream: CylinderStream = part(CylinderStream)
+    flow: CylinderDomain = part(CylinderDomain)
+    start: SpinUp = part(SpinUp)
     refinement: Refinement = part(
         Refinement,
         patch_ratio=Changed(
@@ -119,11 +145,16 @@ class CylinderParams(Composite):
     patch: CylinderPatch = part(CylinderPatch)
 
     def validate(self) -> None:
-        f = self.flow
-        self.numerics.check_body_flow(f.length * f.d_over_h, f.width * f.d_over_h, f.duration, f.d, f.u)
-        nx, ny = f.grid
-        self.numerics.check_taper(nx, ny + ny % 2)  # the grid of simulate_cylinder (ny made even)
-        check_cylinder_patch(self.refinement, self.patch, f)
+        s, f = self.stream, self.flow
+        f.check(1.0, windowed=not self.start.impulsive)
+        self.numerics.check_body_flow(f.length * s.d_over_h, f.width * s.d_over_h, f.duration, s.d, s.u)
+        self.numerics.check_taper(*self.grid)
+        check_cylinder_patch(self.refinement, self.patch, s, f)
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        """Grid cells (nx, ny) of the domain, ny even."""
+        return self.stream.cells(self.flow.length, self.flow.width)
 
 
 def shedding_metrics(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, t0: float, d: float, u: float):
@@ -165,9 +196,8 @@ def shedding_warnings(m: dict, window_start: float, duration: float) -> list[str
 
 def simulate_cylinder(p: CylinderParams, *, progress: bool = False):
     """Run the flow; returns ``(t, cd, cl, solver, wall_seconds)``."""
-    h = p.d / p.d_over_h
+    h = p.h
     nx, ny = p.grid
-    ny += ny % 2
     xc, yc = p.x_cyl * p.d, ny * h / 2
     if p.patch_ratio:
         box = (

@@ -37,12 +37,14 @@ from pathlib import Path
 import numpy as np
 
 from usr_rs import _core
-from usr_rs.params.base import override, param
+from usr_rs.params.base import Params, param
 from usr_rs.params.budget import check_period_resolved, check_work_budget, fluid_step_limits
+from usr_rs.params.compose import Changed, Composite, part
 from usr_rs.params.hifi import MAX_FLUID_STEPS
 from usr_rs.params.parts import FluidNumerics
 from usr_rs.results import Result, atomic_savez, atomic_write_bytes
 from usr_rs.scenarios import register
+from usr_rs.scenarios.cylinder import CylinderDomain, CylinderStream
 from usr_rs.spring import SpringMount, SpringSim
 from usr_rs.stationarity import drift_warning, halves
 
@@ -56,54 +58,58 @@ REFERENCE_AMPLITUDE = {
 
 
 @dataclass(frozen=True)
-class VivParams(FluidNumerics):
-    """Elastically mounted cylinder, transverse only (defaults: the benchmark, Re = 150, M_red = 2,
-    ζ = 0, U_red = 5; D/h = 32 on 16 D × 8 D)."""
+class TransverseMount(Params):
+    """The cylinder's transverse spring in the benchmark's reduced units, and its start."""
 
-    # Δt·U/D = 0.0028 with d = u = 0.1: the production hi-fi step, where the body representation is
-    # calibrated (docs/fluid.md, "Body representation"); the same as cylinder-re100
-    dt_max: float = override(FluidNumerics, "dt_max", 0.0028, doc="largest time step (0.0028 D/U)")
-    rho_f: float = override(FluidNumerics, "rho_f", 1000.0, unit="kg/m³", doc="fluid density")
-    re: float = param(150.0, "", "Reynolds number u d / ν", gt=0.0, le=2000.0)
     m_red: float = param(2.0, "", "reduced mass m / (ρ D²)", gt=0.0)
     u_red: float = param(5.0, "", "reduced velocity U / (f_n D), f_n in vacuum", gt=0.0)
     zeta: float = param(0.0, "", "damping ratio c / (2 √(k m))", ge=0.0)
     added_mass_correction: bool = param(False, "", "partitioned-coupling correction ρπD²/4 in y")
-    d: float = param(0.1, "m", "cylinder diameter", gt=0.0)
-    u: float = param(0.1, "m/s", "free-stream speed (along +x)", gt=0.0)
-    d_over_h: int = param(32, "", "resolution: cells per diameter", ge=8, le=512, integer=True)
-    length: float = param(16.0, "diameters", "domain length (x)", gt=4.0)
-    width: float = param(8.0, "diameters", "domain width (y)", gt=3.0)
-    x_cyl: float = param(3.0, "diameters", "cylinder anchor behind the inflow edge", gt=1.0)
     y_offset: float = param(0.05, "diameters", "initial displacement from the anchor", ge=-1.0, le=1.0)
-    duration: float = param(150.0, "s", "simulated time (150 D/U with the defaults)", gt=0.0)
-    window_start: float = param(90.0, "s", "start of the saturated-response window", ge=0.0)
-    snapshot: bool = param(True, "", "draw the vorticity snapshot figure")
+
+
+@dataclass(frozen=True)
+class VivParams(Composite):
+    """Elastically mounted cylinder, transverse only (defaults: the benchmark, Re = 150, M_red = 2,
+    ζ = 0, U_red = 5; D/h = 32 on 16 D × 8 D).
+
+    Parts: the solver ``numerics`` (:class:`~usr_rs.params.parts.FluidNumerics`), the cylinder's
+    ``stream`` (:class:`~usr_rs.scenarios.cylinder.CylinderStream`), its ``spring``
+    (:class:`TransverseMount`) and the ``run`` (:class:`~usr_rs.scenarios.cylinder.CylinderDomain`)."""
+
+    # Δt·U/D = 0.0028 with d = u = 0.1: the production hi-fi step, where the body representation is
+    # calibrated (docs/fluid.md, "Body representation"); the same as cylinder-re100
+    numerics: FluidNumerics = part(
+        FluidNumerics,
+        dt_max=Changed(0.0028, doc="largest time step (0.0028 D/U)"),
+        rho_f=Changed(1000.0, unit="kg/m³", doc="fluid density"),
+    )
+    stream: CylinderStream = part(CylinderStream, re=150.0)
+    spring: TransverseMount = part(TransverseMount)
+    run: CylinderDomain = part(
+        CylinderDomain,
+        length=Changed(16.0, gt=4.0),
+        width=Changed(8.0, gt=3.0),
+        x_cyl=Changed(3.0, doc="cylinder anchor behind the inflow edge"),
+        duration=Changed(150.0, doc="simulated time (150 D/U with the defaults)"),
+        window_start=Changed(90.0, doc="start of the saturated-response window"),
+    )
 
     def validate(self) -> None:
-        if self.x_cyl + 2.0 > self.length:
-            raise ValueError(f"x_cyl must be < length - 2 = {self.length - 2}, got {self.x_cyl}")
-        if self.window_start >= self.duration:
-            raise ValueError(f"window_start must be < duration = {self.duration}, got {self.window_start}")
+        n, s, r = self.numerics, self.stream, self.run
+        r.check(2.0)
         nx, ny = self.grid
-        self.check_body_flow(nx, ny, self.duration, self.d, self.u)
-        self.check_taper(nx, ny)
-        h = self.d / self.d_over_h
-        limits = fluid_step_limits(lcfl=self.lcfl, velocity=self.u, thickness=self.d, h=h, nu=self.nu,
-                                   dt_max=self.dt_max, viscosity_name="re", thickness_name="d")  # fmt: skip
-        check_work_budget(self.duration, limits, MAX_FLUID_STEPS)
-        check_period_resolved(self.u_red * self.d / self.u, limits, "u_red", "u_red·d/u")
+        n.check_body_flow(nx, ny, r.duration, s.d, s.u)
+        n.check_taper(nx, ny)
+        limits = fluid_step_limits(lcfl=n.lcfl, velocity=s.u, thickness=s.d, h=s.h, nu=s.nu,
+                                   dt_max=n.dt_max, viscosity_name="re", thickness_name="d")  # fmt: skip
+        check_work_budget(r.duration, limits, MAX_FLUID_STEPS)
+        check_period_resolved(self.u_red * s.d / s.u, limits, "u_red", "u_red·d/u")
 
     @property
     def grid(self) -> tuple[int, int]:
         """Grid cells (nx, ny) = (length, width)·d_over_h, ny even."""
-        nx, ny = round(self.length * self.d_over_h), round(self.width * self.d_over_h)
-        return nx, ny + ny % 2
-
-    @property
-    def nu(self) -> float:
-        """Kinematic viscosity ν = u d / Re (m²/s)."""
-        return self.u * self.d / self.re
+        return self.stream.cells(self.run.length, self.run.width)
 
     def mount(self) -> SpringMount:
         """The transverse mount: m = M_red ρ D², k = m (2π U / (U_red D))², c = 2ζ√(k m)."""
@@ -117,7 +123,7 @@ def simulate_viv(p: VivParams, *, progress: bool = False):
     """Run the benchmark; returns ``(arrays, sim, wall_seconds)``, the arrays per step: t, y
     (displacement from the anchor, m), vy, fx, fy (N/m)."""
     nx, ny = p.grid
-    h = p.d / p.d_over_h
+    h = p.h
     fluid = _core.FluidSolver(nx, ny, nx * h, ny * h, p.nu, **p.solver_numerics())
     sim = SpringSim(fluid, vx=p.u)
     x0, y0 = p.x_cyl * p.d, ny * h / 2
@@ -257,13 +263,21 @@ def viv_cylinder(params: VivParams, *, progress: bool = False, out_dir=None) -> 
 
 
 @dataclass(frozen=True)
-class VivResponseParams(VivParams):
-    """The benchmark's response curve: ``viv-cylinder`` at every ``u_reds`` value, in parallel."""
+class ResponseSweep(Params):
+    """The reduced velocities of a response curve and the processes that run them."""
 
     u_reds: tuple[float, ...] = param(REFERENCE_U_RED, "", "reduced velocities to run", gt=0.0, min_len=1)
     workers: int = param(
         0, "", "processes (0: the CPUs available, at most one per point)", ge=0, integer=True
     )
+
+
+@dataclass(frozen=True)
+class VivResponseParams(VivParams):
+    """The benchmark's response curve: ``viv-cylinder`` at every ``u_reds`` value, in parallel
+    (the parts of :class:`VivParams` and the ``sweep``, :class:`ResponseSweep`)."""
+
+    sweep: ResponseSweep = part(ResponseSweep)
 
 
 def _one_thread() -> None:
