@@ -26,13 +26,26 @@ def test_a_patch_gives_the_drag_of_the_fine_grid():
     assert abs(coarse - fine) > 0.03 * fine, (coarse, fine)
 
 
-def test_bad_patches_name_the_parameter():
-    with pytest.raises(ValueError, match="patch_ratio"):
-        CylinderParams(patch_ratio=1).validate()
-    with pytest.raises(ValueError, match="patch_half"):
-        CylinderParams(patch_ratio=2, patch_half=2.5).validate()
-    with pytest.raises(ValueError, match="patch_up"):
-        CylinderParams(patch_ratio=2, patch_up=2.5).validate()
+@pytest.mark.parametrize(
+    ("table", "fields", "named"),
+    [
+        ("cylinder", {"patch_ratio": 1}, "patch_ratio"),
+        ("cylinder", {"patch_ratio": 2, "patch_half": 2.5}, "patch_half"),
+        ("cylinder", {"patch_ratio": 2, "patch_up": 2.5}, "patch_up"),
+        ("hifi", {"patch_ratio": 1}, "patch_ratio"),
+        ("hifi", {"patch_ratio": 2, "patch_x1": 2.5}, "patch_x1"),
+        ("hifi", {"patch_ratio": 2, "patch_y0": 0.0}, "patch_y0"),
+    ],
+)
+def test_a_bad_patch_of_a_table_names_the_field(table: str, fields: dict, named: str):
+    from usr_rs.params.hifi import TableII
+
+    cls = {"cylinder": CylinderParams, "hifi": TableII}[table]
+    with pytest.raises(ValueError, match=named):
+        cls(**fields).validate()
+
+
+def test_a_bad_patch_of_the_solver_names_the_parameter():
     with pytest.raises(ValueError, match="patch"):
         PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.0, 1.0, 0.25, 0.75), ratio=2)
     with pytest.raises(ValueError, match="ratio"):
@@ -108,12 +121,19 @@ def test_the_coupled_snake_runs_on_a_patch_and_resumes_exactly():
     assert not np.allclose(one.link_poses(), a.link_poses(), rtol=0, atol=1e-9)
 
 
-def test_bad_hifi_patches_name_the_field():
-    from usr_rs.params.hifi import TableII
+def test_a_callable_free_stream_is_evaluated_at_every_step_on_both_levels():
+    """A constant callable gives the constant stream's bits on both levels; a varying one changes
+    the flow (it is not ignored)."""
 
-    with pytest.raises(ValueError, match="patch_ratio"):
-        TableII(patch_ratio=1).validate()
-    with pytest.raises(ValueError, match="patch_x1"):
-        TableII(patch_ratio=2, patch_x1=2.5).validate()
-    with pytest.raises(ValueError, match="patch_y0"):
-        TableII(patch_ratio=2, patch_y0=0.0).validate()
+    def run(stream):
+        ps = PatchedSolver(64, 32, 2.0, 1.0, 1e-3, patch=(0.5, 1.5, 0.25, 0.75), ratio=2, free_stream=stream)
+        ps.add_circle(1.0, 0.5, 0.05)
+        return ps.advance(0.05), ps.vorticity, ps.fine_vorticity
+
+    n, w, wf = run((0.1, 0.0))
+    n_c, w_c, wf_c = run(lambda t: (0.1, 0.0))
+    assert n == n_c > 1
+    np.testing.assert_array_equal(w, w_c)
+    np.testing.assert_array_equal(wf, wf_c)
+    _, w_v, _ = run(lambda t: (0.1 + 2.0 * t, 0.0))
+    assert not np.allclose(w_v, w, rtol=0.0, atol=1e-9)
