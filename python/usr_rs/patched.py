@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from usr_rs import _core
+from usr_rs._flow import LIMITS, FreeStream, _Flow
 from usr_rs._forward import core_attr
-from usr_rs.fluid import LIMITS, FreeStream, _Flow
 
 if TYPE_CHECKING:
     from typing import Unpack
