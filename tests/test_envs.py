@@ -246,3 +246,17 @@ def test_hifi_env_observes_the_controllers_current() -> None:
     u = env.unwrapped
     assert u.ctl.current == current(u.params)
     assert obs[9] == np.float32(u.params.Vx) and obs[10] == np.float32(u.ctl.current.vy(0.0)[0])
+
+
+def test_both_environments_hold_one_episode_part():
+    """The episode's length, reward weights and region are declared once (Episode) and held by both
+    environments' settings, each with its own defaults; the flat names stay the keywords."""
+    from usr_rs.envs import HifiEnvConfig
+    from usr_rs.envs.position_hold import Episode
+
+    ideal, hifi = PositionHoldConfig(w_e=2.0), HifiEnvConfig(duration=0.5)
+    assert isinstance(ideal.episode, Episode) and isinstance(hifi.episode, Episode)
+    assert (ideal.w_e, ideal.duration, hifi.duration, hifi.region) == (2.0, 300.0, 0.5, 1.0)
+    assert PositionHoldConfig.from_json(ideal.to_json()) == ideal
+    with pytest.raises(ValueError, match="w_p"):
+        HifiEnvConfig(w_p=-1.0)

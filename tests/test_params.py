@@ -252,8 +252,9 @@ def _composed():
     from usr_rs.params import TableII, TableIIWeakCurrent
     from usr_rs.params.wake import WakeParams
     from usr_rs.scenarios.cylinder import CylinderParams
+    from usr_rs.scenarios.viv import VivParams, VivResponseParams
 
-    return (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams)
+    return (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams, VivParams, VivResponseParams)
 
 
 def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
@@ -285,7 +286,9 @@ def test_shared_fields_are_declared_once_in_their_part():
             own = {f.name: f for f in pf}[name]
             # a composed class restates only default, unit or doc of its part's field
             keep = ("gt", "ge", "lt", "le", "choices", "integer", "min_len", "max_len")
-            if not (cls.__name__ == "WakeParams" and name == "Vx"):  # the wake needs a current toward -x
+            # the wake needs a current toward -x; the mounted cylinder a longer, wider domain
+            narrowed = {"WakeParams": ("Vx",), "VivParams": ("length", "width")}
+            if name not in narrowed.get(cls.__name__, narrowed.get(cls.__base__.__name__, ())):
                 assert {k: ff.field.metadata[k] for k in keep} == {k: own.metadata[k] for k in keep}, (
                     cls,
                     name,
@@ -320,6 +323,26 @@ def test_parameters_hold_their_parts_and_read_flat():
         TableII(kyy=1.0)
     with pytest.raises(TypeError, match="numerics must be a FluidNumerics"):
         TableII(numerics=LinkChain())
+
+
+def test_the_cylinder_scenarios_hold_the_same_cylinder_parts_and_read_flat():
+    from usr_rs.params.parts import FluidNumerics
+    from usr_rs.scenarios.cylinder import CylinderDomain, CylinderParams, CylinderStream
+    from usr_rs.scenarios.viv import VivParams
+
+    v, c = VivParams(u_red=6.0, d_over_h=16), CylinderParams()
+    assert not issubclass(VivParams, FluidNumerics) and isinstance(v.numerics, FluidNumerics)
+    assert isinstance(v.stream, CylinderStream) and isinstance(c.stream, CylinderStream)
+    assert isinstance(v.run, CylinderDomain) and isinstance(c.flow, CylinderDomain)
+    assert (v.re, c.re, v.length, c.length, v.dt_max, c.dt_max) == (150.0, 100.0, 16.0, 20.0, 0.0028, 0.0028)
+    assert v.grid == (256, 128) and v.nu == v.u * v.d / v.re and v.h == v.d / 16
+    # the flat view: --set, JSON and a flat dictionary (a saved params.json) give the same table
+    assert VivParams().with_overrides(["u_red=6", "d_over_h=16"]) == v == VivParams.from_json(v.to_json())
+    assert VivParams.from_dict(dict(v.to_dict())) == v
+    with pytest.raises(ValueError, match="length must be a finite number > 4"):
+        VivParams(length=3.5)
+    with pytest.raises(ValueError, match="x_cyl must be < length - 2"):
+        VivParams(x_cyl=15.0)
 
 
 def test_the_wake_target_is_derived_from_the_station():

@@ -2,7 +2,7 @@
 PatchedSolver`) share, written once: the checked grid and numerics (defaults and ranges read from
 ``vpm_core`` through ``_core.defaults()`` / ``_core.limits()``), the bodies, the free stream
 evaluated at the start of every step, the steps towards a time, the fields and the forces out. The
-Rust side's counterpart is the ``Flow`` trait (``crates/vpm_core/src/flow.rs``)."""
+Rust side's counterpart is ``vpm_core``'s ``Flow`` trait."""
 
 from __future__ import annotations
 

@@ -38,22 +38,30 @@ from usr_rs.envs._render import draw, make_figure
 from usr_rs.ideal import ClosedLoop
 from usr_rs.model import model_rhs
 from usr_rs.params.base import Params, param
+from usr_rs.params.compose import Composite, part
 from usr_rs.params.ideal import TableI
 
 
 @dataclass(frozen=True)
-class PositionHoldConfig(Params):
-    """Environment settings (the robot, gains of the inner loops and the current come from TableI)."""
+class Episode(Params):
+    """An episode of station keeping (both position-hold environments): its length, the reward
+    weights and the region whose leaving ends it."""
+
+    duration: float = param(300.0, "s", "episode length in simulated time (then truncated)", gt=0.0)
+    w_e: float = param(1.0, "1/(m² s)", "reward weight of the squared position error ‖e‖²", ge=0.0)
+    w_p: float = param(0.01, "1/(W s)", "reward weight of the positive joint power P⁺", ge=0.0)
+    region: float = param(5.0, "m", "terminate when the position error ‖e‖ exceeds this", gt=0.0)
+
+
+@dataclass(frozen=True)
+class IdealEnvSettings(Params):
+    """The model environment's control period, action scales, random start and drawing."""
 
     control_dt: float = param(
         0.01, "s", "control period: the action is held over it (a multiple of TableI.dt)", gt=0.0, le=1.0
     )
-    duration: float = param(300.0, "s", "episode length in simulated time (then truncated)", gt=0.0)
     u_lambda_max: float = param(25.0, "rad/s²", "action scale: uλ = u_lambda_max·a[0]", gt=0.0)
     u_phi_max: float = param(2.5, "m/s²", "action scale: uφ = u_phi_max·a[1]", gt=0.0)
-    w_e: float = param(1.0, "1/(m² s)", "reward weight of the squared position error ‖e‖²", ge=0.0)
-    w_p: float = param(0.01, "1/(W s)", "reward weight of the positive joint power P⁺", ge=0.0)
-    region: float = param(5.0, "m", "terminate when the position error ‖e‖ exceeds this", gt=0.0)
     start_ex: tuple[float, float] = param(
         (-3.0, -1.0), "m", "reset: CM x relative to the target, uniform in this range"
     )
@@ -75,6 +83,15 @@ class PositionHoldConfig(Params):
                 raise ValueError(f"{name} must be (low, high) with low <= high, got {(lo, hi)!r}")
         if not -90.0 < self.start_eta_deg[0] <= self.start_eta_deg[1] < 90.0:
             raise ValueError(f"start_eta_deg must lie in (-90, 90), got {self.start_eta_deg!r}")
+
+
+@dataclass(frozen=True)
+class PositionHoldConfig(Composite):
+    """Environment settings (the robot, gains of the inner loops and the current come from TableI):
+    the ``env`` settings (:class:`IdealEnvSettings`) and the ``episode`` (:class:`Episode`)."""
+
+    env: IdealEnvSettings = part(IdealEnvSettings)
+    episode: Episode = part(Episode)
 
 
 #: Observation layout: (name, unit, bound) — the Box is [-bound, bound] except where noted; values

@@ -32,26 +32,34 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from usr_rs.envs.position_hold import Episode
 from usr_rs.hifi.controller import AdjustedController, ControllerError, Measurement
 from usr_rs.hifi.loop import STOP_ERRORS, ControlLoop, measure
 from usr_rs.hifi.run import build_sim
 from usr_rs.params.base import Params, param
+from usr_rs.params.compose import Changed, Composite, part
 from usr_rs.params.hifi import TableII, TableIIWeakCurrent
 
 
 @dataclass(frozen=True)
-class HifiEnvConfig(Params):
-    """Environment settings; the robot, the fluid, the current and the inner loops are ``TableII``."""
+class HifiEnvSettings(Params):
+    """The coupled environment's control periods per step and its random start."""
 
     action_repeat: int = param(1, "", "control periods (TableII.control_dt) per env step", ge=1, integer=True)
-    duration: float = param(20.0, "s", "episode length in simulated time (then truncated)", gt=0.0)
-    w_e: float = param(1.0, "1/(m² s)", "reward weight of the squared position error ‖e‖²", ge=0.0)
-    w_p: float = param(0.01, "m/(W s)", "reward weight of the positive joint power P⁺", ge=0.0)
-    region: float = param(1.0, "m", "terminate when the position error ‖e‖ exceeds this", gt=0.0)
     start_dy: tuple[float, float] = param(
         (-0.02, 0.02), "m", "reset: CM y offset from TableII.y0, uniform in this range"
     )
     start_eta_deg: tuple[float, float] = param((-5.0, 5.0), "deg", "reset: heading, uniform in this range")
+
+
+@dataclass(frozen=True)
+class HifiEnvConfig(Composite):
+    """Environment settings; the robot, the fluid, the current and the inner loops are ``TableII``:
+    the ``env`` settings (:class:`HifiEnvSettings`) and the ``episode`` (:class:`~usr_rs.envs.
+    position_hold.Episode`, 20 s in a 1 m region; the joint power is per unit depth)."""
+
+    env: HifiEnvSettings = part(HifiEnvSettings)
+    episode: Episode = part(Episode, duration=20.0, region=1.0, w_p=Changed(0.01, unit="m/(W s)"))
 
 
 class PositionHoldHifiEnv(gym.Env):
