@@ -16,6 +16,10 @@ from usr_rs import _core
 from usr_rs._forward import core_attr
 
 FreeStream = tuple[float, float] | Callable[[float], tuple[float, float]]
+#: A body's rigid velocity ``(vx, vy, Ω)`` (m/s, m/s, rad/s) about its centre.
+Velocity = tuple[float, float, float]
+#: The velocity of a body at rest.
+AT_REST: Velocity = (0.0, 0.0, 0.0)
 
 #: The solver's numerics defaults and accepted ranges, as ``vpm_core`` owns them.
 DEFAULTS = _core.defaults()
@@ -120,9 +124,7 @@ class _Flow:
         return self.origin[1] + (np.arange(self.ny) + 0.5) * self.h
 
     # --- bodies ---------------------------------------------------------------------------
-    def add_circle(
-        self, x: float, y: float, r: float, velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    ) -> int:
+    def add_circle(self, x: float, y: float, r: float, velocity: Velocity = AT_REST) -> int:
         """Circle of radius ``r`` (m) at ``(x, y)`` (m) with rigid velocity ``(vx, vy, Ω)``
         (m/s, m/s, rad/s). Returns the body index. ``ValueError`` if it leaves the domain (or, with
         a patch, comes closer to its edge than the clearance)."""
@@ -137,7 +139,7 @@ class _Flow:
         a: float,
         b: float,
         angle: float = 0.0,
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        velocity: Velocity = AT_REST,
     ) -> int:
         """Ellipse with semi-axes ``a`` (along its own x axis) and ``b`` (m), rotated by ``angle``
         (rad), at ``(x, y)``, rigid velocity ``(vx, vy, Ω)``. Returns the body index."""
@@ -228,6 +230,6 @@ class _Flow:
         return drag_lift(self.forces(body), self.rho_f, u_ref, length)
 
 
-def _rigid(velocity: tuple[float, float, float]) -> tuple[float, float, float]:
+def _rigid(velocity: Velocity) -> Velocity:
     vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
     return vx, vy, om

@@ -24,7 +24,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from usr_rs import _core
-from usr_rs._flow import DEFAULTS, LIMITS, FreeStream, _finite, _Flow, _rigid, drag_lift, solver_numerics
+from usr_rs._flow import (
+    AT_REST,
+    DEFAULTS,
+    LIMITS,
+    FreeStream,
+    Velocity,
+    _finite,
+    _Flow,
+    _rigid,
+    drag_lift,
+    solver_numerics,
+)
 from usr_rs._forward import core_attr
 
 if TYPE_CHECKING:
@@ -92,7 +103,7 @@ class FluidSolver(_Flow):
     def add_body_sdf(
         self,
         sdf: Callable[[np.ndarray, np.ndarray], np.ndarray],
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        velocity: Velocity = AT_REST,
         center: tuple[float, float] | None = None,
     ) -> int:
         """Static body from a vectorised signed-distance callable ``sdf(X, Y) -> d`` (m, negative
@@ -136,4 +147,13 @@ class FluidSolver(_Flow):
         )
 
 
-__all__ = ["DEFAULTS", "LIMITS", "FluidSolver", "FreeStream", "drag_lift", "solver_numerics"]
+__all__ = [
+    "AT_REST",
+    "DEFAULTS",
+    "LIMITS",
+    "FluidSolver",
+    "FreeStream",
+    "Velocity",
+    "drag_lift",
+    "solver_numerics",
+]
