@@ -414,3 +414,10 @@ def test_renamed_hifi_gains_are_accepted_under_their_former_names_with_a_warning
     with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="not both"):
         TableII.from_dict({"K_theta": 7.0, "K1": 7.0})
     assert "K_theta" not in TableII().to_dict() and "K1" in TableII().to_dict()
+    # the public list --set reads: every renamed name maps onto a current parameter
+    renamed = TableII.renamed_fields()
+    assert set(renamed) == {"K_theta", "lpf_omega"} and set(renamed.values()) <= set(TableII().to_dict())
+    from usr_rs.cli import check_sets
+
+    with pytest.raises(ValueError, match="given twice"):
+        check_sets(TableII, ["K_theta=1", "K1=2"])
