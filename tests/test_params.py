@@ -252,16 +252,16 @@ def _composed():
     from usr_rs.params import TableII, TableIIWeakCurrent
     from usr_rs.params.wake import WakeParams
     from usr_rs.scenarios.cylinder import CylinderParams
+    from usr_rs.scenarios.viv import VivParams, VivResponseParams
 
-    return (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams)
+    return (TableI, TableII, TableIIWeakCurrent, WakeParams, CylinderParams, VivParams, VivResponseParams)
 
 
 def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
-    import inspect
     import re
     from pathlib import Path
 
-    from usr_rs.fluid import FluidSolver
+    from usr_rs.fluid import solver_numerics
     from usr_rs.params.parts import FluidNumerics
 
     src = (Path(__file__).parents[1] / "crates/vpm_core/src/params.rs").read_text()
@@ -270,10 +270,10 @@ def test_fluid_numerics_mirror_vpm_core_params_field_for_field():
     names = [f.name for f in dataclasses.fields(FluidNumerics)]
     # ν is derived by each scenario, the boundary is not a user parameter
     assert names == [n for n in rust if n not in ("nu", "boundary")]
-    # the defaults are vpm_core::Params::new's, which FluidSolver repeats
-    sig = inspect.signature(FluidSolver).parameters
+    # the defaults are vpm_core::Params::DEFAULT, which the FluidSolver wrapper fills in
+    given = solver_numerics(64, 64)
     for f in dataclasses.fields(FluidNumerics):
-        assert getattr(FluidNumerics(), f.name) == sig[f.name].default, f.name
+        assert getattr(FluidNumerics(), f.name) == given[f.name], f.name
 
 
 def test_shared_fields_are_declared_once_in_their_part():
@@ -286,7 +286,9 @@ def test_shared_fields_are_declared_once_in_their_part():
             own = {f.name: f for f in pf}[name]
             # a composed class restates only default, unit or doc of its part's field
             keep = ("gt", "ge", "lt", "le", "choices", "integer", "min_len", "max_len")
-            if not (cls.__name__ == "WakeParams" and name == "Vx"):  # the wake needs a current toward -x
+            # the wake needs a current toward -x; the mounted cylinder a longer, wider domain
+            narrowed = {"WakeParams": ("Vx",), "VivParams": ("length", "width")}
+            if name not in narrowed.get(cls.__name__, narrowed.get(cls.__base__.__name__, ())):
                 assert {k: ff.field.metadata[k] for k in keep} == {k: own.metadata[k] for k in keep}, (
                     cls,
                     name,
@@ -321,6 +323,26 @@ def test_parameters_hold_their_parts_and_read_flat():
         TableII(kyy=1.0)
     with pytest.raises(TypeError, match="numerics must be a FluidNumerics"):
         TableII(numerics=LinkChain())
+
+
+def test_the_cylinder_scenarios_hold_the_same_cylinder_parts_and_read_flat():
+    from usr_rs.params.parts import FluidNumerics
+    from usr_rs.scenarios.cylinder import CylinderDomain, CylinderParams, CylinderStream
+    from usr_rs.scenarios.viv import VivParams
+
+    v, c = VivParams(u_red=6.0, d_over_h=16), CylinderParams()
+    assert not issubclass(VivParams, FluidNumerics) and isinstance(v.numerics, FluidNumerics)
+    assert isinstance(v.stream, CylinderStream) and isinstance(c.stream, CylinderStream)
+    assert isinstance(v.run, CylinderDomain) and isinstance(c.flow, CylinderDomain)
+    assert (v.re, c.re, v.length, c.length, v.dt_max, c.dt_max) == (150.0, 100.0, 16.0, 20.0, 0.0028, 0.0028)
+    assert v.grid == (256, 128) and v.nu == v.u * v.d / v.re and v.h == v.d / 16
+    # the flat view: --set, JSON and a flat dictionary (a saved params.json) give the same table
+    assert VivParams().with_overrides(["u_red=6", "d_over_h=16"]) == v == VivParams.from_json(v.to_json())
+    assert VivParams.from_dict(dict(v.to_dict())) == v
+    with pytest.raises(ValueError, match="length must be a finite number > 4"):
+        VivParams(length=3.5)
+    with pytest.raises(ValueError, match="x_cyl must be < length - 2"):
+        VivParams(x_cyl=15.0)
 
 
 def test_the_wake_target_is_derived_from_the_station():
@@ -392,3 +414,10 @@ def test_renamed_hifi_gains_are_accepted_under_their_former_names_with_a_warning
     with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="not both"):
         TableII.from_dict({"K_theta": 7.0, "K1": 7.0})
     assert "K_theta" not in TableII().to_dict() and "K1" in TableII().to_dict()
+    # the public list --set reads: every renamed name maps onto a current parameter
+    renamed = TableII.renamed_fields()
+    assert set(renamed) == {"K_theta", "lpf_omega"} and set(renamed.values()) <= set(TableII().to_dict())
+    from usr_rs.cli import check_sets
+
+    with pytest.raises(ValueError, match="given twice"):
+        check_sets(TableII, ["K_theta=1", "K1=2"])

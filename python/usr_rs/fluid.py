@@ -18,49 +18,33 @@ here and again in Rust); a non-finite field raises ``RuntimeError`` naming the s
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from usr_rs import _core
+from usr_rs._flow import (
+    AT_REST,
+    DEFAULTS,
+    LIMITS,
+    FreeStream,
+    Velocity,
+    _finite,
+    _Flow,
+    _rigid,
+    drag_lift,
+    solver_numerics,
+)
 from usr_rs._forward import core_attr
 
-FreeStream = tuple[float, float] | Callable[[float], tuple[float, float]]
+if TYPE_CHECKING:
+    from typing import Unpack
 
-#: The solver's numerics defaults and accepted ranges, as ``vpm_core`` owns them.
-DEFAULTS = _core.defaults()
-LIMITS = _core.limits()
-_MIN_CELLS, _MAX_CELLS = LIMITS["nx"]
+    from usr_rs._core import Numerics
 
 
-def _finite(name: str, value: float, *, positive: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v) or (positive and v <= 0.0):
-        rng = "finite and > 0" if positive else "finite"
-        raise ValueError(f"invalid {name} = {value!r}: allowed {rng}")
-    return v
-
-
-def _cells(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer in [{_MIN_CELLS}, {_MAX_CELLS}], got {value!r}")
-    if not _MIN_CELLS <= int(value) <= _MAX_CELLS:
-        raise ValueError(f"invalid {name} = {value}: allowed an integer in [{_MIN_CELLS}, {_MAX_CELLS}]")
-    return int(value)
-
-
-def drag_lift(forces: dict[str, float], rho_f: float, u_ref: float, length: float) -> tuple[float, float]:
-    """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` of the penalization force in ``forces`` (a solver's
-    ``forces(body)``) for the fluid density ``rho_f``, speed ``u_ref`` and length ``length``."""
-    q = 0.5 * rho_f * _finite("u_ref", u_ref, positive=True) ** 2 * _finite("length", length, positive=True)
-    return forces["fx_pen"] / q, forces["fy_pen"] / q
-
-
-class FluidSolver:
+class FluidSolver(_Flow):
     """VPM fluid solver on a uniform grid of ``nx × ny`` square cells covering ``lx × ly`` (m).
 
     Args:
@@ -72,23 +56,29 @@ class FluidSolver:
         origin: lower-left corner of the domain (m).
         free_stream: U∞ (m/s), a constant ``(ux, uy)`` or a callable ``t -> (ux, uy)`` evaluated at
             the start of every step.
-        dt_max: largest time step (s), > 0.
-        lcfl: Lagrangian CFL number, Δt·‖∇u‖∞ ≤ lcfl, in (0, 1].
-        lambda_f: penalization factor λf (1/s), > 0 (eq. 55).
-        rho_f: fluid density (kg/m³), > 0; scales the forces only.
-        threshold: particles are created where |ω| > threshold·max|ω|, in [0, 1); weaker vorticity
-            stays in place (circulation is conserved for any threshold).
-        taper_cells: width (cells) of the vorticity taper at the open boundaries.
-        eps_factor: mollification width ε = eps_factor·h of the body characteristic function χ.
-        surface_offset: δ/ε in [0, 0.5]: the penalization acts on χ shrunk by δ (capped by the body's
-            half-thickness), which puts the no-slip surface on the true one (docs/fluid.md, "Body
-            representation").
-        precision: ``"f64"`` (default) or ``"f32"``: the precision of the Poisson transforms (eq.
-            51). ``"f32"`` is opt-in: ≈ 1.6× faster transforms on the machines measured, at a relative
-            error of ~1e-7 in ψ; ω, u, the particles and every force stay f64 (docs/fluid.md,
-            "Single-precision Poisson").
         periodic: doubly periodic domain instead of free space (tests; bodies allowed but no taper).
+        numerics: the fluid numerics (``usr_rs._core.Numerics``), each defaulting to
+            ``DEFAULTS[name]`` (``vpm_core`` owns the defaults and ranges):
+
+            - ``dt_max``: largest time step (s), > 0.
+            - ``lcfl``: Lagrangian CFL number, Δt·‖∇u‖∞ ≤ lcfl, in (0, 1].
+            - ``lambda_f``: penalization factor λf (1/s), > 0 (eq. 55).
+            - ``rho_f``: fluid density (kg/m³), > 0; scales the forces only.
+            - ``threshold``: particles are created where |ω| > threshold·max|ω|, in [0, 1); weaker
+              vorticity stays in place (circulation is conserved for any threshold).
+            - ``taper_cells``: width (cells) of the vorticity taper at the open boundaries.
+            - ``eps_factor``: mollification width ε = eps_factor·h of the body characteristic
+              function χ.
+            - ``surface_offset``: δ/ε in [0, 0.5]: the penalization acts on χ shrunk by δ (capped
+              by the body's half-thickness), which puts the no-slip surface on the true one
+              (docs/fluid.md, "Body representation").
+            - ``precision``: ``"f64"`` (default) or ``"f32"``: the precision of the Poisson
+              transforms (eq. 51). ``"f32"`` is opt-in: ≈ 1.6× faster transforms on the machines
+              measured, at a relative error of ~1e-7 in ψ; ω, u, the particles and every force stay
+              f64 (docs/fluid.md, "Single-precision Poisson").
     """
+
+    _core: _core.FluidSolver
 
     def __init__(
         self,
@@ -100,102 +90,20 @@ class FluidSolver:
         *,
         origin: tuple[float, float] = (0.0, 0.0),
         free_stream: FreeStream = (0.0, 0.0),
-        dt_max: float = DEFAULTS["dt_max"],
-        lcfl: float = DEFAULTS["lcfl"],
-        lambda_f: float = DEFAULTS["lambda_f"],
-        rho_f: float = DEFAULTS["rho_f"],
-        threshold: float = DEFAULTS["threshold"],
-        taper_cells: int = DEFAULTS["taper_cells"],
-        eps_factor: float = DEFAULTS["eps_factor"],
-        surface_offset: float = DEFAULTS["surface_offset"],
-        precision: str = DEFAULTS["precision"],
         periodic: bool = False,
+        **numerics: Unpack[Numerics],
     ) -> None:
-        nx, ny = _cells("nx", nx), _cells("ny", ny)
-        lx, ly = _finite("lx", lx, positive=True), _finite("ly", ly, positive=True)
-        if abs(lx / nx - ly / ny) > 1e-9 * lx / nx:
-            raise ValueError(f"invalid ly = {ly}: allowed ly/ny == lx/nx = {lx / nx} (square cells)")
-        nu = _finite("nu", nu, positive=True)
-        dt_max = _finite("dt_max", dt_max, positive=True)
-        lcfl = _finite("lcfl", lcfl, positive=True)
-        if lcfl > LIMITS["lcfl"][1]:
-            raise ValueError(f"invalid lcfl = {lcfl}: allowed ({LIMITS['lcfl'][0]:g}, {LIMITS['lcfl'][1]:g}]")
-        lambda_f = _finite("lambda_f", lambda_f, positive=True)
-        rho_f = _finite("rho_f", rho_f, positive=True)
-        threshold = _finite("threshold", threshold)
-        lo, hi = LIMITS["threshold"]
-        if not lo <= threshold < hi:
-            raise ValueError(f"invalid threshold = {threshold}: allowed [{lo:g}, {hi:g})")
-        t_max = min(nx, ny) // LIMITS["taper_divisor"]
-        if (
-            isinstance(taper_cells, bool)
-            or not isinstance(taper_cells, (int, np.integer))
-            or not 0 <= taper_cells <= t_max
-        ):
-            raise ValueError(f"invalid taper_cells = {taper_cells!r}: allowed an integer in [0, {t_max}]")
-        if precision not in LIMITS["precision"]:
-            raise ValueError(
-                f"invalid precision = {precision!r}: allowed {' or '.join(map(repr, LIMITS['precision']))}"
-            )
-        origin = (_finite("origin[0]", origin[0]), _finite("origin[1]", origin[1]))
-        self._free_stream: FreeStream = free_stream
-        u0 = self._stream_at(0.0)
-        self._s = _core.FluidSolver(
-            nx, ny, lx, ly, nu, origin=origin, free_stream=u0, dt_max=dt_max, lcfl=lcfl,
-            lambda_f=lambda_f, rho_f=rho_f, threshold=threshold, taper_cells=int(taper_cells),
-            eps_factor=float(eps_factor), surface_offset=float(surface_offset), precision=precision,
-            periodic=bool(periodic),
-        )  # fmt: skip
-        self.nx, self.ny, self.lx, self.ly, self.nu = nx, ny, lx, ly, nu
-        self.origin = origin
-        self.rho_f = rho_f
+        grid, kw = self._start((nx, ny, lx, ly, nu), origin, free_stream, dict(numerics))
+        self._core = _core.FluidSolver(*grid, periodic=bool(periodic), **kw)
 
-    # --- geometry -------------------------------------------------------------------------
-    h = core_attr[float]("Cell size (m).", "_s")
-    precision = core_attr[str]('Precision of the Poisson transforms, ``"f64"`` or ``"f32"``.', "_s")
-
-    @property
-    def x(self) -> np.ndarray:
-        """Cell-centre x coordinates (m), shape (nx,)."""
-        return self.origin[0] + (np.arange(self.nx) + 0.5) * self.h
-
-    @property
-    def y(self) -> np.ndarray:
-        """Cell-centre y coordinates (m), shape (ny,)."""
-        return self.origin[1] + (np.arange(self.ny) + 0.5) * self.h
-
-    # --- bodies ---------------------------------------------------------------------------
-    def add_circle(
-        self, x: float, y: float, r: float, velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    ) -> int:
-        """Circle of radius ``r`` (m) at ``(x, y)`` (m) with rigid velocity ``(vx, vy, Ω)``
-        (m/s, m/s, rad/s). Returns the body index. ``ValueError`` if it leaves the domain."""
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
-        return self._s.add_circle(
-            _finite("x", x), _finite("y", y), _finite("r", r, positive=True), vx, vy, om
-        )
-
-    def add_ellipse(
-        self,
-        x: float,
-        y: float,
-        a: float,
-        b: float,
-        angle: float = 0.0,
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    ) -> int:
-        """Ellipse with semi-axes ``a`` (along its own x axis) and ``b`` (m), rotated by ``angle``
-        (rad), at ``(x, y)``, rigid velocity ``(vx, vy, Ω)``. Returns the body index."""
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
-        return self._s.add_ellipse(
-            _finite("x", x), _finite("y", y), _finite("a", a, positive=True),
-            _finite("b", b, positive=True), _finite("angle", angle), vx, vy, om,
-        )  # fmt: skip
+    h = core_attr[float]("Cell size (m).")
+    precision = core_attr[str]('Precision of the Poisson transforms, ``"f64"`` or ``"f32"``.')
+    n_bodies = core_attr[int]("Number of bodies.")
 
     def add_body_sdf(
         self,
         sdf: Callable[[np.ndarray, np.ndarray], np.ndarray],
-        velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        velocity: Velocity = AT_REST,
         center: tuple[float, float] | None = None,
     ) -> int:
         """Static body from a vectorised signed-distance callable ``sdf(X, Y) -> d`` (m, negative
@@ -212,106 +120,25 @@ class FluidSolver:
             raise ValueError("sdf body touches the domain boundary: allowed only bodies inside the domain")
         if center is None:
             center = (float(X[inside].mean()), float(Y[inside].mean()))
-        vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
-        return self._s.add_body_sampled(
+        return self._core.add_body_sampled(
             np.ascontiguousarray(d), _finite("center[0]", center[0]), _finite("center[1]", center[1]),
-            vx, vy, om,
+            *_rigid(velocity),
         )  # fmt: skip
 
-    def set_pose(self, k: int, x: float, y: float, angle: float, vx: float, vy: float, omega: float) -> None:
-        """Move body ``k`` to ``(x, y, angle)`` with rigid velocity ``(vx, vy, Ω)`` (cheap; the body
-        is re-rasterised at the next step). ``ValueError`` if it would leave the domain."""
-        self._s.set_pose(int(k), (float(x), float(y), float(angle)), (float(vx), float(vy), float(omega)))
-
-    n_bodies = core_attr[int]("Number of bodies.", "_s")
-
-    # --- time stepping --------------------------------------------------------------------
-    def _stream_at(self, t: float) -> tuple[float, float]:
-        fs = self._free_stream
-        u = fs(t) if callable(fs) else fs
-        try:
-            ux, uy = u
-        except (TypeError, ValueError):
-            raise ValueError(f"free_stream must give (ux, uy), got {u!r}") from None
-        return _finite("free_stream[0]", ux), _finite("free_stream[1]", uy)
-
-    def step(self, dt: float | None = None) -> float:
-        """One step of Algorithm 1 (GIL released). Returns the Δt used (s).
-
-        ``dt=None``: adaptive Δt = min(lcfl/‖∇u‖∞, 0.9h²/(4ν), dt_max). A given ``dt`` must lie in
-        ``(0, min(h²/(4ν), 1/‖∇u‖∞)]``: the explicit diffusion limit and the Lagrangian CFL limit
-        Δt·‖∇u‖∞ ≤ 1 (CFL number 1, beyond which remeshed particle paths cross), with ‖∇u‖∞ the
-        largest velocity gradient of the current velocity, the estimate the adaptive step uses with
-        ``lcfl`` ≤ 1. Otherwise ``ValueError`` naming ``dt``, both limits and ‖∇u‖∞; the step is
-        not taken.
-        """
-        if dt is not None:
-            dt = _finite("dt", dt, positive=True)
-        self._s.set_free_stream(*self._stream_at(self._s.t))
-        return self._s.step(dt)
-
-    def step_until(self, t_end: float) -> float:
-        """One adaptive step towards ``t_end`` (s), cut so that the steps landing on ``t_end`` are
-        even (no sliver step, whose forces would spike; the rule is ``vpm_core::next_dt_to``).
-        Returns Δt, or 0.0 without stepping once ``t`` has reached ``t_end``."""
-        t_end = _finite("t_end", t_end)
-        self._s.set_free_stream(*self._stream_at(self._s.t))
-        dt = self._s.step_to(t_end)
-        return 0.0 if dt is None else dt
-
-    def advance(self, t_end: float) -> int:
-        """Step adaptively until ``t`` reaches ``t_end`` (s), landing on it without a sliver step
-        (see :meth:`step_until`). Returns the number of steps. ``t_end`` must be finite and
-        reachable within 1e9 adaptive steps."""
-        t_end = _finite("t_end", t_end)
-        if not callable(self._free_stream):
-            self._s.set_free_stream(*self._stream_at(self._s.t))
-            return self._s.advance(t_end)
-        n = 0
-        while True:  # the free stream is evaluated at the start of every step
-            self._s.set_free_stream(*self._stream_at(self._s.t))
-            if self._s.step_to(t_end) is None:
-                return n
-            n += 1
-
-    t = core_attr[float]("Simulation time (s).", "_s")
-    steps = core_attr[int]("Number of steps taken.", "_s")
-    last_dt = core_attr[float]("Δt of the last step (s).", "_s")
-
-    # --- fields and forces ----------------------------------------------------------------
-    @property
-    def vorticity(self) -> np.ndarray:
-        """Vorticity ω (1/s), shape (ny, nx) (a copy)."""
-        return self._s.vorticity()
-
-    @vorticity.setter
-    def vorticity(self, omega: np.ndarray) -> None:
+    def _set_vorticity(self, omega: np.ndarray) -> None:
         w = np.ascontiguousarray(omega, dtype=np.float64)
         if w.shape != (self.ny, self.nx):
             raise ValueError(f"vorticity must have shape (ny, nx) = {(self.ny, self.nx)}, got {w.shape}")
         if not np.all(np.isfinite(w)):
             raise ValueError("vorticity must be finite everywhere")
-        self._s.set_vorticity(w)
+        self._core.set_vorticity(w)
+
+    vorticity = _Flow.vorticity.setter(_set_vorticity)
 
     @property
     def velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Velocity ``(u, v)`` (m/s) of the current vorticity plus the free stream, each (ny, nx)."""
-        return self._s.velocity()
-
-    @property
-    def chi(self) -> np.ndarray:
-        """Composite characteristic function χ ∈ [0, 1] of all bodies, (ny, nx)."""
-        return self._s.chi()
-
-    def forces(self, body: int) -> dict[str, float]:
-        """Forces on ``body`` by the fluid in the last step, per unit depth: penalization
-        (eqs. 55c–d) ``fx_pen, fy_pen`` (N/m), ``m_pen`` (N·m/m, about the body centre) and
-        projection (eqs. 52a–b) ``fx_proj, fy_proj, m_proj``."""
-        return self._s.forces(int(body))
-
-    def drag_lift(self, body: int, u_ref: float, length: float) -> tuple[float, float]:
-        """``(Cd, Cl) = 2 (Fx, Fy) / (ρ U² L)`` from the penalization force of ``body``."""
-        return drag_lift(self.forces(body), self.rho_f, u_ref, length)
+        return self._core.velocity()
 
     def __repr__(self) -> str:
         return (
@@ -320,4 +147,13 @@ class FluidSolver:
         )
 
 
-__all__ = ["FluidSolver"]
+__all__ = [
+    "AT_REST",
+    "DEFAULTS",
+    "LIMITS",
+    "FluidSolver",
+    "FreeStream",
+    "Velocity",
+    "drag_lift",
+    "solver_numerics",
+]
