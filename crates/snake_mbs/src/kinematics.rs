@@ -66,17 +66,11 @@ pub fn link_velocities(
     vx: &mut [f64],
     vy: &mut [f64],
 ) {
-    vx.fill(p_cm_dot.x);
-    vy.fill(p_cm_dot.y);
-    for j in 0..theta.len() {
+    e_plus_kt(k, p_cm_dot, theta.len(), vx, vy, |j| {
         let (s, c) = theta[j].sin_cos();
-        let (ws, wc) = (l * s * theta_dot[j], l * c * theta_dot[j]);
-        for i in 0..theta.len() {
-            let kji = k[(j, i)];
-            vx[i] += kji * ws;
-            vy[i] -= kji * wc;
-        }
-    }
+        // ẏ's term −l C_θ θ̇ as a negated product: the same bits as subtracting it.
+        (l * s * theta_dot[j], -(l * c * theta_dot[j]))
+    });
 }
 
 /// Second time derivative of eq. (61):
@@ -92,17 +86,35 @@ pub fn link_accelerations(
     ax: &mut [f64],
     ay: &mut [f64],
 ) {
-    ax.fill(p_cm_ddot.x);
-    ay.fill(p_cm_ddot.y);
-    for j in 0..theta.len() {
+    e_plus_kt(k, p_cm_ddot, theta.len(), ax, ay, |j| {
         let (s, c) = theta[j].sin_cos();
         let w2 = theta_dot[j] * theta_dot[j];
-        let gx = l * (c * w2 + s * theta_ddot[j]);
-        let gy = l * (s * w2 - c * theta_ddot[j]);
-        for i in 0..theta.len() {
+        (
+            l * (c * w2 + s * theta_ddot[j]),
+            l * (s * w2 - c * theta_ddot[j]),
+        )
+    });
+}
+
+/// `(x, y) = e b + Kᵀ g` with `g_j = g(j)` for the `n` links: the form of the derivatives of
+/// (61), each `g(j)` (its trig) evaluated once.
+#[inline]
+fn e_plus_kt(
+    k: &DMatrix<f64>,
+    b: Vector2<f64>,
+    n: usize,
+    x: &mut [f64],
+    y: &mut [f64],
+    g: impl Fn(usize) -> (f64, f64),
+) {
+    x.fill(b.x);
+    y.fill(b.y);
+    for j in 0..n {
+        let (gx, gy) = g(j);
+        for i in 0..n {
             let kji = k[(j, i)];
-            ax[i] += kji * gx;
-            ay[i] += kji * gy;
+            x[i] += kji * gx;
+            y[i] += kji * gy;
         }
     }
 }

@@ -24,6 +24,16 @@ fluid_class! {
         };
         FluidSolver::new(grid, p).map_err(err)
     };
+    get {
+        /// Precision of the Poisson transforms, `"f64"` or `"f32"`.
+        precision: &'static str = |s| s.params().precision.name();
+        /// Cell size (m).
+        h: f64 = |s| s.grid().h;
+        /// Number of bodies.
+        n_bodies: usize = |s| s.bodies().len();
+        /// Largest |ω| (1/s).
+        omega_max: f64 = |s| s.omega_max();
+    }
 
     /// Static body from signed distances `d` (shape (ny, nx), m, negative inside) sampled at the
     /// cell centres; `(x, y)` is the reference point of its rigid velocity and moments.
@@ -53,28 +63,6 @@ fluid_class! {
     /// Set the simulation time (s): finite, >= 0 and at most 1e9 adaptive steps.
     fn set_t(&mut self, t: Real) -> PyResult<()> {
         self.s_mut()?.set_t(t.0).map_err(err)
-    }
-
-    /// Precision of the Poisson transforms, `"f64"` or `"f32"`.
-    #[getter]
-    fn precision(&self) -> PyResult<&'static str> {
-        Ok(self.s()?.params().precision.name())
-    }
-
-    /// Cell size (m).
-    #[getter]
-    fn h(&self) -> PyResult<f64> {
-        Ok(self.s()?.grid().h)
-    }
-    /// Number of bodies.
-    #[getter]
-    fn n_bodies(&self) -> PyResult<usize> {
-        Ok(self.s()?.bodies().len())
-    }
-    /// Largest |ω| (1/s).
-    #[getter]
-    fn omega_max(&self) -> PyResult<f64> {
-        Ok(self.s()?.omega_max())
     }
 
     /// Replace the vorticity: shape exactly (ny, nx), finite values.

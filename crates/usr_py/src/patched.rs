@@ -20,38 +20,29 @@ fluid_class! {
             PatchedSolver::new(grid, (cells.0 .0, cells.1 .0), (size.0 .0, size.1 .0), ratio.0, p)
                 .map_err(err)
         };
+    get {
+        /// `(nx, ny, h)` of the coarse grid.
+        coarse_grid: (usize, usize, f64) = |s| {
+            let g = s.coarse().grid();
+            (g.nx, g.ny, g.h)
+        };
+        /// `(nx, ny, h, x0, y0)` of the fine grid (the patch).
+        fine_grid: (usize, usize, f64, f64, f64) = |s| {
+            let g = s.fine().grid();
+            (g.nx, g.ny, g.h, g.x0, g.y0)
+        };
+        /// Refinement ratio.
+        ratio: usize = |s| s.patch().ratio();
+        /// Fine cells a body keeps from the patch edge.
+        body_clearance: usize = |s| s.body_clearance();
+        /// Re-placements of the patch so far.
+        shifts: u64 = |s| s.shifts();
+    }
 
-    /// `(nx, ny, h)` of the coarse grid.
-    #[getter]
-    fn coarse_grid(&self) -> PyResult<(usize, usize, f64)> {
-        let g = self.s()?.coarse().grid();
-        Ok((g.nx, g.ny, g.h))
-    }
-    /// `(nx, ny, h, x0, y0)` of the fine grid (the patch).
-    #[getter]
-    fn fine_grid(&self) -> PyResult<(usize, usize, f64, f64, f64)> {
-        let g = self.s()?.fine().grid();
-        Ok((g.nx, g.ny, g.h, g.x0, g.y0))
-    }
-    /// Refinement ratio.
-    #[getter]
-    fn ratio(&self) -> PyResult<usize> {
-        Ok(self.s()?.patch().ratio())
-    }
-    /// Fine cells a body keeps from the patch edge.
-    #[getter]
-    fn body_clearance(&self) -> PyResult<usize> {
-        Ok(self.s()?.body_clearance())
-    }
     /// From now on the patch follows its bodies (docs/moving-patch.md): re-placed by whole
     /// coarse cells when a body comes within `trigger` (m) of the region it must stay in.
     fn follow(&mut self, trigger: f64) -> PyResult<()> {
         self.s_mut()?.follow(trigger).map_err(err)
-    }
-    /// Re-placements of the patch so far.
-    #[getter]
-    fn shifts(&self) -> PyResult<u64> {
-        Ok(self.s()?.shifts())
     }
     /// Wall-clock seconds per part of the steps since the last `reset_phase_times`: each level's
     /// phases (`coarse/<phase>`, `fine/<phase>`, as `FluidSolver.phase_times`) and the two-level

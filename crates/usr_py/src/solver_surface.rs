@@ -62,13 +62,14 @@ pub(crate) fn forces_dict<'py>(
 /// A fluid-solver class `$class` (Python name `$name`) owning a `$core: vpm_core::Flow`: the
 /// `#[pyclass]` with its accessors, then `#[pymethods]` with
 /// `new(nx, ny, lx, ly, nu, *, <$kw>, origin, free_stream, <numerics>, precision)` building the
-/// core with `$build(grid, params, $kw...)` and every shared method; `$own` are the class's own
-/// methods.
+/// core with `$build(grid, params, $kw...)` and every shared method; `get { name: T = |s| value; }`
+/// are the class's read-only attributes (`s` the core), `$own` its other methods.
 macro_rules! fluid_class {
     (
         $(#[$attr:meta])*
         $class:ident($core:ty, $name:tt);
         new(* $($kw:ident: $kwty:ty $(= $kwdef:tt)?),*) => $build:expr;
+        get { $($(#[$gdoc:meta])* $get:ident: $gty:ty = |$gs:ident| $gval:expr;)* }
         $($own:tt)*
     ) => {
         $(#[$attr])*
@@ -133,6 +134,15 @@ macro_rules! fluid_class {
                     inner: convert::Owned::new(inner, $name),
                 })
             }
+
+            $(
+                $(#[$gdoc])*
+                #[getter]
+                fn $get(&self) -> PyResult<$gty> {
+                    let $gs = self.s()?;
+                    Ok($gval)
+                }
+            )*
 
             /// Circle of radius `r` (m) centred at `(x, y)` with rigid velocity; returns the body
             /// index.

@@ -21,8 +21,32 @@ pub struct PySpringMount {
     pub inner: SpringMount,
 }
 
-#[pymethods]
-impl PySpringMount {
+/// `#[pymethods] impl PySpringMount` with the methods `$item` and a read-only attribute per field `$field` of
+/// `fsi::SpringMount` (a per-degree-of-freedom array as a tuple).
+macro_rules! mount_methods {
+    (get { $($field:ident: $ty:ty),* } $($item:tt)*) => {
+        #[pymethods]
+        impl PySpringMount {
+            $($item)*
+            $(
+                #[getter]
+                fn $field(&self) -> $ty {
+                    self.inner.$field.into()
+                }
+            )*
+        }
+    };
+}
+
+mount_methods! {
+    get {
+        mass: f64,
+        inertia: f64,
+        stiffness: (f64, f64, f64),
+        damping: (f64, f64, f64),
+        free: (bool, bool, bool),
+        added_mass: (f64, f64, f64)
+    }
     /// `mass` (kg/m) and `inertia` about the centre (kg·m²/m), both > 0; per degree of freedom
     /// (x, y, θ): `stiffness` and `damping` (≥ 0), `free` (a fixed one stays at its anchor) and
     /// `added_mass`, the partitioned-coupling correction (≥ 0, 0 = off).
@@ -61,31 +85,6 @@ impl PySpringMount {
             )));
         }
         Ok(self.inner.natural_frequency(dof))
-    }
-
-    #[getter]
-    fn mass(&self) -> f64 {
-        self.inner.mass
-    }
-    #[getter]
-    fn inertia(&self) -> f64 {
-        self.inner.inertia
-    }
-    #[getter]
-    fn stiffness(&self) -> (f64, f64, f64) {
-        self.inner.stiffness.into()
-    }
-    #[getter]
-    fn damping(&self) -> (f64, f64, f64) {
-        self.inner.damping.into()
-    }
-    #[getter]
-    fn free(&self) -> (bool, bool, bool) {
-        self.inner.free.into()
-    }
-    #[getter]
-    fn added_mass(&self) -> (f64, f64, f64) {
-        self.inner.added_mass.into()
     }
 }
 

@@ -32,6 +32,7 @@
 //! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
 //! single-precision Poisson transforms).
 use std::f64::consts::PI;
+use vpm_core::penalize::Penalization;
 use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Pose, Shape};
 
 fn env(name: &str) -> Option<f64> {
@@ -91,7 +92,9 @@ fn solver_on(g: Grid, mut p: Params, patch: Option<PatchBox>) -> (Box<dyn Flow>,
     let lab = label(&p, implicit);
     let Some(b) = patch else {
         let mut s = FluidSolver::new(g, p).unwrap();
-        s.set_implicit_penalization(implicit);
+        if implicit {
+            s.set_penalization(Penalization::Implicit);
+        }
         return (Box::new(s), lab);
     };
     assert!(!implicit, "IMPLICIT is not supported with a patch");
@@ -156,6 +159,25 @@ fn cylinder(
     let (t, cd, cl) = vpm_core::fixtures::cylinder_history(&mut *s, (x, y), t_end, re > 47.0);
     let (cdm, st, amp) = shedding(&t, &cd, &cl, t_end / 2.0);
     (cdm, st, amp, lab)
+}
+
+/// [`cylinder`] at each of the sub-cell shifts, a row printed per run; the mean Cd and St of each.
+fn shifted_cylinders(
+    re: f64,
+    dh: f64,
+    t_end: f64,
+    dom: (f64, f64, f64),
+    patch: Option<(usize, f64, f64, f64)>,
+) -> (Vec<f64>, Vec<f64>) {
+    let table = if patch.is_some() { "pcyl" } else { "cyl" };
+    let (mut cds, mut sts) = (Vec::new(), Vec::new());
+    for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
+        let (cd, st, amp, lab) = cylinder(re, dh, t_end, (sx, sy), dom, patch);
+        println!("{table} Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
+        cds.push(cd);
+        sts.push(st);
+    }
+    (cds, sts)
 }
 
 /// Mean Cd over whole periods of Cl (upward zero crossings) in `t ≥ t0`, St = 1/period,
@@ -247,17 +269,7 @@ fn cross(angle_deg: f64, nx: usize, ratio: Option<usize>) -> (f64, f64, f64, Str
     let period = h / U;
     let t_rec = 0.5;
     let t_end = t_rec + (0.5 / period).round() * period;
-    let (mut t, mut f) = (Vec::new(), Vec::new());
-    while s.t() < t_end {
-        s.set_pose(0, Pose::moving(x0 + U * s.t(), y, th, (U, 0.0, 0.0)))
-            .unwrap();
-        s.step_towards(t_end).unwrap();
-        if s.t() > t_rec {
-            t.push(s.t());
-            // Drag on the body moving along +x: the force on it is along −x.
-            f.push(-s.body_forces(0).unwrap().penalization[0]);
-        }
-    }
+    let (t, f) = vpm_core::fixtures::towed_drag(&mut *s, (x0, y, th), U, t_rec, t_end);
     let (mean, a1, _) = crossing_amplitude(&t, &f, period);
     let (_, af, _) = crossing_amplitude(&t, &f, period / ratio.unwrap_or(2) as f64);
     (mean, a1 / mean, af / mean, lab)
@@ -361,41 +373,23 @@ fn main() {
             let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
             let dom = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
             let ratio = arg(8, 2.0) as usize;
-            let mut cds = Vec::new();
-            for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
-                let (cd, st, amp, lab) =
-                    cylinder(re, dh, te, (sx, sy), dom, Some((ratio, 2.5, 7.5, 2.5)));
-                println!("pcyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
-                cds.push(cd);
-            }
-            let m = cds.iter().sum::<f64>() / cds.len() as f64;
-            let (lo, hi) = cds
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(l, h), &c| (l.min(c), h.max(c)));
+            let (cds, _) = shifted_cylinders(re, dh, te, dom, Some((ratio, 2.5, 7.5, 2.5)));
+            let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
             println!(
                 "pshifts Re={re} D/h={dh} x{ratio}: mean Cd {m:.4} (spread {:.2} %), {:.0} s",
-                100.0 * (hi - lo) / m,
+                100.0 * spread,
                 t0.elapsed().as_secs_f64()
             );
         }
         Some("shifts") => {
             let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
-            let (lx, ly, xc) = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
-            let mut cds = Vec::new();
-            for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
-                let (cd, st, amp, lab) = cylinder(re, dh, te, (sx, sy), (lx, ly, xc), None);
-                println!("cyl Re={re} D/h={dh} shift=({sx},{sy})h: mean Cd {cd:.4} St {st:.4} Cl amp {amp:.4} [{lab}]");
-                cds.push((cd, st));
-            }
-            let n = cds.len() as f64;
-            let m = cds.iter().map(|c| c.0).sum::<f64>() / n;
-            let ms = cds.iter().map(|c| c.1).sum::<f64>() / n;
-            let (lo, hi) = cds.iter().fold((f64::INFINITY, 0.0f64), |(l, h), c| {
-                (l.min(c.0), h.max(c.0))
-            });
+            let dom = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
+            let (cds, sts) = shifted_cylinders(re, dh, te, dom, None);
+            let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
+            let ms = sts.iter().sum::<f64>() / sts.len() as f64;
             println!(
                 "shifts Re={re} D/h={dh}: mean Cd {m:.4} (spread {:.2} %), mean St {ms:.4}, {:.0} s",
-                100.0 * (hi - lo) / m,
+                100.0 * spread,
                 t0.elapsed().as_secs_f64()
             );
         }

@@ -135,3 +135,13 @@ pub(crate) fn check(
         })
     }
 }
+
+/// `Err(InvalidParameter)` naming `name` unless `value` is finite and > 0.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<(), VpmError> {
+    check(
+        value.is_finite() && value > 0.0,
+        name,
+        value,
+        "finite and > 0",
+    )
+}

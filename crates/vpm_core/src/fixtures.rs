@@ -158,3 +158,38 @@ pub const SUB_CELL_SHIFTS: [(f64, f64); 6] = [
     (0.0, 0.25),
     (0.0, 0.5),
 ];
+
+/// Tow body 0 along +x at `u` from `(x0, y)` at `angle` through the fluid (its pose set before
+/// every adaptive step towards `t_end`) and return the times and drags (the penalization force
+/// (55c–d) against the motion) of the steps that end after `t_rec`.
+pub fn towed_drag<S: Flow + ?Sized>(
+    s: &mut S,
+    (x0, y, angle): (f64, f64, f64),
+    u: f64,
+    t_rec: f64,
+    t_end: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let (mut t, mut f) = (Vec::new(), Vec::new());
+    while s.t() < t_end {
+        s.set_pose(0, Pose::moving(x0 + u * s.t(), y, angle, (u, 0.0, 0.0)))
+            .expect("towed body inside the domain");
+        s.step_towards(t_end).expect("finite step");
+        if s.t() > t_rec {
+            t.push(s.t());
+            f.push(-s.body_forces(0).expect("body 0").penalization[0]);
+        }
+    }
+    (t, f)
+}
+
+/// Mean of `x` and its spread `(max − min)/mean` (the body-representation study's measure of
+/// how much a force depends on where the body sits in a cell).
+pub fn mean_and_spread(x: &[f64]) -> (f64, f64) {
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &c| {
+            (l.min(c), h.max(c))
+        });
+    (m, (hi - lo) / m)
+}

@@ -3,7 +3,7 @@
 //! Node `(i, j)` sits at `x = x0 + (i + ½) h`, `y = y0 + (j + ½) h`; fields are `Vec<f64>` in
 //! row-major order, index `j * nx + i` (a row is a line of constant `y`).
 
-use crate::error::{check, VpmError};
+use crate::error::{check, check_positive, VpmError};
 
 /// A scalar field on the grid (row-major, `j * nx + i`).
 pub type Field = Vec<f64>;
@@ -54,8 +54,8 @@ impl Grid {
             ny as f64,
             format!("an integer in [{MIN_CELLS}, {MAX_CELLS}]"),
         )?;
-        check(lx.is_finite() && lx > 0.0, "lx", lx, "finite and > 0")?;
-        check(ly.is_finite() && ly > 0.0, "ly", ly, "finite and > 0")?;
+        check_positive("lx", lx)?;
+        check_positive("ly", ly)?;
         check(origin.0.is_finite(), "origin[0]", origin.0, "finite")?;
         check(origin.1.is_finite(), "origin[1]", origin.1, "finite")?;
         let h = lx / nx as f64;
@@ -162,27 +162,16 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 /// [`max_abs_diff`] without AVX2.
 fn max_abs_diff_scalar(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
-    let mut m = [0.0f64; 8];
-    let mut nan = false;
+    let mut m = LaneMax::default();
     let (ca, cb) = (a[..n].chunks_exact(8), b[..n].chunks_exact(8));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            let d = (x[k] - y[k]).abs();
-            nan |= d.is_nan();
-            m[k] = if d > m[k] { d } else { m[k] };
-        }
+        m.add8(|k| (x[k] - y[k]).abs());
     }
     for (x, y) in ra.iter().zip(rb) {
-        let d = (x - y).abs();
-        nan |= d.is_nan();
-        m[0] = if d > m[0] { d } else { m[0] };
+        m.add(0, (x - y).abs());
     }
-    if nan {
-        f64::NAN
-    } else {
-        m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
-    }
+    m.max()
 }
 
 /// `max_i |a_i|` (NaN if any value is NaN), vectorisable; AVX2 as [`max_abs_diff`].
@@ -198,25 +187,52 @@ pub fn max_abs(a: &[f64]) -> f64 {
 
 /// [`max_abs`] without AVX2.
 fn max_abs_scalar(a: &[f64]) -> f64 {
-    let mut m = [0.0f64; 8];
-    let mut nan = false;
+    let mut m = LaneMax::default();
     let c = a.chunks_exact(8);
     let r = c.remainder();
     for x in c {
-        for k in 0..8 {
-            let d = x[k].abs();
-            nan |= d.is_nan();
-            m[k] = if d > m[k] { d } else { m[k] };
-        }
+        m.add8(|k| x[k].abs());
     }
     for x in r {
-        nan |= x.is_nan();
-        m[0] = if x.abs() > m[0] { x.abs() } else { m[0] };
+        m.add(0, x.abs());
     }
-    if nan {
-        f64::NAN
-    } else {
-        m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
+    m.max()
+}
+
+/// Eight independent running maxima of values `≥ 0` and whether a NaN was seen: the
+/// vectorisable form of a maximum (`f64::max`'s NaN handling and a single dependency chain
+/// make the naive fold ~10× slower). A maximum is exact, so the lanes' order does not change
+/// the result.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LaneMax {
+    m: [f64; 8],
+    nan: bool,
+}
+
+impl LaneMax {
+    /// Take `d` into lane `k` (`d > m ? d : m`, the select AVX2's `vmaxpd` makes).
+    #[inline(always)]
+    pub(crate) fn add(&mut self, k: usize, d: f64) {
+        self.nan |= d.is_nan();
+        self.m[k] = if d > self.m[k] { d } else { self.m[k] };
+    }
+
+    /// Take `d(k)` into lane `k` for each of the eight lanes.
+    #[inline(always)]
+    pub(crate) fn add8(&mut self, d: impl Fn(usize) -> f64) {
+        for k in 0..8 {
+            self.add(k, d(k));
+        }
+    }
+
+    /// The largest value taken (0 for none), NaN if any was NaN.
+    #[inline]
+    pub(crate) fn max(&self) -> f64 {
+        if self.nan {
+            f64::NAN
+        } else {
+            self.m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
+        }
     }
 }
 

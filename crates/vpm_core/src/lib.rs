@@ -15,7 +15,7 @@
 //! | [`diffuse`] | explicit 5-point diffusion (+ taper, max\|ω\| in the same pass) | (56a) |
 //! | [`taper`] | vorticity taper at open boundaries | |
 //! | [`body`] | shapes → mollified χ, rigid u_s | (54a) |
-//! | [`penalize`] | implicit Brinkman penalization | (55a–b) |
+//! | [`penalize`] | Brinkman penalization: the update and its force ([`penalize::Penalization`]) | (55a–b) |
 //! | [`flow`] | the `Flow` trait: what a body-coupling layer needs of a fluid solver | Alg. 1 |
 //! | [`patch`] | refinement patch: fine grid in whole coarse cells, restriction and prolongation | |
 //! | [`patch_follow`] | a patch that follows its bodies: when and where it is re-placed | |
@@ -28,7 +28,7 @@
 //! | [`landing`] | the step budget of a call and landing on a target time without a sliver | |
 //! | [`memory`] | memory a solver needs vs memory available (checked before allocating) | |
 //! | [`phases`] | wall-clock time per phase of the step (profiling) | Alg. 1 |
-//! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace | Alg. 1 |
+//! | [`solver`] | `FluidSolver`: the step of Algorithm 1, workspace, its time step | Alg. 1 |
 //! | [`fixtures`] | the synthetic developed wake of the benchmarks and profiling examples | |
 
 pub mod advect;

@@ -53,7 +53,7 @@ pub fn for_chunks<T: Send>(
 
 /// NaN-propagating maximum (`f64::max` would drop a NaN).
 #[inline]
-fn nanmax(a: f64, b: f64) -> f64 {
+pub fn nan_max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
     } else {
@@ -75,12 +75,12 @@ pub fn max_over_chunks<T: Send>(
             .par_chunks_mut(chunk)
             .enumerate()
             .map(|(k, c)| f(k, c))
-            .reduce(|| 0.0, nanmax);
+            .reduce(|| 0.0, nan_max);
     }
     data.chunks_mut(chunk)
         .enumerate()
         .map(|(k, c)| f(k, c))
-        .fold(0.0, nanmax)
+        .fold(0.0, nan_max)
 }
 
 /// [`max_over_chunks`] over the paired chunks of two slices of equal length, reducing a pair
@@ -93,7 +93,7 @@ pub fn max_over_chunks2<T: Send>(
     f: impl Fn(usize, &mut [T], &mut [T]) -> (f64, f64) + Sync + Send,
 ) -> (f64, f64) {
     debug_assert_eq!(a.len(), b.len());
-    let m = |x: (f64, f64), y: (f64, f64)| (nanmax(x.0, y.0), nanmax(x.1, y.1));
+    let m = |x: (f64, f64), y: (f64, f64)| (nan_max(x.0, y.0), nan_max(x.1, y.1));
     if parallel() {
         #[cfg(feature = "parallel")]
         return a
@@ -203,9 +203,9 @@ pub fn for_range(n: usize, f: impl Fn(usize) + Sync + Send) {
 pub fn max_over(n: usize, init: f64, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
     if parallel() {
         #[cfg(feature = "parallel")]
-        return (0..n).into_par_iter().map(f).reduce(|| init, nanmax);
+        return (0..n).into_par_iter().map(f).reduce(|| init, nan_max);
     }
-    (0..n).map(f).fold(init, nanmax)
+    (0..n).map(f).fold(init, nan_max)
 }
 
 /// Component-wise `max_k f(k)` of pairs over `0..n` (NaN-ignoring `f64::max`).

@@ -2,7 +2,7 @@
 //! The bindings expose them to Python (`usr_rs._core.defaults()`, `usr_rs._core.limits()`), where
 //! the typed wrappers and the parameter classes read them instead of restating them.
 
-use crate::error::{check, VpmError};
+use crate::error::{check, check_positive, VpmError};
 use crate::grid::Grid;
 use crate::poisson::{Boundary, Precision};
 use std::ops::RangeInclusive;
@@ -86,12 +86,7 @@ impl Params {
 
     /// Range checks; the error names the parameter and the allowed range.
     pub fn validate(&self, grid: &Grid) -> Result<(), VpmError> {
-        check(
-            self.nu.is_finite() && self.nu > 0.0,
-            "nu",
-            self.nu,
-            "finite and > 0",
-        )?;
+        check_positive("nu", self.nu)?;
         let (lo, hi) = LCFL_RANGE;
         check(
             self.lcfl > lo && self.lcfl <= hi,
@@ -99,24 +94,9 @@ impl Params {
             self.lcfl,
             format!("in ({lo}, {hi}]"),
         )?;
-        check(
-            self.dt_max.is_finite() && self.dt_max > 0.0,
-            "dt_max",
-            self.dt_max,
-            "finite and > 0",
-        )?;
-        check(
-            self.lambda_f.is_finite() && self.lambda_f > 0.0,
-            "lambda_f",
-            self.lambda_f,
-            "finite and > 0",
-        )?;
-        check(
-            self.rho_f.is_finite() && self.rho_f > 0.0,
-            "rho_f",
-            self.rho_f,
-            "finite and > 0",
-        )?;
+        check_positive("dt_max", self.dt_max)?;
+        check_positive("lambda_f", self.lambda_f)?;
+        check_positive("rho_f", self.rho_f)?;
         let (lo, hi) = THRESHOLD_RANGE;
         check(
             (lo..hi).contains(&self.threshold),

@@ -516,26 +516,43 @@ mod tests {
         }
     }
 
+    /// The smooth field of the convergence tests.
+    fn smooth(x: f64, y: f64) -> f64 {
+        (3.0 * x).sin() * (2.0 * y + 0.3).cos()
+    }
+
+    /// The convergence tests' coarse grid of `2n × n` cells on [−1, 1] × [−0.5, 0.5] and a patch
+    /// of the same extent at every `n`, refined 4 times.
+    fn halving_case(n: usize) -> (Grid, Patch) {
+        let c = Grid::new(2 * n, n, 2.0, 1.0, (-1.0, -0.5)).unwrap();
+        let p = Patch::new(c, (n / 2, n / 4), (n, n / 2), 4).unwrap();
+        (c, p)
+    }
+
+    /// `err` at n = 16, 32, 64 ([`halving_case`]) and the two observed orders.
+    fn halving_orders(err: impl Fn(usize) -> f64) -> (Vec<f64>, f64, f64) {
+        let e: Vec<f64> = [16, 32, 64].iter().map(|&n| err(n)).collect();
+        let (o1, o2) = ((e[0] / e[1]).log2(), (e[1] / e[2]).log2());
+        (e, o1, o2)
+    }
+
     #[test]
     fn restriction_of_a_smooth_field_is_second_order_at_the_coarse_nodes() {
         let err = |n: usize| {
-            let c = Grid::new(2 * n, n, 2.0, 1.0, (-1.0, -0.5)).unwrap();
-            let p = Patch::new(c, (n / 2, n / 4), (n, n / 2), 4).unwrap();
-            let g = |x: f64, y: f64| (3.0 * x).sin() * (2.0 * y + 0.3).cos();
+            let (c, p) = halving_case(n);
             let mut wc = c.zeros();
-            p.restrict_into(&p.fine().sample(g), &mut wc);
+            p.restrict_into(&p.fine().sample(smooth), &mut wc);
             let mut worst: f64 = 0.0;
             for j in 0..c.ny {
                 for i in 0..c.nx {
                     if p.covers(i, j) {
-                        worst = worst.max((wc[j * c.nx + i] - g(c.x(i), c.y(j))).abs());
+                        worst = worst.max((wc[j * c.nx + i] - smooth(c.x(i), c.y(j))).abs());
                     }
                 }
             }
             worst
         };
-        let e: Vec<f64> = [16, 32, 64].iter().map(|&n| err(n)).collect();
-        let (o1, o2) = ((e[0] / e[1]).log2(), (e[1] / e[2]).log2());
+        let (e, o1, o2) = halving_orders(err);
         assert!(
             (1.9..2.1).contains(&o1) && (1.9..2.1).contains(&o2),
             "orders {o1} {o2}, {e:?}"
@@ -626,25 +643,22 @@ mod tests {
     fn prolongation_of_a_smooth_field_converges_at_fourth_order() {
         // sin·cos sampled on coarse grids of halving h (patch of the same extent, ratio 4).
         let err = |n: usize| {
-            let c = Grid::new(2 * n, n, 2.0, 1.0, (-1.0, -0.5)).unwrap();
-            let p = Patch::new(c, (n / 2, n / 4), (n, n / 2), 4).unwrap();
-            let g = |x: f64, y: f64| (3.0 * x).sin() * (2.0 * y + 0.3).cos();
+            let (c, p) = halving_case(n);
             let mut boxed = p.box_grid().zeros();
-            p.coarse_to_box(&c.sample(g), &mut boxed);
+            p.coarse_to_box(&c.sample(smooth), &mut boxed);
             let f = *p.fine();
             let mut ext = vec![0.0; (f.nx + 2) * (f.ny + 2)];
             p.prolong_ext(&boxed, &mut ext, false);
             let mut worst: f64 = 0.0;
             for l in 0..f.ny {
                 for k in 0..f.nx {
-                    worst =
-                        worst.max((at(&p, &ext, k as isize, l as isize) - g(f.x(k), f.y(l))).abs());
+                    let e = at(&p, &ext, k as isize, l as isize) - smooth(f.x(k), f.y(l));
+                    worst = worst.max(e.abs());
                 }
             }
             worst
         };
-        let e: Vec<f64> = [16, 32, 64].iter().map(|&n| err(n)).collect();
-        let (o1, o2) = ((e[0] / e[1]).log2(), (e[1] / e[2]).log2());
+        let (e, o1, o2) = halving_orders(err);
         assert!(o1 > 3.6 && o2 > 3.6, "orders {o1} {o2}, errors {e:?}");
     }
 }

@@ -32,13 +32,16 @@ use crate::patch_dirichlet::{PatchDirichlet, PatchPoisson};
 use crate::patch_follow::Follow;
 use crate::patch_poisson::OuterStreamfunction;
 use crate::poisson::Boundary;
-use crate::solver::FluidSolver;
+use crate::solver::{DtRule, FluidSolver, Streamfunction};
 
 /// Two-level VPM solver (module docs).
 pub struct PatchedSolver {
     coarse: FluidSolver,
     fine: FluidSolver,
     outer: OuterStreamfunction,
+    /// The fine level's outer streamfunction `ψ_out` (step 2; ghosted layout), written by `outer`
+    /// or `dirichlet` before every fine Poisson solve.
+    outer_psi: Vec<f64>,
     /// Coarse cells along the patch edge owned by the coarse level.
     ring: usize,
     /// The re-placement rule when the patch follows its bodies ([`Self::follow`]).
@@ -109,14 +112,6 @@ pub fn body_inset(r: f64, ratio: usize, h_fine: f64, eps_factor: f64) -> Result<
     Ok(crate::body::box_half_width(r, eps, h_fine) + clearance_cells(RING, ratio) as f64 * h_fine)
 }
 
-/// How a step chooses `Δt` (as [`FluidSolver`]).
-#[derive(Clone, Copy)]
-enum Rule {
-    Auto,
-    Fixed(f64),
-    To(f64),
-}
-
 impl PatchedSolver {
     /// Coarse level on `coarse`, patch over coarse cells `cells.0 .. cells.0 + size.0` (x) and
     /// `cells.1 .. cells.1 + size.1` (y) refined `ratio` times ([`Patch::new`]), both levels
@@ -139,8 +134,8 @@ impl PatchedSolver {
         let mut fine_params = params;
         fine_params.taper_cells = 0;
         let coarse_solver = FluidSolver::new(coarse, params)?;
-        let mut fine = FluidSolver::new(*patch.fine(), fine_params)?;
-        fine.background_psi_mut();
+        let fine = FluidSolver::new(*patch.fine(), fine_params)?;
+        let outer_psi = vec![0.0; fine.psi_ext().len()];
         check(
             2 * RING + 2 <= size.0.min(size.1),
             "patch size",
@@ -154,6 +149,7 @@ impl PatchedSolver {
             coarse: coarse_solver,
             fine,
             outer: OuterStreamfunction::new_in(patch, params.precision),
+            outer_psi,
             ring: RING,
             follow: None,
             follow_request: None,
@@ -180,7 +176,6 @@ impl PatchedSolver {
             PatchPoisson::Superposition => None,
             PatchPoisson::Dirichlet => Some(PatchDirichlet::new(self.patch().clone())),
         };
-        self.fine.set_background_only(self.dirichlet.is_some());
         Ok(())
     }
 
@@ -479,7 +474,7 @@ impl PatchedSolver {
     }
 
     /// Steps 1–3 of a two-level step (module docs); returns the common `Δt`.
-    fn begin(&mut self, rule: Rule) -> Result<f64, VpmError> {
+    fn begin(&mut self, rule: DtRule) -> Result<f64, VpmError> {
         let t0 = std::time::Instant::now();
         self.follow_bodies()?;
         self.times.replace += t0.elapsed();
@@ -487,34 +482,35 @@ impl PatchedSolver {
             coarse,
             fine,
             outer,
+            outer_psi,
             times,
             dirichlet,
             ..
         } = self;
         let patch = outer.patch();
-        let begin = |s: &mut FluidSolver| match rule {
-            Rule::Auto => s.begin_step(None),
-            Rule::Fixed(dt) => s.begin_step(Some(dt)),
-            Rule::To(t_end) => s.begin_step_to(t_end),
-        };
         // 1. The coarse Poisson solve sees the fine vorticity through R.
         let t0 = std::time::Instant::now();
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, 1.0));
         let t1 = std::time::Instant::now();
-        let dt_c = begin(coarse);
+        let dt_c = coarse.begin(rule, Streamfunction::Own);
         let t2 = std::time::Instant::now();
         coarse.edit_vorticity(|_, w| patch.restrict_add(fine.vorticity(), w, -1.0));
         let dt_c = dt_c?;
         // 2. The fine level's background: the field of the coarse level's vorticity.
         if let Some(d) = dirichlet {
             d.prepare(coarse.vorticity(), fine.vorticity());
-            d.write(coarse.psi_ext(), fine.background_psi_mut());
+            d.write(coarse.psi_ext(), outer_psi);
         } else {
             outer.prepare(fine.vorticity());
-            outer.write(coarse.psi_ext(), fine.background_psi_mut());
+            outer.write(coarse.psi_ext(), outer_psi);
         }
         times.coupling += (t1 - t0) + t2.elapsed();
-        let dt_f = begin(fine)?;
+        let source = if dirichlet.is_some() {
+            Streamfunction::Given(outer_psi)
+        } else {
+            Streamfunction::Plus(outer_psi)
+        };
+        let dt_f = fine.begin(rule, source)?;
         // 3. One common step.
         let dt = dt_c.min(dt_f);
         coarse.shorten_step(dt)?;
@@ -525,12 +521,12 @@ impl PatchedSolver {
     /// `Δt`, projection momenta (52) on the fine level); `dt = None` is the adaptive step.
     /// Bodies may be moved with [`Self::set_pose`] before [`Self::finish_step`].
     pub fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        self.begin(dt.map_or(Rule::Auto, Rule::Fixed))
+        self.begin(dt.map_or(DtRule::Auto, DtRule::Fixed))
     }
 
     /// [`Self::begin_step`] with the adaptive step cut to land on `t_end`.
     pub fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
-        self.begin(Rule::To(t_end))
+        self.begin(DtRule::To(t_end))
     }
 
     /// Second half of a step: steps 4–5 (module docs).
@@ -545,10 +541,8 @@ impl PatchedSolver {
         } = self;
         // 4. Each level its own vorticity, particles cut relative to the largest |ω| of both.
         let wmax = coarse.omega_max().max(fine.omega_max());
-        coarse.set_cut_reference(wmax);
-        fine.set_cut_reference(wmax);
-        fine.finish_step()?;
-        coarse.finish_step()?;
+        fine.finish(wmax)?;
+        coarse.finish(wmax)?;
         // 5. Keep the ownership.
         let t0 = std::time::Instant::now();
         let (patch, ring) = (outer.patch(), *ring);
@@ -693,7 +687,7 @@ impl PatchedSolver {
         self.fine.set_vorticity(wf)
     }
 
-    fn step_with(&mut self, rule: Rule) -> Result<f64, VpmError> {
+    fn step_with(&mut self, rule: DtRule) -> Result<f64, VpmError> {
         par::on_worker(|| {
             let dt = self.begin(rule)?;
             self.finish_step()?;
@@ -703,7 +697,7 @@ impl PatchedSolver {
 
     /// One step on both levels; `dt = None` uses the adaptive step (the smaller of the levels').
     pub fn step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        self.step_with(dt.map_or(Rule::Auto, Rule::Fixed))
+        self.step_with(dt.map_or(DtRule::Auto, DtRule::Fixed))
     }
 
     /// Whether `t_end` is a valid target ([`FluidSolver::check_target`]).

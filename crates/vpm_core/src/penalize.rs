@@ -92,6 +92,29 @@ pub enum Update {
     Implicit(f64),
 }
 
+/// Which velocity update (55a) a solver applies, with its force (55c–d).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Penalization {
+    /// [`Update::Explicit`] with `β = min(1, λfΔt)`, the force from the slip it removes (the
+    /// default; module docs).
+    #[default]
+    Projection,
+    /// [`Update::Implicit`] with the paper's force `λf ρf ∫ w (u_λ − u_s)` (55c) after the update:
+    /// kept only to regenerate the former rows of the body study (`examples/body_study.rs`, with
+    /// `surface_offset = 0`, `w = χ`).
+    Implicit,
+}
+
+impl Penalization {
+    /// The update (55a) of a step `dt` with penalization factor `lambda_f`.
+    pub fn update(self, lambda_f: f64, dt: f64) -> Update {
+        match self {
+            Penalization::Projection => Update::Explicit((lambda_f * dt).min(1.0)),
+            Penalization::Implicit => Update::Implicit(lambda_f * dt),
+        }
+    }
+}
+
 /// Eq. (55a–b) on the union box `c`: `u, v ← u_λ` and `ω ← ω + ∇×(u_λ − u)`.
 /// `du`, `dv` are scratch fields (only the box grown by one cell is touched).
 #[allow(clippy::too_many_arguments)]

@@ -7,8 +7,8 @@
 //! 1. Poisson `−∇²ψ = ω` and `u = ∇×ψ + U∞(t)` (eq. 51).
 //!    Time step `Δt = min(LCFL/‖∇u‖∞, 0.9 h²/(4ν), Δt_max)`, or the caller's fixed `Δt`
 //!    (accepted up to the diffusion limit `h²/(4ν)` and the Lagrangian CFL limit `1/‖∇u‖∞`),
-//!    or, towards a target time, the adaptive step cut by [`next_dt_to`] so that no sliver
-//!    step is left before the target.
+//!    or, towards a target time, the adaptive step cut by [`crate::landing::next_dt_to`] so
+//!    that no sliver step is left before the target.
 //! 2. Projection momenta and forces per body from `χⁿ` and `uⁿ` (eqs. 52a–b).
 //!
 //! (3. the caller integrates its multibody model with the forces and calls
@@ -30,16 +30,15 @@
 
 use crate::advect::advect_remesh;
 use crate::body::{Body, CellBox};
-use crate::diffuse::{diffuse_tapered, stable_dt};
-use crate::error::{check, VpmError};
+use crate::diffuse::diffuse_tapered;
+use crate::error::{check, check_positive, VpmError};
 use crate::flow::Flow;
 use crate::forces::{penalization_force, projection_momentum};
 use crate::grid::{max_abs, Field, Grid};
-use crate::landing::{next_dt_to, MAX_STEPS};
 use crate::memory;
 use crate::par;
 use crate::params::Params;
-use crate::penalize::{compose, penalize, Update};
+use crate::penalize::{compose, penalize, Penalization, Update};
 use crate::phases::{Phase, PhaseTimes};
 use crate::poisson::{Boundary, PoissonSolver};
 use crate::taper::Taper;
@@ -48,13 +47,23 @@ use std::time::Instant;
 
 mod bodies;
 mod checkpoint;
+mod time_step;
 
-/// How [`FluidSolver::begin_step`] chooses `Δt`.
+pub(crate) use time_step::DtRule;
+
+/// Where the streamfunction of a step comes from (eq. 51). A refinement patch's fine level
+/// takes the field of the vorticity outside the patch, computed by the patch
+/// ([`crate::patched::PatchedSolver`], docs/refinement.md), in the ghosted layout
+/// ([`crate::poisson::ext_index`]).
 #[derive(Debug, Clone, Copy)]
-enum DtRule {
-    Auto,
-    Fixed(f64),
-    To(f64),
+pub(crate) enum Streamfunction<'a> {
+    /// `ψ = G∗ω`: the level's own Poisson solve.
+    Own,
+    /// `ψ = G∗ω + ψ_out`.
+    Plus(&'a [f64]),
+    /// `ψ = ψ_out`, no `G∗ω` solve: the whole `ψ` from a Dirichlet patch solve
+    /// ([`crate::patch_dirichlet`]).
+    Given(&'a [f64]),
 }
 
 /// Every buffer a step touches, allocated once.
@@ -118,17 +127,8 @@ pub struct FluidSolver {
     omega_max: f64,
     pending: Option<Pending>,
     last_dt: f64,
-    implicit: bool,
+    penalization: Penalization,
     phases: PhaseTimes,
-    /// Streamfunction added to `G∗ω` before the velocity (ghosted layout): the field of the
-    /// vorticity outside a refinement patch (docs/refinement.md); `None` for a one-level solver.
-    background_psi: Option<Vec<f64>>,
-    /// The background streamfunction is the whole `ψ` (no `G∗ω` solve): a refinement patch whose
-    /// fine streamfunction comes from a Dirichlet solve ([`crate::patch_dirichlet`]).
-    background_only: bool,
-    /// Lower bound of the `max|ω|` that the particle threshold is relative to (the other level's
-    /// maximum in a refinement patch); 0 for a one-level solver.
-    cut_reference: f64,
 }
 
 impl FluidSolver {
@@ -163,11 +163,8 @@ impl FluidSolver {
             omega_max: 0.0,
             pending: None,
             last_dt: 0.0,
-            implicit: false,
+            penalization: Penalization::default(),
             phases: PhaseTimes::default(),
-            background_psi: None,
-            background_only: false,
-            cut_reference: 0.0,
         })
     }
 
@@ -191,50 +188,6 @@ impl FluidSolver {
         Ok(())
     }
 
-    /// Largest adaptive step `min(Δt_max, 0.9 h²/(4ν))` (s).
-    pub fn max_auto_dt(&self) -> f64 {
-        self.params
-            .dt_max
-            .min(0.9 * stable_dt(self.grid.h, self.params.nu))
-    }
-
-    /// Largest accepted simulation time, [`MAX_STEPS`] largest adaptive steps (s).
-    pub fn max_time(&self) -> f64 {
-        MAX_STEPS * self.max_auto_dt()
-    }
-
-    fn check_time(&self, name: &'static str, t: f64) -> Result<(), VpmError> {
-        let tmax = self.max_time();
-        check(
-            t.is_finite() && (0.0..=tmax).contains(&t),
-            name,
-            t,
-            format!(
-                "finite, >= 0 and <= {tmax:.4e} s (1e9 steps of the largest adaptive step \
-                 {:.4e} s)",
-                self.max_auto_dt()
-            ),
-        )
-    }
-
-    /// Check a target time of [`Self::advance`] (and of the coupled loops): finite, and reachable
-    /// in at most [`MAX_STEPS`] adaptive steps from the current time.
-    pub fn check_target(&self, t_end: f64) -> Result<(), VpmError> {
-        check(t_end.is_finite(), "t_end", t_end, "finite")?;
-        let dt = self.max_auto_dt();
-        let n = (t_end - self.t) / dt;
-        check(
-            n <= MAX_STEPS,
-            "t_end",
-            t_end,
-            format!(
-                "<= t + 1e9·Δt = {:.4e} s: from t = {:.6e} s it needs at least {n:.3e} steps of \
-                 at most Δt = min(dt_max, 0.9h²/(4ν)) = {dt:.4e} s",
-                self.t + MAX_STEPS * dt,
-                self.t
-            ),
-        )
-    }
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
@@ -280,7 +233,7 @@ impl FluidSolver {
     }
     /// Recompute `u = ∇×ψ + U∞` from the current ω (one Poisson solve).
     pub fn update_velocity(&mut self) {
-        self.solve_streamfunction();
+        self.solve_streamfunction(Streamfunction::Own);
         velocity_from_streamfunction(
             &self.grid,
             &self.ws.psi_ext,
@@ -305,13 +258,11 @@ impl FluidSolver {
     pub fn eps(&self) -> f64 {
         self.params.eps_factor * self.grid.h
     }
-    /// Study only (`examples/body_study.rs`): `true` switches eq. (55a) back to the former implicit
-    /// update `u_λ = (u + λfΔt w u_s)/(1 + λfΔt w)` with the paper's force (55c), so that the
-    /// former rows of the study can be regenerated (with `surface_offset = 0`, `w = χ`). Not a
-    /// parameter: production and validation use the one default representation.
-    #[doc(hidden)]
-    pub fn set_implicit_penalization(&mut self, on: bool) {
-        self.implicit = on;
+    /// The update (55a) and force (55c–d) of the penalization from the next step on: the default
+    /// [`Penalization::Projection`], or the paper's implicit update kept for the body study
+    /// (`examples/body_study.rs`; not a parameter, not exposed to Python).
+    pub fn set_penalization(&mut self, law: Penalization) {
+        self.penalization = law;
     }
     /// Effective-surface offset δ = surface_offset · ε of the penalization mask (m).
     pub fn surface_delta(&self) -> f64 {
@@ -356,43 +307,27 @@ impl FluidSolver {
         Ok(())
     }
 
-    /// `ψ = G∗ω` (+ the background streamfunction, if set) into the workspace (eq. 51).
-    fn solve_streamfunction(&mut self) {
-        if self.background_only {
-            if let Some(bg) = &self.background_psi {
-                self.ws.psi_ext.copy_from_slice(bg);
+    /// `ψ` of eq. (51) from `source` into the workspace.
+    fn solve_streamfunction(&mut self, source: Streamfunction) {
+        match source {
+            Streamfunction::Own => self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext),
+            Streamfunction::Plus(outer) => {
+                self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
+                self.ws
+                    .psi_ext
+                    .iter_mut()
+                    .zip(outer)
+                    .for_each(|(p, b)| *p += b);
             }
-            return;
-        }
-        self.poisson.solve(&self.ws.omega, &mut self.ws.psi_ext);
-        if let Some(bg) = &self.background_psi {
-            self.ws
-                .psi_ext
-                .iter_mut()
-                .zip(bg)
-                .for_each(|(p, b)| *p += b);
+            Streamfunction::Given(psi) => self.ws.psi_ext.copy_from_slice(psi),
         }
     }
 
     /// The ghosted streamfunction of the last Poisson solve, `(nx + 2)(ny + 2)` values
-    /// ([`crate::poisson::ext_index`]), background included.
+    /// ([`crate::poisson::ext_index`]), including a refinement patch's outer field
+    /// ([`Streamfunction`]).
     pub fn psi_ext(&self) -> &[f64] {
         &self.ws.psi_ext
-    }
-
-    /// The background streamfunction added to every Poisson solve from now on (ghosted layout,
-    /// zero when first asked for; allocated on the first call only). A refinement patch's fine
-    /// level gets the field of the vorticity outside the patch here (docs/refinement.md).
-    pub fn background_psi_mut(&mut self) -> &mut [f64] {
-        let n = self.poisson.ext_len();
-        self.background_psi.get_or_insert_with(|| vec![0.0; n])
-    }
-
-    /// Take the background streamfunction ([`Self::background_psi_mut`]) as the whole `ψ` and skip
-    /// the level's own `G∗ω` solve (`true`), or add it to that solve (`false`, the default).
-    pub fn set_background_only(&mut self, on: bool) {
-        self.background_only = on;
-        self.background_psi_mut();
     }
 
     /// Edit the vorticity in place (a refinement patch's level transfers); `max|ω|` is updated
@@ -400,17 +335,6 @@ impl FluidSolver {
     pub fn edit_vorticity(&mut self, f: impl FnOnce(&Grid, &mut [f64])) {
         f(&self.grid, &mut self.ws.omega);
         self.omega_max = max_abs(&self.ws.omega);
-    }
-
-    /// Make the particle threshold relative to at least `w_max` (`threshold · max(max|ω|,
-    /// w_max)`): the levels of a refinement patch cut relative to the largest vorticity of both,
-    /// as one solver would.
-    pub fn set_cut_reference(&mut self, w_max: f64) {
-        self.cut_reference = if w_max.is_finite() {
-            w_max.max(0.0)
-        } else {
-            0.0
-        };
     }
 
     /// Shorten the step prepared by `begin_step` to `min(its Δt, dt)` (two levels of a refinement
@@ -421,20 +345,9 @@ impl FluidSolver {
             value: "no pending step".into(),
             allowed: "a call after begin_step and before finish_step".into(),
         })?;
-        check(dt.is_finite() && dt > 0.0, "dt", dt, "finite and > 0")?;
+        check_positive("dt", dt)?;
         pending.dt = pending.dt.min(dt);
         Ok(pending.dt)
-    }
-
-    /// The automatic time step for the current velocity field.
-    fn auto_dt(&self, grad: f64) -> f64 {
-        let p = &self.params;
-        let lcfl = if grad > 0.0 {
-            p.lcfl / grad
-        } else {
-            f64::INFINITY
-        };
-        lcfl.min(0.9 * stable_dt(self.grid.h, p.nu)).min(p.dt_max)
     }
 
     /// Steps 1–2 of Algorithm 1: Poisson, velocity, time step, projection momenta/forces.
@@ -447,23 +360,27 @@ impl FluidSolver {
     /// with `lcfl ≤ 1`). Outside it the step is refused with the limits in the message and the
     /// solver is unchanged apart from the recomputed velocity.
     pub fn begin_step(&mut self, dt: Option<f64>) -> Result<f64, VpmError> {
-        self.begin(dt.map_or(DtRule::Auto, DtRule::Fixed))
+        self.begin(dt.map_or(DtRule::Auto, DtRule::Fixed), Streamfunction::Own)
     }
 
-    /// [`Self::begin_step`] with the adaptive step cut by [`next_dt_to`] to land on `t_end`
-    /// (`t_end` must be after the current time and pass [`Self::check_target`]).
+    /// [`Self::begin_step`] with the adaptive step cut by [`crate::landing::next_dt_to`] to land
+    /// on `t_end` (`t_end` must be after the current time and pass [`Self::check_target`]).
     pub fn begin_step_to(&mut self, t_end: f64) -> Result<f64, VpmError> {
-        self.check_target(t_end)?;
-        check(
-            t_end > self.t,
-            "t_end",
-            t_end,
-            format!("> t = {:.9e} s", self.t),
-        )?;
-        self.begin(DtRule::To(t_end))
+        self.begin(DtRule::To(t_end), Streamfunction::Own)
     }
 
-    fn begin(&mut self, rule: DtRule) -> Result<f64, VpmError> {
+    /// [`Self::begin_step`] with `Δt` by `rule` and `ψ` from `source`: a level of a refinement
+    /// patch ([`crate::patched::PatchedSolver`]) takes its outer field here.
+    pub(crate) fn begin(&mut self, rule: DtRule, source: Streamfunction) -> Result<f64, VpmError> {
+        if let DtRule::To(t_end) = rule {
+            self.check_target(t_end)?;
+            check(
+                t_end > self.t,
+                "t_end",
+                t_end,
+                format!("> t = {:.9e} s", self.t),
+            )?;
+        }
         if !self.omega_max.is_finite() {
             return Err(VpmError::NonFinite {
                 step: self.steps,
@@ -476,7 +393,7 @@ impl FluidSolver {
             self.rasterise()?;
         }
         let lap = self.phases.lap(Phase::Rasterise, t0);
-        self.solve_streamfunction();
+        self.solve_streamfunction(source);
         let lap = self.phases.lap(Phase::Poisson, lap);
         let (grad, umax) = velocity_and_gradient(
             &self.grid,
@@ -493,37 +410,7 @@ impl FluidSolver {
                 what: "velocity",
             });
         }
-        let dt = match rule {
-            DtRule::Auto => self.auto_dt(grad),
-            DtRule::To(t_end) => {
-                let dt_auto = self.auto_dt(grad);
-                next_dt_to(dt_auto, t_end - self.t).unwrap_or(dt_auto)
-            }
-            DtRule::Fixed(dt) => {
-                let diff = stable_dt(self.grid.h, self.params.nu);
-                let cfl = if grad > 0.0 {
-                    1.0 / grad
-                } else {
-                    f64::INFINITY
-                };
-                check(
-                    dt.is_finite() && dt > 0.0 && dt <= diff && dt <= cfl * (1.0 + 1e-12),
-                    "dt",
-                    dt,
-                    format!(
-                        "in (0, {:.4e}] s = (0, min(h²/(4ν), 1/‖∇u‖∞)]: diffusion limit \
-                         h²/(4ν) = {diff:.4e} s, Lagrangian CFL limit 1/‖∇u‖∞ = {cfl:.4e} s \
-                         (‖∇u‖∞ = {grad:.4e} 1/s of the current velocity, CFL number \
-                         dt·‖∇u‖∞ = {:.3e} must be <= 1; the adaptive step takes \
-                         lcfl/‖∇u‖∞ = {:.4e} s)",
-                        diff.min(cfl),
-                        dt * grad,
-                        self.params.lcfl / grad
-                    ),
-                )?;
-                dt
-            }
-        };
+        let dt = self.step_dt(rule, grad)?;
         // Eq. (52a–b): momenta from χⁿ, uⁿ; F = ΔP/Δt over the time since the last evaluation.
         let (t, rho) = (self.t, self.params.rho_f);
         for b in &mut self.bodies {
@@ -552,6 +439,18 @@ impl FluidSolver {
     /// Steps 4–5 of Algorithm 1: penalization (+ forces), advection, diffusion, taper.
     /// Calls [`Self::begin_step`] first if it was not called.
     pub fn finish_step(&mut self) -> Result<(), VpmError> {
+        self.finish(0.0)
+    }
+
+    /// [`Self::finish_step`] with the particle threshold relative to at least `cut_reference`
+    /// (`threshold · max(max|ω|, cut_reference)`): the levels of a refinement patch cut relative
+    /// to the largest vorticity of both, as one solver would.
+    pub(crate) fn finish(&mut self, cut_reference: f64) -> Result<(), VpmError> {
+        let cut_reference = if cut_reference.is_finite() {
+            cut_reference.max(0.0)
+        } else {
+            0.0
+        };
         let Pending { dt, mut umax } = match self.pending {
             Some(p) => p,
             None => {
@@ -570,10 +469,8 @@ impl FluidSolver {
         let mut wmax = self.omega_max;
         let ws = &mut self.ws;
         if let Some(c) = self.union {
-            let beta = (p.lambda_f * dt).min(1.0);
-            let update = if self.implicit {
-                Update::Implicit(p.lambda_f * dt)
-            } else {
+            let update = self.penalization.update(p.lambda_f, dt);
+            if let Update::Explicit(beta) = update {
                 // Eqs. (55c–d) from the velocity before the update (the momentum it removes). The
                 // slip u − u_s it removes built up over the previous step (the last update left
                 // none inside w), so the rate is β/Δt_prev — as for F_proj = ΔP/Δt_prev (52);
@@ -582,8 +479,7 @@ impl FluidSolver {
                 for b in &mut self.bodies {
                     b.f_pen = penalization_force(&grid, b, &ws.u, &ws.v, beta / dt_slip, p.rho_f);
                 }
-                Update::Explicit(beta)
-            };
+            }
             penalize(
                 &grid,
                 c,
@@ -597,7 +493,7 @@ impl FluidSolver {
                 &mut ws.dv,
                 &mut ws.omega,
             );
-            if self.implicit {
+            if let Update::Implicit(_) = update {
                 // The paper's (55c–d): λf ρf ∫ w (u_λ − u_s).
                 for b in &mut self.bodies {
                     b.f_pen = penalization_force(&grid, b, &ws.u, &ws.v, p.lambda_f, p.rho_f);
@@ -613,7 +509,7 @@ impl FluidSolver {
             }
         }
         let lap = self.phases.lap(Phase::Penalize, lap);
-        let cut = p.threshold * wmax.max(self.cut_reference);
+        let cut = p.threshold * wmax.max(cut_reference);
         advect_remesh(
             &grid,
             p.boundary,
@@ -661,7 +557,7 @@ impl FluidSolver {
         })
     }
 
-    /// One adaptive step towards `t_end`, cut by [`next_dt_to`] so that the last steps before
+    /// One adaptive step towards `t_end`, cut by [`crate::landing::next_dt_to`] so that the last steps before
     /// `t_end` are never slivers. `Ok(None)` (and no step) once `t_end` is [`crate::landing::reached`];
     /// otherwise the `Δt` taken.
     pub fn step_to(&mut self, t_end: f64) -> Result<Option<f64>, VpmError> {

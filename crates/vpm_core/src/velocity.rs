@@ -8,8 +8,8 @@
 //! the rows above and below, which it recomputes from `ψ` with the same expression, so the
 //! result is [`grad_norm_inf`] of the written velocity bit for bit.
 
-use crate::grid::{max_abs, max_abs_diff, Grid};
-use crate::par;
+use crate::grid::{max_abs, max_abs_diff, Grid, LaneMax};
+use crate::par::{self, nan_max};
 
 /// Eq. (51) and the CFL estimate in one pass: writes `u = ∂ψ/∂y + u_inf.0`,
 /// `v = −∂ψ/∂x + u_inf.1` on every node (as [`velocity_from_streamfunction`]) and returns
@@ -140,8 +140,7 @@ fn x_differences(ur: &[f64], vr: &[f64]) -> f64 {
 #[inline]
 fn max_abs_diff_affine(a: &[f64], b: &[f64], c: &[f64], d: &[f64], s: f64, o: f64) -> f64 {
     let f = |a: f64, b: f64, c: f64, d: f64| (((a - b) * s + o) - ((c - d) * s + o)).abs();
-    let mut m = [0.0f64; 8];
-    let mut nan = false;
+    let mut m = LaneMax::default();
     let (ca, cb, cc, cd) = (
         a.chunks_exact(8),
         b.chunks_exact(8),
@@ -155,32 +154,12 @@ fn max_abs_diff_affine(a: &[f64], b: &[f64], c: &[f64], d: &[f64], s: f64, o: f6
         cd.remainder(),
     );
     for (((a, b), c), d) in ca.zip(cb).zip(cc).zip(cd) {
-        for l in 0..8 {
-            let x = f(a[l], b[l], c[l], d[l]);
-            nan |= x.is_nan();
-            m[l] = if x > m[l] { x } else { m[l] };
-        }
+        m.add8(|l| f(a[l], b[l], c[l], d[l]));
     }
     for (((a, b), c), d) in rest.0.iter().zip(rest.1).zip(rest.2).zip(rest.3) {
-        let x = f(*a, *b, *c, *d);
-        nan |= x.is_nan();
-        m[0] = if x > m[0] { x } else { m[0] };
+        m.add(0, f(*a, *b, *c, *d));
     }
-    if nan {
-        f64::NAN
-    } else {
-        m.iter().fold(0.0, |a, &b| if b > a { b } else { a })
-    }
-}
-
-/// NaN-propagating maximum.
-#[inline]
-fn nan_max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
+    m.max()
 }
 
 /// `u = ∂ψ/∂y + u_inf.0`, `v = −∂ψ/∂x + u_inf.1` on every node (central differences).

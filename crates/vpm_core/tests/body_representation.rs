@@ -5,7 +5,7 @@
 //! Fast: a Table II link moving across the paper's grid (force ripple at the cell-crossing
 //! frequency). Slow (`--ignored`): the Re = 100 cylinder at D/h = 16 shifted by h/4 steps.
 use std::f64::consts::PI;
-use vpm_core::{FluidSolver, Grid, Params, Pose};
+use vpm_core::{FluidSolver, Grid, Params};
 
 /// Table II link: a = 31.25 mm, b = 0.2a; speed 0.16 m/s, ν = 1e-4 m²/s (Re = U·2a/ν = 100).
 const A: f64 = 0.03125;
@@ -25,16 +25,7 @@ fn moving_link(angle: f64, nx: usize, t_rec: f64) -> (f64, f64) {
     s.add_ellipse(x0, y, A, B, angle, (U, 0.0, 0.0)).unwrap();
     let period = h / U;
     let t_end = t_rec + 20.0 * period;
-    let (mut t, mut f) = (Vec::new(), Vec::new());
-    while s.t() < t_end {
-        s.set_pose(0, Pose::moving(x0 + U * s.t(), y, angle, (U, 0.0, 0.0)))
-            .unwrap();
-        s.step_to(t_end).unwrap();
-        if s.t() > t_rec {
-            t.push(s.t());
-            f.push(-s.body_forces(0).unwrap().penalization[0]);
-        }
-    }
+    let (t, f) = vpm_core::fixtures::towed_drag(&mut s, (x0, y, angle), U, t_rec, t_end);
     let n = t.len() as f64;
     let (tm, fm) = (t.iter().sum::<f64>() / n, f.iter().sum::<f64>() / n);
     let slope = t
@@ -90,11 +81,8 @@ fn cylinder_re100_mean_drag_is_invariant_to_sub_cell_shifts() {
         .iter()
         .map(|&(sx, sy)| cylinder_cd(sx, sy))
         .collect();
-    let m = cds.iter().sum::<f64>() / cds.len() as f64;
-    let (lo, hi) = cds
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(l, h), &c| (l.min(c), h.max(c)));
-    println!("mean Cd {cds:.4?}: spread {:.2} %", 100.0 * (hi - lo) / m);
-    assert!(hi - lo <= 0.01 * m, "spread {} of {m}", hi - lo);
+    let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
+    println!("mean Cd {cds:.4?}: spread {:.2} %", 100.0 * spread);
+    assert!(spread <= 0.01, "spread {spread} of {m}");
     assert!((m - 1.34).abs() < 0.06 * 1.34, "mean Cd {m}");
 }

@@ -3,7 +3,7 @@
 
 use super::FluidSolver;
 use crate::body::{Body, Pose, Shape};
-use crate::error::{check, VpmError};
+use crate::error::{check, check_positive, VpmError};
 use crate::forces::BodyForces;
 
 impl FluidSolver {
@@ -12,16 +12,14 @@ impl FluidSolver {
         let k = self.bodies.len();
         check_pose(&pose)?;
         match &shape {
-            Shape::Circle { r } => {
-                check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?
-            }
-            Shape::Ellipse { a, b } => {
-                check(a.is_finite() && *a > 0.0, "a", *a, "finite and > 0")?;
-                check(b.is_finite() && *b > 0.0, "b", *b, "finite and > 0")?;
-            }
-            Shape::Sdf {
+            Shape::Circle { r }
+            | Shape::Sdf {
                 radius: Some(r), ..
-            } => check(r.is_finite() && *r > 0.0, "radius", *r, "finite and > 0")?,
+            } => check_positive("radius", *r)?,
+            Shape::Ellipse { a, b } => {
+                check_positive("a", *a)?;
+                check_positive("b", *b)?;
+            }
             _ => {}
         }
         let mut b = Body::new(shape, pose, &self.grid, self.eps(), k)?;
