@@ -161,14 +161,16 @@ fn cylinder(
     (cdm, st, amp, lab)
 }
 
-/// [`cylinder`] at each of the sub-cell shifts, a row printed per run; the mean Cd and St of each.
+/// [`cylinder`] at each of the sub-cell shifts, a row printed per run, then the table's row: the
+/// mean Cd and its spread (and, on one level, the mean St); `t0` the study's start.
 fn shifted_cylinders(
     re: f64,
     dh: f64,
     t_end: f64,
     dom: (f64, f64, f64),
     patch: Option<(usize, f64, f64, f64)>,
-) -> (Vec<f64>, Vec<f64>) {
+    t0: std::time::Instant,
+) {
     let table = if patch.is_some() { "pcyl" } else { "cyl" };
     let (mut cds, mut sts) = (Vec::new(), Vec::new());
     for (sx, sy) in vpm_core::fixtures::SUB_CELL_SHIFTS {
@@ -177,7 +179,19 @@ fn shifted_cylinders(
         cds.push(cd);
         sts.push(st);
     }
-    (cds, sts)
+    let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
+    let secs = t0.elapsed().as_secs_f64();
+    match patch {
+        Some((ratio, ..)) => println!(
+            "pshifts Re={re} D/h={dh} x{ratio}: mean Cd {m:.4} (spread {:.2} %), {secs:.0} s",
+            100.0 * spread
+        ),
+        None => println!(
+            "shifts Re={re} D/h={dh}: mean Cd {m:.4} (spread {:.2} %), mean St {:.4}, {secs:.0} s",
+            100.0 * spread,
+            sts.iter().sum::<f64>() / sts.len() as f64
+        ),
+    }
 }
 
 /// Mean Cd over whole periods of Cl (upward zero crossings) in `t ≥ t0`, St = 1/period,
@@ -372,25 +386,18 @@ fn main() {
         Some("pshifts") => {
             let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
             let dom = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
-            let ratio = arg(8, 2.0) as usize;
-            let (cds, _) = shifted_cylinders(re, dh, te, dom, Some((ratio, 2.5, 7.5, 2.5)));
-            let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
-            println!(
-                "pshifts Re={re} D/h={dh} x{ratio}: mean Cd {m:.4} (spread {:.2} %), {:.0} s",
-                100.0 * spread,
-                t0.elapsed().as_secs_f64()
-            );
+            let patch = (arg(8, 2.0) as usize, 2.5, 7.5, 2.5);
+            shifted_cylinders(re, dh, te, dom, Some(patch), t0);
         }
         Some("shifts") => {
             let (re, dh, te) = (arg(2, 100.0), arg(3, 16.0), arg(4, 60.0));
-            let dom = (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5));
-            let (cds, sts) = shifted_cylinders(re, dh, te, dom, None);
-            let (m, spread) = vpm_core::fixtures::mean_and_spread(&cds);
-            let ms = sts.iter().sum::<f64>() / sts.len() as f64;
-            println!(
-                "shifts Re={re} D/h={dh}: mean Cd {m:.4} (spread {:.2} %), mean St {ms:.4}, {:.0} s",
-                100.0 * spread,
-                t0.elapsed().as_secs_f64()
+            shifted_cylinders(
+                re,
+                dh,
+                te,
+                (arg(5, 20.0), arg(6, 5.0), arg(7, 2.5)),
+                None,
+                t0,
             );
         }
         Some("link") => {

@@ -324,8 +324,8 @@ impl FluidSolver {
     }
 
     /// The ghosted streamfunction of the last Poisson solve, `(nx + 2)(ny + 2)` values
-    /// ([`crate::poisson::ext_index`]), including a refinement patch's outer field
-    /// ([`Streamfunction`]).
+    /// ([`crate::poisson::ext_index`]), including the outer field of a refinement patch's fine
+    /// level.
     pub fn psi_ext(&self) -> &[f64] {
         &self.ws.psi_ext
     }
