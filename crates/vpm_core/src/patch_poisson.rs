@@ -19,8 +19,8 @@
 //!
 //! [`OuterStreamfunction`] computes `ψ_out` (one FFT solve on the box: the patch plus
 //! 2 · [`crate::patch::MARGIN`] coarse cells); the two level solves are the ordinary ones of each
-//! level's [`crate::FluidSolver`], the fine one with `ψ_out` as its background streamfunction
-//! ([`crate::FluidSolver::background_psi_mut`]). The box's transforms follow the levels'
+//! level's [`crate::FluidSolver`], the fine one with `ψ_out` added to its own solve (the outer
+//! streamfunction [`crate::PatchedSolver`] owns and passes to the fine level's step). The box's transforms follow the levels'
 //! precision ([`OuterStreamfunction::new_in`]).
 
 use crate::grid::Grid;
