@@ -36,7 +36,7 @@ from typing import Any
 
 from usr_rs.extras import MissingExtra
 
-_PLUGINS = ("usr_rs.stability.cli", "usr_rs.sweep.cli", "usr_rs.tune.cli")
+_PLUGINS = ("usr_rs.stability.cli", "usr_rs.sweep.cli", "usr_rs.tune.cli", "usr_rs.learn.cli")
 
 #: Errors shown as one line with exit status 2: bad input, unreadable or corrupt files, paths.
 USER_ERRORS: tuple[type[BaseException], ...] = (

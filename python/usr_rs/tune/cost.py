@@ -113,15 +113,8 @@ def design_metrics(
     run: ideal.IdealRun, j: int, B: int, p: TableI, ens: Ensemble, s: CostSettings, required: dict[str, float]
 ) -> dict[str, Any]:
     """Cost, metrics and smallest condition margins of design j (cases j·B … j·B + B - 1 of ``run``)."""
-    sl = slice(j * B, (j + 1) * B)
-    t = run.t
-    sub = _cases(run, sl)
-    energy = energy_case_metrics(sub, s.tail)
-    mean_power = np.array([e["energy_energy_pos"] for e in energy]) / (t[-1] - t[0])
-    tail_ey = np.asarray(ultimate_bound(t, run["ey"][sl], s.tail))
-    tail_e = np.asarray(ultimate_bound(t, np.hypot(run["ex"][sl], run["ey"][sl]), s.tail))
-    u_max = float(np.max(np.abs(run["u"][sl]))) if np.all(np.isfinite(run["u"][sl])) else math.inf
-    ok = run.status[sl] == 0
+    sub = _cases(run, slice(j * B, (j + 1) * B))
+    m = run_metrics(sub, s.tail)
     margins: dict[str, float] = {}
     n_check = B if s.check_cases == 0 else min(B, s.check_cases)
     for k in range(n_check):
@@ -130,35 +123,48 @@ def design_metrics(
             if row.holds is None:
                 continue
             margins[row.label] = min(margins.get(row.label, math.inf), row.margin)
-    viol = _c.violations(margins, required, u_max=u_max, u_limit=s.u_limit)
-    viol["cases_ok"] = float(np.sum(~ok)) / B
-    ey_worst = float(np.max(tail_ey))
+    viol = _c.violations(margins, required, u_max=m["u_max"], u_limit=s.u_limit)
+    viol["cases_ok"] = m["cases_failed"] / B
     if s.ey_limit is not None:
-        viol["ey_limit"] = max(0.0, (ey_worst - s.ey_limit) / s.ey_limit)
+        viol["ey_limit"] = max(0.0, (m["tail_ey_max"] - s.ey_limit) / s.ey_limit)
     feasible = all(v == 0.0 for v in viol.values())
-    P = float(np.mean(mean_power)) if np.all(np.isfinite(mean_power)) else math.inf
-    J = P + s.weight_ey * float(np.mean(tail_ey))
+    J = m["mean_power"] + s.weight_ey * m["tail_ey_mean"]
     if not math.isfinite(J):
         J = INFEASIBLE
     score = J if feasible else INFEASIBLE + sum(min(v, INFEASIBLE) for v in viol.values())
-    station = np.array([e["energy_station_power_pos"] for e in energy])
-    transit = np.array([e["energy_transit_power_pos"] for e in energy])
     return {
         "score": float(score),
         "cost": float(J),
         "feasible": bool(feasible),
-        "mean_power": P,
-        "station_power": _nanmean(station),
-        "transit_power": _nanmean(transit),
-        "tail_ey_mean": float(np.mean(tail_ey)),
-        "tail_ey_max": ey_worst,
-        "tail_e_mean": float(np.mean(tail_e)),
-        "u_max": u_max,
-        "cases_failed": int(np.sum(~ok)),
+        **m,
         "margins": {k: float(v) for k, v in margins.items()},
         "min_slack": _min_slack(margins, required),
         "binding": _c.binding(margins, required),
         "violations": {k: float(v) for k, v in viol.items() if v > 0},
+    }
+
+
+def run_metrics(run: ideal.IdealRun, tail: float) -> dict[str, Any]:
+    """The physical metrics of a run's cases (the recorded ``u``, ``vphi``, ``ex``, ``ey``, ``px``,
+    ``py``): mean P⁺ over the run, on station and in transit, the tail max |ey| (mean and worst over the
+    cases), the mean tail max ‖e‖, the largest |uᵢ| and the number of failed cases."""
+    t = run.t
+    energy = energy_case_metrics(run, tail)
+    mean_power = np.array([e["energy_energy_pos"] for e in energy]) / (t[-1] - t[0])
+    tail_ey = np.asarray(ultimate_bound(t, run["ey"], tail))
+    tail_e = np.asarray(ultimate_bound(t, np.hypot(run["ex"], run["ey"]), tail))
+    u = run["u"]
+    station = np.array([e["energy_station_power_pos"] for e in energy])
+    transit = np.array([e["energy_transit_power_pos"] for e in energy])
+    return {
+        "mean_power": float(np.mean(mean_power)) if np.all(np.isfinite(mean_power)) else math.inf,
+        "station_power": _nanmean(station),
+        "transit_power": _nanmean(transit),
+        "tail_ey_mean": float(np.mean(tail_ey)),
+        "tail_ey_max": float(np.max(tail_ey)),
+        "tail_e_mean": float(np.mean(tail_e)),
+        "u_max": float(np.max(np.abs(u))) if np.all(np.isfinite(u)) else math.inf,
+        "cases_failed": int(np.sum(run.status != 0)),
     }
 
 
