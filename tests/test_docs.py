@@ -17,11 +17,17 @@ option cannot silently go stale), and::
     <!-- doctest: skip REASON -->
 
 does not run it; REASON says where the block is exercised instead (e.g. ``.ci/run`` runs the
-README's install command in a fresh venv). ``pytest -q tests/test_docs.py -rA`` lists them.
+README's install command in a fresh venv). ``pytest -q tests/test_docs.py -rA`` lists them. A block
+that needs an optional extra names its modules first::
+
+    <!-- doctest: requires stable_baselines3 torch ; timesteps=3_000_000 => timesteps=512 -->
+
+and is skipped, with the modules named, where they are not installed.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shutil
 import subprocess
@@ -48,8 +54,13 @@ def block_option(example) -> tuple[str | None, list[tuple[str, str]]]:
     body = " ".join(m["body"].split())
     if body.startswith("skip"):
         return body[4:].strip() or "no reason given", []
+    parts = body.split(" ; ")
+    if parts[0].startswith("requires "):
+        absent = [m for m in parts.pop(0).split()[1:] if importlib.util.find_spec(m) is None]
+        if absent:
+            return f"needs {', '.join(absent)} (an optional extra, not installed)", []
     subs = []
-    for part in body.split(" ; "):
+    for part in parts:
         old, sep, new = part.partition(" => ")
         if not sep:
             raise ValueError(f"{example.path}:{example.line}: doctest option {part!r} is not 'OLD => NEW'")

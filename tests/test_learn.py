@@ -84,7 +84,7 @@ def _adapter_against_vector_env(steps: int, terminal_cost: float, **kw) -> tuple
     for _ in range(steps):
         act = rng.uniform(-1, 1, (N, 2)).astype(np.float32)
         o_ad, r_ad, done, infos = ad.step(act)
-        o_ref, r_ref, te, tr, _ = ref.step(act)
+        o_ref, r_ref, te, tr, _ = ref.step(ad.law.env_action(ref, act))
         cost = np.where(te, np.float32(terminal_cost), np.float32(0.0))
         np.testing.assert_array_equal(r_ad, r_ref.astype(np.float32) - cost)
         np.testing.assert_array_equal(done, te | tr)

@@ -8,13 +8,12 @@ action held from that instant) as an :class:`usr_rs.ideal.IdealRun`, and its met
 (:func:`usr_rs.tune.cost.run_metrics`): mean P⁺, P⁺ on station and in transit, the tail max |ey|. A
 case that terminates is a failed case (status 1; its samples after the end are nan).
 
-Coupled flow: the policy was trained on model (10), whose action is (uλ, uφ) = (λ̈, φ̈0);
-``PositionHoldHifi-v0``'s action is the gait frequency λ̇ and the turning command g2 themselves.
-:class:`HifiTransfer` integrates the policy's commands with the gait generator of the ideal env
-(λ̇ += uλ Δt, φ0 += φ̇0 Δt, φ̇0 += uφ Δt) and sends λ̇ and g2 as a fraction of its bound
-(g2 = φ0,max tanh(φ0/φ0,max) of Table I → the same fraction of Table II's φ0,max); it reads the signals
-of :data:`usr_rs.learn.vec_env.POLICY_OBS` from the hi-fi controller's measurements (position point,
-heading error to the guidance heading, filtered body velocities, Vd) and its own generator states.
+Coupled flow: the policy's action is what ``PositionHoldHifi-v0``'s action is — the gait frequency λ̇*
+and the turning offset g2* as fractions of their bounds (:class:`usr_rs.learn.vec_env.CommandLaw`) —
+so :class:`HifiTransfer` passes it on, held for the training's ``control_dt``. It reads the signals of
+:data:`usr_rs.learn.vec_env.POLICY_OBS` from the hi-fi controller (position point (44), heading error
+to the guidance heading, the filtered body velocities, Vd, λ̇, and g2 as the same fraction of
+TableII's φ0,max that the model's g2 is of TableI's).
 """
 
 from __future__ import annotations
@@ -41,7 +40,7 @@ def load_policy(path: str | Path) -> Any:
 
 
 def _record(env: CurrentsVectorEnv, a: np.ndarray, rec: dict[str, list], alive: np.ndarray) -> None:
-    """Append the signals of every column at its state under the held action ``a`` (N, 2)."""
+    """Append the signals of every column at its state under the held env action ``a`` (N, 2)."""
     n, X = env.n, env.X
     u_cmd = np.clip(a, -1.0, 1.0) * env.action_scale
     scratch = np.zeros_like(X)
@@ -81,7 +80,8 @@ def rollout_ensemble(
     k, steps = 0, round(duration / control_dt)
     a = np.zeros((B, 2))
     while True:
-        a, _ = model.predict(adapter.policy_obs(obs), deterministic=True) if k < steps else (a, None)
+        if k < steps:
+            a = adapter.law.env_action(env, model.predict(adapter.policy_obs(obs), deterministic=True)[0])
         if k % every == 0:
             t.append(k * control_dt)
             _record(env, a, rec, alive)
@@ -114,67 +114,46 @@ class HifiTransfer:
 
     Args:
         model: the trained policy.
-        env: the hi-fi env (its ``params`` give λ̇max and φ0,max).
+        env: the hi-fi env.
         control_dt: the policy's decision period [s] (its training hold; a multiple of the env's step).
-        params: the Table I of training (its φ0,max and the action scales of ``PositionHold-v0``).
+        params: the Table I of training (its φ0,max and the observation bounds).
     """
 
     def __init__(
         self, model: Any, env: Any, *, control_dt: float = 0.05, params: TableI | None = None
     ) -> None:
-        from usr_rs.envs.position_hold import PositionHoldEnv
+        from usr_rs.envs.position_hold import PositionHoldEnv, observation_names
 
         self.model, self.env = model, env.unwrapped
         ideal_env = PositionHoldEnv(params, control_dt=control_dt)
-        self.scale = ideal_env.action_scale
         self.phi0_max = ideal_env.params.phi0_max
-        obs_hi = ideal_env.observation_space.high
-        names = list(_names(ideal_env.params.n_links))
-        self.obs_scale = np.array([obs_hi[names.index(k)] for k in POLICY_OBS], dtype=np.float32)
+        names = observation_names(ideal_env.params.n_links)
+        hi = ideal_env.observation_space.high
+        self.obs_scale = np.array([hi[names.index(k)] for k in POLICY_OBS], dtype=np.float32)
         step = self.env.params.control_dt * self.env.config.action_repeat
         ratio = control_dt / step
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
-                f"control_dt must be a multiple of the hi-fi env's step {step:g} s, got {control_dt!r}"
-            )
-        self.every, self.dt = round(ratio), step
-        self.reset()
-
-    def reset(self) -> None:
-        """Generator at rest: λ̇ = φ0 = φ̇0 = 0."""
-        self.dlam = self.phi0 = self.dphi0 = 0.0
-        self._k, self._u = 0, np.zeros(2)
+            raise ValueError(f"control_dt must be a multiple of the env step {step:g} s, got {control_dt!r}")
+        self.every = round(ratio)
+        self._k, self._a = 0, np.zeros(2, dtype=np.float32)
 
     def observation(self) -> np.ndarray:
-        """:data:`POLICY_OBS` from the hi-fi controller's signals and the generator's states."""
+        """:data:`POLICY_OBS` from the hi-fi controller's signals; g2 as the same fraction of its bound."""
         s, cur = self.env._signals, self.env.ctl.current
         de = s["eta"] - s["eta_d"]
-        g2 = self.phi0_max * math.tanh(self.phi0 / self.phi0_max)
         vals = {
             "ex": s["ex"], "ey": s["ey"], "sin_heading_error": math.sin(de),
             "cos_heading_error": math.cos(de), "vt": s["vt"], "vn": s["vn"], "r": s["r"], "Vd": s["Vd"],
-            "Vx": cur.Vx, "Vy": cur.vy(self.env.sim.t)[0], "dlambda": self.dlam, "g2_phi0": g2,
-            "dphi0": self.dphi0,
+            "Vx": cur.Vx, "Vy": cur.vy(self.env.sim.t)[0], "dlambda": s["lambda_dot"],
+            "g2_phi0": s["g2"] / self.env.g2_max * self.phi0_max,
         }  # fmt: skip
         o = np.array([vals[k] for k in POLICY_OBS], dtype=np.float32) / self.obs_scale
         return np.clip(o, -1.0, 1.0)
 
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        """The policy's (λ̇*, g2*) action, a new one every ``control_dt``: the hi-fi env's action too."""
         if self._k % self.every == 0:
             a, _ = self.model.predict(self.observation()[None], deterministic=True)
-            self._u = np.clip(a[0], -1.0, 1.0) * self.scale
+            self._a = np.clip(a[0], -1.0, 1.0).astype(np.float32)
         self._k += 1
-        h = self.dt
-        self.dlam += self._u[0] * h
-        self.phi0 += self.dphi0 * h + 0.5 * self._u[1] * h * h
-        self.dphi0 += self._u[1] * h
-        p = self.env.params
-        g2 = math.tanh(self.phi0 / self.phi0_max) * self.env.g2_max
-        lam_dot = min(max(self.dlam, 0.0), p.lam_dot_max)
-        return self.env.command_to_action((lam_dot, g2))
-
-
-def _names(n_links: int) -> list[str]:
-    from usr_rs.envs.position_hold import observation_names
-
-    return observation_names(n_links)
+        return self._a

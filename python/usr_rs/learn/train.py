@@ -34,7 +34,7 @@ class TrainSettings(Params):
     seed: int = param(
         0, "", "seed of the env's resets and of the network's initialisation", ge=0, integer=True
     )
-    timesteps: int = param(4_000_000, "", "environment steps (all columns) to train for", ge=1, integer=True)
+    timesteps: int = param(2_200_000, "", "environment steps (all columns) to train for", ge=1, integer=True)
     num_envs: int = param(256, "", "columns of the batched env", ge=1, integer=True)
     control_dt: float = param(0.05, "s", "action hold (a multiple of TableI.dt)", gt=0.0, le=1.0)
     duration: float = param(100.0, "s", "episode length in simulated time", gt=0.0)
@@ -45,7 +45,7 @@ class TrainSettings(Params):
     n_epochs: int = param(5, "", "epochs of PPO updates per rollout", ge=1, integer=True)
     learning_rate: float = param(3e-4, "", "Adam step size", gt=0.0)
     ent_coef: float = param(0.0, "", "entropy bonus", ge=0.0)
-    log_std_init: float = param(-2.0, "", "initial log standard deviation of the Gaussian policy")
+    log_std_init: float = param(-0.5, "", "initial log standard deviation of the Gaussian policy")
     hidden: tuple[int, ...] = param((64, 64), "", "hidden layer widths (policy and value nets)", gt=0)
     threads: int = param(1, "", "torch threads", ge=1, integer=True)
 

@@ -2,24 +2,33 @@
 
 What it changes, and only this:
 
+- **action**: the policy chooses what the paper's outer loops compute and what
+  ``PositionHoldHifi-v0``'s action is — a gait frequency λ̇* = λ̇max (a[0] + 1)/2 and a turning offset
+  g2* = φ0,max a[1] — and :class:`CommandLaw` turns them into ``PositionHold-v0``'s (uλ, uφ) at the
+  start of each step: λ̈ = Kλ,2 (λ̇* − λ̇) (the gait-frequency loop of (19)) and a critically damped
+  φ̈0 = ω² (φ0* − φ0) − 2ω φ̇0 towards φ0* = φ0,max artanh(a[1]) (g2(φ0*) = g2*). A policy that
+  chose (uλ, uφ) itself would have to stabilise two integrators, one of them behind the saturation
+  of g2, before it could learn to swim;
+
 - **autoreset**: gymnasium's vector env resets an ended column on the *next* step; SB3 expects the
   reset observation in the same step, with the last one in ``info["terminal_observation"]`` and
   ``info["TimeLimit.truncated"]`` on a truncation (so that PPO bootstraps the value there);
 - **observation**: the entries of :data:`POLICY_OBS` only, each divided by its Box bound (values in
   [-1, 1]). They are the signals the high-fidelity env also provides (position error, heading error,
   body velocities, guidance speed, current) and the states of the gait generator the policy drives
-  (λ̇, g2, φ̇0), so the same policy can be run in the coupled flow; the joint states φ, v_φ, the gait
-  phase and the reference filter are left out;
+  (λ̇, g2), so the same policy can be run in the coupled flow; the joint states φ, v_φ, the gait
+  phase, φ̇0 and the reference filter are left out;
 - **terminal cost**: a terminated episode (left the region, guidance singular, non-finite) costs
   ``terminal_cost`` once more (:func:`terminal_cost`): without it, ending an episode would be the
   cheapest way to stop paying the running cost.
 
-Rewards are the env's otherwise, so the adapter equals the vector env step for step
-(``tests/test_learn.py``).
+Rewards are the env's otherwise, so the adapter equals the vector env stepped with
+:meth:`CommandLaw.env_action`, step for step (``tests/test_learn.py``).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,6 +36,7 @@ import numpy as np
 from usr_rs.envs.position_hold import PositionHoldConfig, observation_names
 from usr_rs.learn import require_sb3
 from usr_rs.learn.currents import CurrentsVectorEnv
+from usr_rs.params.base import Params, param
 
 require_sb3("the stable-baselines3 adapter (usr_rs.learn.vec_env)")
 
@@ -47,8 +57,40 @@ POLICY_OBS: tuple[str, ...] = (
     "Vy",
     "dlambda",
     "g2_phi0",
-    "dphi0",
 )
+
+
+#: |a[1]| is kept below this before artanh (φ0* ≤ 2.65 φ0,max: g2 within 1 % of its bound).
+_A1_MAX = 0.99
+
+
+@dataclass(frozen=True)
+class CommandLaw(Params):
+    """The policy's (λ̇*, g2*) as ``PositionHold-v0``'s (uλ, uφ) (module docstring); ``None``: the
+    default of the parameter sets (TableII's λ̇max, TableI's Kλ,2)."""
+
+    lam_dot_max: float | None = param(None, "rad/s", "gait frequency of a[0] = 1", gt=0.0)
+    k_lambda: float | None = param(None, "1/s", "gain of λ̈ = Kλ (λ̇* − λ̇)", gt=0.0)
+    omega_phi0: float = param(3.0, "rad/s", "bandwidth of the critically damped φ0 loop", gt=0.0)
+
+    def resolved(self, params: Any) -> CommandLaw:
+        """With the ``None`` fields taken from the parameter sets (``params``: the env's TableI)."""
+        from usr_rs.params import TableIIWeakCurrent
+
+        lam = TableIIWeakCurrent().lam_dot_max if self.lam_dot_max is None else self.lam_dot_max
+        k = params.k_lambda2 if self.k_lambda is None else self.k_lambda
+        return self.replace(lam_dot_max=lam, k_lambda=k)
+
+    def env_action(self, env: CurrentsVectorEnv, a: np.ndarray) -> np.ndarray:
+        """``PositionHold-v0``'s actions (N, 2) for the policy's ``a`` (N, 2) at ``env``'s state."""
+        n, X, p = env.n, env.X, env.params
+        a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+        dlam_target = self.lam_dot_max * (a[:, 0] + 1.0) / 2.0
+        phi0_target = p.phi0_max * np.arctanh(np.clip(a[:, 1], -_A1_MAX, _A1_MAX))
+        w = self.omega_phi0
+        ulam = self.k_lambda * (dlam_target - X[2 * n + 7])
+        uphi = w * w * (phi0_target - X[2 * n + 8]) - 2.0 * w * X[2 * n + 9]
+        return np.clip(np.stack([ulam, uphi], axis=1) / env.action_scale, -1.0, 1.0)
 
 
 def terminal_cost(config: PositionHoldConfig, gamma: float) -> float:
@@ -69,13 +111,19 @@ class SB3VecEnv(VecEnv):
     seed + i)."""
 
     def __init__(
-        self, env: CurrentsVectorEnv, *, terminal_cost: float = 0.0, seed: int | None = None
+        self,
+        env: CurrentsVectorEnv,
+        *,
+        terminal_cost: float = 0.0,
+        seed: int | None = None,
+        law: CommandLaw | None = None,
     ) -> None:
         if not isinstance(env, CurrentsVectorEnv):
             raise TypeError(f"env must be a CurrentsVectorEnv, got {type(env).__name__}")
         if not terminal_cost >= 0.0:
             raise ValueError(f"terminal_cost must be >= 0, got {terminal_cost!r}")
         self.env, self.terminal_cost = env, float(terminal_cost)
+        self.law = (CommandLaw() if law is None else law).resolved(env.params)
         self.index = policy_obs_index(env.params.n_links)
         hi = env.single_observation_space.high[self.index].astype(np.float32)
         self.scale = hi
@@ -100,7 +148,7 @@ class SB3VecEnv(VecEnv):
         return self.policy_obs(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        self._actions = self.law.env_action(self.env, actions)
 
     def step_wait(self):
         obs, reward, terminated, truncated, info = self.env.step(self._actions)
