@@ -272,6 +272,24 @@ PAGES: tuple[Page, ...] = (
                 "on 64 held-out currents and starts. See [Gain tuning](tuning.md).",
             ),
             Table(
+                "learned-policy",
+                "A learned policy against the tuned gains",
+                (
+                    C("policy", "design"),
+                    C("mean P⁺ (W)", "mean_power", "{:.3g}"),
+                    C("P⁺ on station (W)", "station_power", "{:.3g}"),
+                    C("P⁺ in transit (W)", "transit_power", "{:.3g}"),
+                    C("tail max \\|ey\\|, mean (m)", "tail_ey_mean", "{:.3g}"),
+                    C("tail max \\|ey\\|, worst (m)", "tail_ey_max", "{:.3g}"),
+                    C("largest joint force (N)", "u_max", "{:.3g}"),
+                    C("failed cases", "cases_failed"),
+                ),
+                intro="`usr-rs learn` (PPO of stable-baselines3 on `PositionHold-v0`, one core) on the same "
+                "64 held-out currents and starts as the tuned gains, with the tuner's metrics; the tuned and "
+                "Table I rows are the tuning report's. The policy carries no UPAS certificate. See "
+                "[Gain tuning](tuning.md#a-learned-policy-beside-the-tuned-gains-usr_rslearn-usr-rs-learn).",
+            ),
+            Table(
                 "fluid-validation",
                 "Fluid solver against the literature",
                 (

@@ -1,14 +1,15 @@
 """``usr-rs learn`` (plugged into :mod:`usr_rs.cli`).
 
-usr-rs learn train --out DIR [--seed 0] [--timesteps N] [--<setting> V ...]
+usr-rs learn train --out DIR [--seed 0] [--timesteps N] [--set KEY=VALUE ...]
 usr-rs learn evaluate --policy DIR/policy.zip --report FILE [--ensemble 64] [--ensemble-seed 1]
                       [--duration 100] [--tail 30] [--compare docs/results/tuning.json]
                       [--hifi-duration 2] [--hifi-nx 256] [--hifi-ny 128]
 
-``train``: every field of :class:`~usr_rs.learn.train.TrainSettings` is an option ``--field-name``;
-writes ``DIR/policy.zip`` (SB3) and ``DIR/train.json``. ``evaluate``: the policy on the tuner's
-held-out ensemble and in one coupled run, with the tuned and Table I rows of ``--compare`` beside
-(:mod:`usr_rs.learn.report`). Without the ``rl`` extra both exit 2 with the install command.
+``train``: ``--set`` takes any field of :class:`~usr_rs.learn.train.TrainSettings` (parsed and
+range-checked by it); writes ``DIR/policy.zip`` (SB3) and ``DIR/train.json``. ``evaluate``: the
+policy on the tuner's held-out ensemble and in one coupled run, with the tuned and Table I rows of
+``--compare`` beside (:mod:`usr_rs.learn.report`). Without the ``rl`` extra both exit 2 with the
+install command.
 """
 
 from __future__ import annotations
@@ -21,12 +22,8 @@ from pathlib import Path
 def _cmd_train(args: argparse.Namespace) -> int:
     from usr_rs.learn.train import TrainSettings, train
 
-    given = [
-        f"{r['name']}={v}"
-        for r in TrainSettings.describe()
-        if (v := getattr(args, "s_" + r["name"])) is not None
-    ]
-    path = train(args.out, TrainSettings().with_overrides(given), progress=not args.quiet)
+    given = [f"{k}={v}" for k in ("seed", "timesteps") if (v := getattr(args, k)) is not None]
+    path = train(args.out, TrainSettings().with_overrides(given + args.set), progress=not args.quiet)
     info = json.loads((Path(args.out) / "train.json").read_text())
     print(f"{path}: {info['timesteps']} steps in {info['wall_time_s']:.0f} s")
     return 0
@@ -60,15 +57,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     s = p.add_subparsers(dest="learn_command", required=True)
     t = s.add_parser("train", help="PPO on PositionHold-v0 (batched, seeded); writes DIR/policy.zip")
     t.add_argument("--out", required=True, help="output directory")
-    for row in TrainSettings.describe():
-        unit = f" [{row['unit']}]" if row["unit"] else ""
-        t.add_argument(
-            f"--{row['name'].replace('_', '-')}",
-            dest="s_" + row["name"],
-            default=None,
-            metavar="V",
-            help=f"{row['doc']}{unit} (default {row['default']})",
-        )
+    t.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    t.add_argument("--timesteps", type=int, default=None, help="environment steps (default: TrainSettings)")
+    t.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help=f"a training setting ({', '.join(r['name'] for r in TrainSettings.describe())})",
+    )
     t.add_argument("--quiet", action="store_true", help="no training log")
     t.set_defaults(func=_cmd_train)
     e = s.add_parser("evaluate", help="the policy on the tuner's ensemble and in one coupled run")

@@ -19,6 +19,7 @@ from usr_rs import machine
 from usr_rs.learn.evaluate import HifiTransfer, evaluate_ensemble, load_policy
 from usr_rs.params.base import Params, param
 from usr_rs.tune.ensemble import sample_ensemble
+from usr_rs.tune.optimise import finite_json
 from usr_rs.tune.report import git_commit
 
 
@@ -90,23 +91,47 @@ def make_report(
         for name, of in (("learned (PPO)", lambda env: HifiTransfer(model, env)), ("paper", PaperHifiPolicy)):
             hifi_rows.append({"policy": name, "grid": f"{h.nx}×{h.ny} + ×2 patch", **hifi_episode(of, h)})
     train_json = Path(policy).with_name("train.json")
-    return {
-        "command": " ".join(["usr-rs", *sys.argv[1:]]) if sys.argv and "usr-rs" in sys.argv[0] else None,
-        "commit": git_commit(),
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "machine": machine.describe(),
-        "source": "JSON output of usr-rs learn evaluate; the tuned and Table I rows are those of "
-        f"{compare} (the tuner's verification on the same ensemble)"
-        if compare
-        else "JSON output of usr-rs learn evaluate",
-        "data": {
-            "ensemble": {"size": ensemble_size, "seed": ensemble_seed, "duration": duration, "tail": tail},
-            "evaluation_wall_s": wall,
-            "training": json.loads(train_json.read_text()) if train_json.exists() else None,
-            "rows": rows,
-            "hifi": hifi_rows,
-        },
-    }
+    return finite_json(
+        {
+            "command": " ".join(["usr-rs", *sys.argv[1:]]) if sys.argv and "usr-rs" in sys.argv[0] else None,
+            "commit": git_commit(),
+            "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "machine": machine.describe(),
+            "source": "JSON output of usr-rs learn evaluate; the tuned and Table I rows are those of "
+            f"{compare} (the tuner's verification on the same ensemble)"
+            if compare
+            else "JSON output of usr-rs learn evaluate",
+            "data": {
+                "ensemble": {
+                    "size": ensemble_size,
+                    "seed": ensemble_seed,
+                    "duration": duration,
+                    "tail": tail,
+                },
+                "evaluation_wall_s": wall,
+                "training": json.loads(train_json.read_text()) if train_json.exists() else None,
+                "rows": rows,
+                "hifi": hifi_rows,
+            },
+            "notes": hifi_notes(hifi_rows, h),
+        }
+    )
+
+
+def hifi_notes(rows: list[dict[str, Any]], h: HifiSettings) -> str:
+    """One paragraph of the coupled runs' numbers (printed under the report's table)."""
+    if not rows:
+        return ""
+    parts = [
+        f"{r['policy']}: mean P⁺ {r['mean_power']:.3g} W/m, energy {r['energy']:.3g} J/m, RMS ‖e‖ "
+        f"{r['rms_error']:.3g} m, final (ex, ey) = ({r['final_ex']:.3f}, {r['final_ey']:.3f}) m, "
+        f"{r['simulated_s']:.2f} s simulated ({r['status']})"
+        for r in rows
+    ]
+    return (
+        f"Coupled flow (`PositionHoldHifi-v0`, TableIIWeakCurrent on {h.nx} × {h.ny} with its ×2 "
+        f"patch, {h.duration:g} s from the env's seeded start, the same sitting): " + "; ".join(parts) + "."
+    )
 
 
 _ROW_KEYS = (

@@ -26,6 +26,9 @@ from usr_rs.params.base import Params, param
 #: File name of the saved policy (an SB3 zip) in the output folder.
 POLICY_FILE = "policy.zip"
 
+#: Fields of :class:`TrainSettings` passed to ``PPO`` under their own names.
+_PPO_ARGS = ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "learning_rate", "ent_coef", "seed")
+
 
 @dataclass(frozen=True)
 class TrainSettings(Params):
@@ -34,7 +37,7 @@ class TrainSettings(Params):
     seed: int = param(
         0, "", "seed of the env's resets and of the network's initialisation", ge=0, integer=True
     )
-    timesteps: int = param(2_200_000, "", "environment steps (all columns) to train for", ge=1, integer=True)
+    timesteps: int = param(1_600_000, "", "environment steps (all columns) to train for", ge=1, integer=True)
     num_envs: int = param(256, "", "columns of the batched env", ge=1, integer=True)
     control_dt: float = param(0.05, "s", "action hold (a multiple of TableI.dt)", gt=0.0, le=1.0)
     duration: float = param(100.0, "s", "episode length in simulated time", gt=0.0)
@@ -77,17 +80,10 @@ def train(out: str | Path, settings: TrainSettings | None = None, *, progress: b
     model = sb3.PPO(
         "MlpPolicy",
         env,
-        n_steps=s.n_steps,
-        batch_size=s.batch_size,
-        n_epochs=s.n_epochs,
-        gamma=s.gamma,
-        gae_lambda=s.gae_lambda,
-        learning_rate=s.learning_rate,
-        ent_coef=s.ent_coef,
         policy_kwargs={"net_arch": list(s.hidden), "log_std_init": s.log_std_init},
-        seed=s.seed,
         device="cpu",
         verbose=1 if progress else 0,
+        **{k: getattr(s, k) for k in _PPO_ARGS},
     )
     t0 = time.perf_counter()
     model.learn(total_timesteps=s.timesteps, progress_bar=False)
