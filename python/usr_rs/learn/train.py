@@ -51,6 +51,23 @@ class TrainSettings(Params):
     log_std_init: float = param(-0.5, "", "initial log standard deviation of the Gaussian policy")
     hidden: tuple[int, ...] = param((64, 64), "", "hidden layer widths (policy and value nets)", gt=0)
     threads: int = param(1, "", "torch threads", ge=1, integer=True)
+    max_wall_s: float | None = param(
+        None, "s", "stop at the first step after this wall time (None: run all timesteps)", gt=0.0
+    )
+
+
+def _wall_budget(max_wall_s: float | None, t0: float) -> Any:
+    """An SB3 callback that ends training once ``max_wall_s`` have passed since ``t0`` (a rollout cut
+    short is discarded by SB3: the policy is the one after the last complete update)."""
+    if max_wall_s is None:
+        return None
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class WallBudget(BaseCallback):
+        def _on_step(self) -> bool:
+            return time.perf_counter() - t0 < max_wall_s
+
+    return WallBudget()
 
 
 def make_env(s: TrainSettings) -> Any:
@@ -86,15 +103,19 @@ def train(out: str | Path, settings: TrainSettings | None = None, *, progress: b
         **{k: getattr(s, k) for k in _PPO_ARGS},
     )
     t0 = time.perf_counter()
-    model.learn(total_timesteps=s.timesteps, progress_bar=False)
+    model.learn(total_timesteps=s.timesteps, progress_bar=False, callback=_wall_budget(s.max_wall_s, t0))
     wall = time.perf_counter() - t0
     path = out / POLICY_FILE
     model.save(path)
     ep = list(model.ep_info_buffer)
+    # a run stopped by max_wall_s ends after its last complete update: training again with
+    # timesteps = updates·num_envs·n_steps and no wall budget gives the same policy
+    updates = int(model._n_updates // s.n_epochs)
     summary = {
         "settings": s.to_dict(),
         "wall_time_s": wall,
-        "timesteps": int(model.num_timesteps),
+        "updates": updates,
+        "timesteps": updates * s.num_envs * s.n_steps,
         "episodes_mean_return": sum(e["r"] for e in ep) / len(ep) if ep else None,
     }
     (out / "train.json").write_text(json.dumps(summary, indent=2) + "\n")
