@@ -136,3 +136,23 @@ def test_a_seeded_training_run_is_reproducible(tmp_path):
     # a different seed gives a different network
     other = sb3.PPO.load(train(tmp_path / "c", s.replace(seed=4)), device="cpu").policy.state_dict()
     assert any(not torch.equal(other[k], params[0][k]) for k in other)
+
+
+def test_a_run_stopped_by_its_wall_budget_is_the_run_of_its_recorded_steps(tmp_path, monkeypatch):
+    import json
+    import time
+
+    import torch
+    from usr_rs.learn import train as tr
+
+    clock = iter(range(10**9))  # a clock that advances 1 s per reading: the stop is deterministic
+    monkeypatch.setattr(tr.time, "perf_counter", lambda: float(next(clock)))
+    s = tr.TrainSettings(timesteps=4096, num_envs=4, n_steps=16, batch_size=32, n_epochs=1, seed=1)
+    stopped = tr.train(tmp_path / "budget", s.replace(max_wall_s=150.0))
+    done = json.loads((tmp_path / "budget" / "train.json").read_text())["timesteps"]
+    assert 0 < done < s.timesteps and done % (s.num_envs * s.n_steps) == 0
+    monkeypatch.setattr(tr.time, "perf_counter", time.perf_counter)
+    again = tr.train(tmp_path / "steps", s.replace(timesteps=done))
+    a = sb3.PPO.load(stopped, device="cpu").policy.state_dict()
+    b = sb3.PPO.load(again, device="cpu").policy.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
