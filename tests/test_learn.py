@@ -156,3 +156,35 @@ def test_a_run_stopped_by_its_wall_budget_is_the_run_of_its_recorded_steps(tmp_p
     a = sb3.PPO.load(stopped, device="cpu").policy.state_dict()
     b = sb3.PPO.load(again, device="cpu").policy.state_dict()
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+class _Constant:
+    """A policy of constant action, with SB3's ``predict``."""
+
+    def __init__(self, a):
+        self.a = np.asarray(a, dtype=np.float32)
+
+    def predict(self, obs, deterministic=True):
+        return np.tile(self.a, (len(obs), 1)), None
+
+
+def test_the_recorded_joint_power_is_the_power_the_env_integrates():
+    from usr_rs.energy import positive_power
+    from usr_rs.learn.evaluate import rollout_ensemble
+    from usr_rs.learn.vec_env import CommandLaw
+
+    ens = sample_ensemble(2, seed=1)
+    policy = _Constant([-0.2, 0.3])
+    run = rollout_ensemble(policy, ens, duration=6.0, control_dt=0.05, record_dt=0.05)
+    env = CurrentsVectorEnv(ensemble=ens, control_dt=0.05, duration=6.0)
+    obs, _ = env.reset(options={"initial_state": ens.initial})
+    law, exact = CommandLaw().resolved(env.params), []
+    for _ in range(120):
+        obs, _, _, _, info = env.step(law.env_action(env, policy.predict(obs)[0]))
+        exact.append(info["power_pos"])
+    exact_mean = np.mean(exact, axis=0)  # RK4 quadrature of P⁺ over each step, averaged
+    sampled = positive_power(run["u"], run["vphi"])  # (B, T) at the record instants
+    mean = np.trapezoid(sampled, run.t, axis=1) / run.t[-1]
+    assert np.all(run.status == 0)
+    np.testing.assert_allclose(mean, exact_mean, rtol=0.03)
+    np.testing.assert_allclose(run["ex"][:, -1], info["ex"], rtol=0, atol=1e-12)
