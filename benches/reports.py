@@ -287,7 +287,7 @@ PAGES: tuple[Page, ...] = (
                 intro="`usr-rs learn` (PPO of stable-baselines3 on `PositionHold-v0`, one core) on the same "
                 "64 held-out currents and starts as the tuned gains, with the tuner's metrics; the tuned and "
                 "Table I rows are the tuning report's. The policy carries no UPAS certificate. See "
-                "[Gain tuning](tuning.md#a-learned-policy-beside-the-tuned-gains-usr_rslearn-usr-rs-learn).",
+                "[Gain tuning](tuning.md).",
             ),
             Table(
                 "fluid-validation",

@@ -116,7 +116,7 @@ def train(out: str | Path, settings: TrainSettings | None = None, *, progress: b
         "wall_time_s": wall,
         "updates": updates,
         "timesteps": updates * s.num_envs * s.n_steps,
-        "episodes_mean_return": sum(e["r"] for e in ep) / len(ep) if ep else None,
+        "episodes_mean_return": float(sum(e["r"] for e in ep) / len(ep)) if ep else None,
     }
     (out / "train.json").write_text(json.dumps(summary, indent=2) + "\n")
     return path
