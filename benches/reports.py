@@ -283,6 +283,7 @@ PAGES: tuple[Page, ...] = (
                     C("tail max \\|ey\\|, worst (m)", "tail_ey_max", "{:.3g}"),
                     C("largest joint force (N)", "u_max", "{:.3g}"),
                     C("failed cases", "cases_failed"),
+                    C("median failure time (s)", "fail_time_median", "{:.3g}"),
                 ),
                 intro="`usr-rs learn` (PPO of stable-baselines3 on `PositionHold-v0`, one core) on the same "
                 "64 held-out currents and starts as the tuned gains, with the tuner's metrics; the tuned and "

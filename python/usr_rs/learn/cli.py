@@ -43,11 +43,17 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     )
     Path(args.report).parent.mkdir(parents=True, exist_ok=True)
     Path(args.report).write_text(json.dumps(rep, indent=2, ensure_ascii=False) + "\n")
-    for row in rep["data"]["rows"]:
-        print(f"{row['design']:>16}: P = {row['mean_power']:.3g} W, tail |ey| = {row['tail_ey_mean']:.3g} m")
-    for row in rep["data"]["hifi"]:
-        print(f"{row['policy']:>16}: P = {row['mean_power']:.3g} W/m, RMS ‖e‖ = {row['rms_error']:.3g} m")
+    for row in rep["data"]["rows"] + rep["data"]["hifi"]:
+        name = row.get("design", row.get("policy"))
+        print(f"{name:>16}: " + ", ".join(f"{k} = {_fmt(row.get(k))}" for k in _SHOWN if k in row))
     return 0
+
+
+_SHOWN = ("mean_power", "tail_ey_mean", "cases_failed", "rms_error", "status")
+
+
+def _fmt(v: object) -> str:
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
 def add_subcommands(sub: argparse._SubParsersAction) -> None:

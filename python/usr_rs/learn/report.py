@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 
 from usr_rs import machine
-from usr_rs.learn.evaluate import HifiTransfer, evaluate_ensemble, load_policy
+from usr_rs.learn.evaluate import HifiTransfer, load_policy, rollout_ensemble
 from usr_rs.params.base import Params, param
+from usr_rs.tune.cost import run_metrics
 from usr_rs.tune.ensemble import sample_ensemble
 from usr_rs.tune.optimise import finite_json
 from usr_rs.tune.report import git_commit
@@ -81,7 +82,15 @@ def make_report(
     model = load_policy(policy)
     ens = sample_ensemble(ensemble_size, seed=ensemble_seed)
     t0 = time.perf_counter()
-    rows = [{"design": "learned (PPO)", **evaluate_ensemble(model, ens, duration=duration, tail=tail)}]
+    run = rollout_ensemble(model, ens, duration=duration)
+    failed = run.fail_time[np.isfinite(run.fail_time)]
+    rows = [
+        {
+            "design": "learned (PPO)",
+            **run_metrics(run, tail),
+            "fail_time_median": float(np.median(failed)) if failed.size else None,
+        }
+    ]
     wall = time.perf_counter() - t0
     if compare is not None:
         rows += [_row(r) for r in json.loads(Path(compare).read_text())["data"]["rows"]]
@@ -146,4 +155,4 @@ _ROW_KEYS = (
 
 
 def _row(r: dict[str, Any]) -> dict[str, Any]:
-    return {"design": r["design"], **{k: r[k] for k in _ROW_KEYS}}
+    return {"design": r["design"], **{k: r[k] for k in _ROW_KEYS}, "fail_time_median": None}
