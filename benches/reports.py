@@ -160,6 +160,20 @@ def _transcribed(source: str, title: str) -> Table:
 
 
 C = Column
+
+#: The tuner's metrics of a controller on an ensemble (usr_rs.tune.cost.run_metrics).
+_STATION_KEEPING = tuple(
+    C(header, key, "{:.3g}")
+    for header, key in (
+        ("mean P⁺ (W)", "mean_power"),
+        ("P⁺ on station (W)", "station_power"),
+        ("P⁺ in transit (W)", "transit_power"),
+        ("tail max \\|ey\\|, mean (m)", "tail_ey_mean"),
+        ("tail max \\|ey\\|, worst (m)", "tail_ey_max"),
+        ("largest joint force (N)", "u_max"),
+    )
+)
+
 # The study tables of the guides, in the guides' order (one source each, transcribed from the
 # guide at the commit its source names; the guides link here).
 STUDY_TABLES: tuple[Table, ...] = (
@@ -257,12 +271,7 @@ PAGES: tuple[Page, ...] = (
                 "Gain tuning against Table I",
                 (
                     C("gains", "design"),
-                    C("mean P⁺ (W)", "mean_power", "{:.3g}"),
-                    C("P⁺ on station (W)", "station_power", "{:.3g}"),
-                    C("P⁺ in transit (W)", "transit_power", "{:.3g}"),
-                    C("tail max \\|ey\\|, mean (m)", "tail_ey_mean", "{:.3g}"),
-                    C("tail max \\|ey\\|, worst (m)", "tail_ey_max", "{:.3g}"),
-                    C("largest joint force (N)", "u_max", "{:.3g}"),
+                    *_STATION_KEEPING,
                     C("(36a) margin", "m36a", "{:+.3g}"),
                     C("(36b) margin", "m36b", "{:+.3g}"),
                     C("binding row", "binding"),
@@ -276,12 +285,7 @@ PAGES: tuple[Page, ...] = (
                 "A learned policy against the tuned gains",
                 (
                     C("policy", "design"),
-                    C("mean P⁺ (W)", "mean_power", "{:.3g}"),
-                    C("P⁺ on station (W)", "station_power", "{:.3g}"),
-                    C("P⁺ in transit (W)", "transit_power", "{:.3g}"),
-                    C("tail max \\|ey\\|, mean (m)", "tail_ey_mean", "{:.3g}"),
-                    C("tail max \\|ey\\|, worst (m)", "tail_ey_max", "{:.3g}"),
-                    C("largest joint force (N)", "u_max", "{:.3g}"),
+                    *_STATION_KEEPING,
                     C("failed cases", "cases_failed"),
                     C("median failure time (s)", "fail_time_median", "{:.3g}"),
                 ),
