@@ -353,6 +353,26 @@ PAGES: tuple[Page, ...] = (
                 "the ×2 patch; `--set patch_ratio=0` is the paper's one level. See [High fidelity](hifi.md).",
             ),
             Table(
+                "hifi-time-step",
+                "High fidelity: the largest fluid step Δt_max, on the following patch",
+                (
+                    C("Δt_max (ms)", "dt_max_ms", "{:g}"),
+                    C("patch", "patch"),
+                    C("mean ex (m), 20–30 / 30–40 / 40–50 s", "ex", "{:+.4f}"),
+                    C("mean ex_hat (m)", "ex_hat", "{:+.4f}"),
+                    C("mean CM y − yd (m)", "cm_y", "{:+.4f}"),
+                    C("mean λ̇ (rad/s)", "lambda_dot", "{:.3f}"),
+                    C("mean joint power (W/m)", "mean_joint_power", "{:.4f}"),
+                    C("tail max \\|ey\\| (m)", "tail_max_abs_ey", "{:.4f}"),
+                    C("fluid steps", "fluid_steps"),
+                    C("wall (s, one thread, loaded)", "wall_s"),
+                ),
+                intro="The first 50 s of `paper-hifi` at the default ×2 patch placed around the swimmer "
+                '(`--set patch_follow=true`), window means as in [High fidelity](hifi.md) "Grid check" '
+                "(benches/hifi_time_step.py). The fixed box at Δt_max = 1 ms gives the same window "
+                "means to the printed digits: [Study results](study-results.md#refinement-hifi-windows).",
+            ),
+            Table(
                 "hifi-ky",
                 "The UPAS signature in a Navier–Stokes flow: lateral bound against ky",
                 (

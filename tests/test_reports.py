@@ -62,6 +62,7 @@ def test_every_number_in_a_table_equals_its_source(page, table) -> None:
             value = col.value(row)
             if isinstance(value, list):  # several numbers in one cell, "a / b / c"
                 specs = col.spec(row)
+                specs = specs if isinstance(specs, list) else [specs] * len(value)
                 parts = cell.split(" / ")
                 assert len(parts) == len(value), (table.source, col.header, cell)
                 for part, v, spec in zip(parts, value, specs, strict=True):
