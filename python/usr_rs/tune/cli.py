@@ -3,6 +3,7 @@
 usr-rs tune --out DIR [--tight] [--vars k,K2,...] [--set k=v ...] [--margin 'Q(β)=1e-3' ...]
             [--backend serial|local|dask] [--workers N] [--scheduler tcp://HOST:PORT] [--no-resume]
             [--report FILE [--verify-size 64]] [--<setting> V ...]
+usr-rs tune-hifi REPORT [--scenario paper-hifi] [--set k=v ...] [--margin '(115)=0.5' ...] [--sets | --json]
 
 Every field of :class:`~usr_rs.tune.cost.CostSettings` and :class:`~usr_rs.tune.optimise.SearchSettings`
 is an option ``--field-name`` (``--ensemble`` for ``ensemble_size``), parsed and range-checked by its
@@ -11,6 +12,11 @@ class; ``usr-rs tune --help`` lists them with units and defaults.
 Writes into DIR: ``tune.json`` (configuration), ``generations.jsonl`` (journal: resumed), ``front.json``
 (the Pareto fronts and the base parameters' point) and ``front.png``; with ``--report`` the comparison
 of :func:`usr_rs.tune.report.compare` (verified at TableI.dt) as JSON.
+
+``usr-rs tune-hifi`` carries the chosen design of such a report onto the App. D controller of a
+coupled scenario (:func:`usr_rs.tune.hifi.map_gains`) and prints the gains, the App. D rows of the
+scenario's gains and of the mapped ones, and the ``--set`` arguments for ``usr-rs run`` (``--sets``:
+only those, for a shell substitution).
 """
 
 from __future__ import annotations
@@ -93,6 +99,44 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune_hifi(args: argparse.Namespace) -> int:
+    from usr_rs.params import TableI
+    from usr_rs.stability.cli import _params
+    from usr_rs.tune import hifi
+
+    rep = json.loads(Path(args.report).read_text())
+    ideal_ref = TableI.from_dict(rep["configuration"]["base"])
+    ref = _params(args.scenario, args.set)
+    margins = {k: v for k, v in _pairs(args.margin, "--margin").items() if v is not None}
+    gains = hifi.map_gains(hifi.tuned_values(rep), ideal_ref=ideal_ref, hifi_ref=ref, margins=margins)
+    sets = " ".join(f"--set {k}={v!r}" for k, v in gains.items())
+    if args.sets:
+        print(sets)
+        return 0
+    rows = {
+        "reference": hifi.hifi_conditions(ref, margins)["margins"],
+        "tuned": hifi.hifi_conditions(ref.replace(**gains), margins)["margins"],
+    }
+    if args.json:
+        out = {"gains": gains, "reference": {k: getattr(ref, k) for k in gains}, "conditions": rows}
+        print(json.dumps(out, indent=2, ensure_ascii=False))
+        return 0
+    print(f"{'gain':<10} {args.scenario:>12} {'tuned':>12}   App. D row   margin: reference / tuned")
+    labels = list(rows["reference"])
+    for i in range(max(len(gains), len(labels))):
+        g = list(gains)[i] if i < len(gains) else None
+        left = f"{g:<10} {getattr(ref, g):>12.5g} {gains[g]:>12.5g}" if g else " " * 36
+        lab = labels[i] if i < len(labels) else None
+        right = f"{lab:<12} {_m(rows['reference'][lab])} / {_m(rows['tuned'][lab])}" if lab else ""
+        print(f"{left}   {right}")
+    print(sets)
+    return 0
+
+
+def _m(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:+.4g}"
+
+
 def _ensemble(res):
     from usr_rs.params import TableI
     from usr_rs.tune.ensemble import EnsembleRanges, sample_ensemble
@@ -167,3 +211,16 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--verify-size", type=int, default=64, help="held-out cases of the --report comparison")
     p.add_argument("--report", default=None, help="write the comparison with the base parameters (JSON)")
     p.set_defaults(func=_cmd_tune)
+    h = sub.add_parser(
+        "tune-hifi", help="carry a tuned ideal design onto the App. D controller of a coupled scenario"
+    )
+    h.add_argument("report", help="a usr-rs tune --report JSON (its chosen design)")
+    h.add_argument("--scenario", default="paper-hifi", help="coupled scenario whose gains are mapped")
+    h.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter")
+    h.add_argument(
+        "--margin", action="append", default=[], metavar="ROW=V", help="App. D row margin, e.g. '(115)=0.5'"
+    )
+    out = h.add_mutually_exclusive_group()
+    out.add_argument("--sets", action="store_true", help="print only the --set arguments for usr-rs run")
+    out.add_argument("--json", action="store_true", help="print gains and App. D rows as JSON")
+    h.set_defaults(func=_cmd_tune_hifi)
