@@ -63,6 +63,9 @@ MARGINS: dict[str, float] = {
     "ux−Vx>0": 0.0,
 }
 
+#: A row counts as meeting its margin to within rounding of the margin's arithmetic (row units).
+ROUNDING = 1e-12
+
 
 def _factor(tuned: Mapping[str, float], ideal_ref: TableI, name: str) -> float:
     if name not in tuned:
@@ -79,7 +82,7 @@ def hifi_conditions(params: TableII, margins: Mapping[str, float] | None = None)
     margin (``short``: label -> margin - required)."""
     req = {**MARGINS, **(margins or {})}
     rows = {r.label: (None if r.holds is None else float(r.margin)) for r in check_gains(params).rows}
-    short = {k: m - req[k] for k, m in rows.items() if m is not None and k in req and m < req[k]}
+    short = {k: m - req[k] for k, m in rows.items() if m is not None and k in req and m < req[k] - ROUNDING}
     return {"margins": rows, "short": short}
 
 
