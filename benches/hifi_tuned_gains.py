@@ -57,22 +57,40 @@ GAINS = (
 )
 
 
-def load(d: Path) -> tuple[dict[str, np.ndarray], Any, dict[str, Any]]:
-    """Arrays, parameters (TableII) and summary of a result directory."""
-    summary = json.loads((d / "summary.json").read_text())
-    with np.load(d / "result.npz") as z:
-        arrays = {k: z[k] for k in z.files}
-    return arrays, params_from_dict(summary["params"]), summary
+def load(d: Path) -> tuple[dict[str, np.ndarray], Any, str]:
+    """Arrays, parameters (TableII) and status of a result directory. A run still going is read from
+    its last checkpoint (the records up to it and the work counter; status "checkpoint at T s")."""
+    params = params_from_dict(json.loads((d / "params.json").read_text()))
+    if (d / "result.npz").exists():
+        with np.load(d / "result.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        return arrays, params, json.loads((d / "summary.json").read_text())["metrics"]["status"]
+    with np.load(d / "checkpoint.npz") as z:
+        arrays = {k.removeprefix("rec_"): z[k] for k in z.files if k.startswith("rec_")}
+        arrays["joint_work"] = z["work"][0]  # total_work(): (joint work, ...)
+        t = float(z["t"])
+    return arrays, params, f"checkpoint at {t:g} s"
+
+
+def _same_length(runs: list[tuple[dict[str, np.ndarray], Any, str]]) -> None:
+    """Refuse runs of different lengths: the work counter covers a whole run and cannot be cut."""
+    n = min(a["t"].size for a, _, _ in runs)
+    for a, _, _ in runs:
+        if a["t"].size != n:
+            raise ValueError(
+                f"the runs have {a['t'].size} and {n} records: compare runs of one length "
+                "(resume the longer one's checkpoint with --duration of the shorter)"
+            )
 
 
 def rows(dirs: tuple[Path, Path], tail: float) -> tuple[list[dict[str, Any]], dict[str, float]]:
     """The table rows (quantity, unit, paper, tuned, fmt) and the savings of the tuned run."""
     runs = [load(d) for d in dirs]
+    _same_length(runs)
     met = [coupled.run_metrics(a, p, tail) for a, p, _ in runs]
     cond = [coupled.conditions(a, p, tail) for a, p, _ in runs]
     out: list[dict[str, Any]] = [
-        {"quantity": "status", "unit": "–", "paper": runs[0][2]["metrics"]["status"],
-         "tuned": runs[1][2]["metrics"]["status"]},
+        {"quantity": "status", "unit": "–", "paper": runs[0][2], "tuned": runs[1][2]},
         {"quantity": "simulated time", "unit": "s", "paper": met[0]["duration_s"],
          "tuned": met[1]["duration_s"], "fmt": "{:.1f}"},
     ]  # fmt: skip
