@@ -43,6 +43,13 @@ METRICS = (
     ("tail_mean_lambda_dot", "mean gait frequency λ̇, tail", "rad/s", "{:.2f}", 1.0),
 )
 
+#: (key, label) of the savings of the tuned gains (1 - tuned/paper, in per cent; < 0: spends more).
+SAVINGS = (
+    ("joint_energy", "saving of the tuned gains: joint energy ∫P dt"),
+    ("positive_joint_work", "saving of the tuned gains: ∫P⁺ dt"),
+    ("tail_mean_joint_power", "saving of the tuned gains: mean joint power, tail"),
+)
+
 #: Gains shown in the table (hi-fi field, label, format).
 GAINS = (
     ("kx", "kx = ky", "{:.4g}"),
@@ -111,6 +118,9 @@ def rows(dirs: tuple[Path, Path], tail: float) -> tuple[list[dict[str, Any]], di
         "positive_joint_work": coupled.saving(met[0], met[1], "positive_joint_work_J_per_m"),
         "tail_mean_joint_power": coupled.saving(met[0], met[1], "tail_mean_joint_power_W_per_m"),
     }
+    for key, label in SAVINGS:
+        out.append({"quantity": label, "unit": "%", "paper": None, "tuned": 100.0 * savings[key],
+                    "fmt": "{:+.1f}"})  # fmt: skip
     return out, savings
 
 
@@ -128,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tail", type=float, default=20.0, help="tail window [s]")
     ap.add_argument("--json", type=Path, default=None, help="write the report source here")
     ap.add_argument("--command", default=None, help="the command recorded in the source (default: this one)")
+    ap.add_argument("--commit", default=None, help="the commit the runs were made on (default: HEAD)")
+    ap.add_argument("--conditions", default=None, help="how the runs shared the machine (added to it)")
     args = ap.parse_args(argv)
     table, savings = rows((args.paper, args.tuned), args.tail)
     for r in table:
@@ -139,11 +151,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         doc = {
             "command": args.command or "python benches/hifi_tuned_gains.py " + " ".join(argv or []),
-            "commit": _commit(),
+            "commit": args.commit or _commit(),
             "date": datetime.now(UTC).isoformat(timespec="seconds"),
-            "machine": describe(),
-            "source": f"result.npz and summary.json of the two runs, last {args.tail:g} s "
-            "(benches/hifi_tuned_gains.py)",
+            "machine": describe() + (f"; {args.conditions}" if args.conditions else ""),
+            "source": f"JSON output of benches/hifi_tuned_gains.py from the two runs' result.npz "
+            f"(or last checkpoint) and params.json, errors over the last {args.tail:g} s",
             "data": {"rows": table, "saving": savings, "tail_s": args.tail},
         }
         args.json.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")

@@ -272,6 +272,22 @@ PAGES: tuple[Page, ...] = (
                 "on 64 held-out currents and starts. See [Gain tuning](tuning.md).",
             ),
             Table(
+                "hifi-tuned-gains",
+                "The tuned gains in the coupled flow",
+                (
+                    C("quantity", "quantity"),
+                    C("unit", "unit"),
+                    C("paper-hifi gains", "paper", "row"),
+                    C("tuned gains (usr-rs tune-hifi)", "tuned", "row"),
+                ),
+                intro="The tuned design above carried onto the App. D controller (`usr-rs tune-hifi`: "
+                "counterpart gains scaled by their tuned factors, KR from (115) at its margin) against "
+                "`paper-hifi`'s gains, two `paper-hifi` runs in the same sitting with the patch that "
+                "follows the swimmer; energy over the whole run, errors over the tail, from the physical "
+                "signals (\"estimate\": the controller's low-pass estimate); App. D rows with each run's "
+                "trajectory. See [Gain tuning](tuning.md#verification-in-the-coupled-flow).",
+            ),
+            Table(
                 "fluid-validation",
                 "Fluid solver against the literature",
                 (
