@@ -146,6 +146,15 @@ GUIDES = {
 }
 
 
+def _runs_side_by_side(
+    source: str, title: str, runs: tuple[tuple[str, str], ...], intro: str, quantity: str = "quantity"
+) -> Table:
+    """A table of one quantity per row (with its unit) and one column per run, (header, key) each;
+    every row carries its own format (``"fmt"``)."""
+    cols = (C(quantity, "quantity"), C("unit", "unit"), *(C(h, k, "row") for h, k in runs))
+    return Table(source, title, cols, intro=intro)
+
+
 def _transcribed(source: str, title: str) -> Table:
     """A study table transcribed from a guide: its columns are the source's ``data.columns``
     (key: header), each value printed with the row's format for it (``fmt``: key → format)."""
@@ -271,15 +280,10 @@ PAGES: tuple[Page, ...] = (
                 "tight Q(β) in place of the sufficient (36a)/(36b), which no searched design meets) verified "
                 "on 64 held-out currents and starts. See [Gain tuning](tuning.md).",
             ),
-            Table(
+            _runs_side_by_side(
                 "hifi-tuned-gains",
                 "The tuned gains in the coupled flow",
-                (
-                    C("quantity", "quantity"),
-                    C("unit", "unit"),
-                    C("paper-hifi gains", "paper", "row"),
-                    C("tuned gains (usr-rs tune-hifi)", "tuned", "row"),
-                ),
+                (("paper-hifi gains", "paper"), ("tuned gains (usr-rs tune-hifi)", "tuned")),
                 intro="The tuned design above carried onto the App. D controller (`usr-rs tune-hifi`: "
                 "counterpart gains scaled by their tuned factors, KR from (115) at its margin) against "
                 "`paper-hifi`'s gains, two `paper-hifi` runs in the same sitting with the patch that "
@@ -331,15 +335,11 @@ PAGES: tuple[Page, ...] = (
                 "the extrapolated speed is the Richardson limit of the three one-level grids "
                 "([Coupling](coupling.md), section 4).",
             ),
-            Table(
+            _runs_side_by_side(
                 "paper-hifi",
                 "High fidelity (Table II, Figs. 7–8): the 100 s run",
-                (
-                    C("quantity (last 30 s)", "quantity"),
-                    C("unit", "unit"),
-                    C("×2 patch (default)", "patch", "row"),
-                    C("one level", "one_level", "row"),
-                ),
+                (("×2 patch (default)", "patch"), ("one level", "one_level")),
+                quantity="quantity (last 30 s)",
                 intro="`usr-rs run paper-hifi`: 8 links, Vx = −0.05 m/s, kx = ky = 0.1, KR = Kθ = 5, a "
                 "position point 0.2 m behind the CM; metrics over the last 30 s from the physical "
                 'signals ("estimate": the controller\'s low-pass estimate of the signal). The default is '
@@ -365,17 +365,16 @@ PAGES: tuple[Page, ...] = (
                 "40 s, physical signals. The CM's bound follows the first-order guidance loop's "
                 "A/√(ky² + ω²) (the cross current is not fed forward, as in the paper).",
             ),
-            Table(
+            _runs_side_by_side(
                 "wake-station-keeping",
                 "Station keeping in a cylinder wake",
                 (
-                    C("quantity (last 30 s)", "quantity"),
-                    C("unit", "unit"),
-                    C("wake", "wake", "row"),
-                    C("free stream", "free", "row"),
-                    C("wake, one level", "wake_one_level", "row"),
-                    C("free stream, one level", "free_one_level", "row"),
+                    ("wake", "wake"),
+                    ("free stream", "free"),
+                    ("wake, one level", "wake_one_level"),
+                    ("free stream, one level", "free_one_level"),
                 ),
+                quantity="quantity (last 30 s)",
                 intro="`usr-rs run wake-station-keeping`: a cylinder (D = 0.125 m, Re_D = 156) upstream "
                 "in a −0.05 m/s current, the swimmer's head 4 D behind it after a 150 s spin-up, "
                 "against the same task without the cylinder; 60 s each on the default ×2 patch and on one "
