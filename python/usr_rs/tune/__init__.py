@@ -7,7 +7,9 @@
     optimise     CMA-ES (cma), journaled and resumable, evaluations on a sweep backend
     pareto       fronts: power vs tail |ey|, power vs smallest certificate margin; the figure
     report       the chosen design against Table I, verified, with command, commit, date, machine
-    cli          ``usr-rs tune``
+    hifi         the chosen design carried onto the App. D controller of the coupled runs, App. D rows
+    coupled      verification in the coupled flow: energy and errors of a run from its physical signals
+    cli          ``usr-rs tune``, ``usr-rs tune-hifi``
 
 Optional extra: ``pip install 'usr_rs[tune]'`` (cma). docs/tuning.md.
 """
