@@ -79,6 +79,9 @@ def test_cli_prints_the_mapped_sets_and_both_rows(tmp_path):
     assert out["reference"]["k_R"] == TableIIWeakCurrent().k_R
     bad = subprocess.run([*exe, "--margin", "(115)=big"], capture_output=True, text=True)
     assert bad.returncode == 2 and "(115) must be a number" in bad.stderr
+    (tmp_path / "other.json").write_text("{}")
+    bad = subprocess.run([*exe[:-1], str(tmp_path / "other.json")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "no configuration.base" in bad.stderr
 
 
 def _synthetic_run(T: float = 40.0, dt: float = 0.01, P: float = 0.8, A: float = 0.03, B: float = 0.05):

@@ -100,12 +100,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune_hifi(args: argparse.Namespace) -> int:
-    from usr_rs.params import TableI
     from usr_rs.stability.cli import _params
     from usr_rs.tune import hifi
 
-    rep = json.loads(Path(args.report).read_text())
-    ideal_ref = TableI.from_dict(rep["configuration"]["base"])
+    try:
+        rep = json.loads(Path(args.report).read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"report {args.report} is not JSON ({e})") from None
+    ideal_ref = hifi.tuning_base(rep)
     ref = _params(args.scenario, args.set)
     margins = {k: v for k, v in _pairs(args.margin, "--margin").items() if v is not None}
     gains = hifi.map_gains(hifi.tuned_values(rep), ideal_ref=ideal_ref, hifi_ref=ref, margins=margins)

@@ -125,3 +125,11 @@ def tuned_values(report: Mapping[str, Any]) -> dict[str, float]:
     if not chosen or "values" not in chosen:
         raise ValueError("the tuning report has no chosen design (its verdict says why)")
     return {k: float(v) for k, v in chosen["values"].items()}
+
+
+def tuning_base(report: Mapping[str, Any]) -> TableI:
+    """The ideal parameters a ``usr-rs tune --report`` JSON started from (``configuration.base``)."""
+    try:
+        return TableI.from_dict(report["configuration"]["base"])
+    except (KeyError, TypeError):
+        raise ValueError("the tuning report has no configuration.base (not a usr-rs tune --report)") from None
