@@ -125,6 +125,20 @@ impl PatchDirichlet {
         &self.patch
     }
 
+    /// Move the patch by `(di, dj)` whole coarse cells ([`Patch::translate`]; a patch that
+    /// follows its bodies, docs/moving-patch.md), its edge strips with it. The Dirichlet box, its
+    /// sine-transform plans and every buffer depend on the sizes only, which a shift keeps, so
+    /// nothing is allocated. [`crate::VpmError::InvalidParameter`] (nothing moved) if the moved
+    /// patch would come closer than [`crate::patch::MARGIN`] cells to the coarse grid's edge.
+    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), crate::error::VpmError> {
+        self.patch.translate(di, dj)?;
+        // Each strip lies inside the patch, so it keeps the margin wherever the patch does.
+        for st in &mut self.strips {
+            st.patch.translate(di, dj)?;
+        }
+        Ok(())
+    }
+
     /// Unknowns of the Dirichlet box along x and y.
     pub fn unknowns(&self) -> (usize, usize) {
         self.dirichlet.unknowns()
@@ -349,6 +363,38 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// A translated solve is a new solve at the moved place, bit for bit (strips included), for
+    /// shifts in every direction and patches whose Dirichlet box is and is not the ghost layer;
+    /// a shift that leaves the coarse grid is refused and moves nothing.
+    #[test]
+    fn a_translated_solve_equals_a_new_one_at_the_same_place() {
+        use crate::test_support::lcg;
+        let c = Grid::new(48, 24, 2.0, 1.0, (-1.0, -0.5)).unwrap();
+        let mut seed = 3;
+        let wc: Vec<f64> = (0..c.len()).map(|_| lcg(&mut seed) - 0.5).collect();
+        let psi_c: Vec<f64> = (0..(c.nx + 2) * (c.ny + 2))
+            .map(|_| lcg(&mut seed) - 0.5)
+            .collect();
+        for (cells, size, r) in [((10, 6), (20, 10), 2), ((9, 5), (23, 11), 3)] {
+            let mut d = PatchDirichlet::new(Patch::new(c, cells, size, r).unwrap());
+            let wf: Vec<f64> = (0..d.patch().fine().len())
+                .map(|_| lcg(&mut seed) - 0.5)
+                .collect();
+            for (di, dj) in [(3, 0), (-2, 4), (0, -5), (-4, -1)] {
+                d.translate(di, dj).unwrap();
+                let mut fresh = PatchDirichlet::new(d.patch().clone());
+                let (mut a, mut b) = (ghosted(d.patch()), ghosted(d.patch()));
+                d.compute(&psi_c, &wc, &wf, &mut a);
+                fresh.compute(&psi_c, &wc, &wf, &mut b);
+                assert_eq!(a, b, "{size:?} x{r} after ({di}, {dj})");
+            }
+            let at = d.patch().cells();
+            assert!(d.translate(-40, 0).is_err());
+            assert_eq!(d.patch().cells(), at);
+            assert_eq!(d.strips[0].patch.cells().0, at.0);
         }
     }
 

@@ -68,6 +68,10 @@ pub struct LevelTimes {
     pub replace: std::time::Duration,
 }
 
+/// Last value of [`PatchedSolver::export_state`] for a patch solved by
+/// [`PatchPoisson::Dirichlet`].
+pub const DIRICHLET_TAG: f64 = 1.0;
+
 /// Default ring width (coarse cells).
 pub const RING: usize = 2;
 
@@ -165,17 +169,9 @@ impl PatchedSolver {
     }
 
     /// Choose how the fine level gets its streamfunction ([`PatchPoisson`]; the default is the
-    /// superposition). The Dirichlet solver's plans and buffers are allocated here.
+    /// superposition), on a fixed patch or one that follows its bodies. The Dirichlet solver's
+    /// plans and buffers are allocated here.
     pub fn set_patch_poisson(&mut self, method: PatchPoisson) -> Result<(), VpmError> {
-        if matches!(method, PatchPoisson::Dirichlet) && self.follows() {
-            return Err(VpmError::InvalidParameter {
-                name: "patch_poisson",
-                value: "Dirichlet".into(),
-                allowed: "Superposition on a patch that follows its bodies (the Dirichlet solve's \
-                          strips do not move with the patch)"
-                    .into(),
-            });
-        }
         self.dirichlet = match method {
             PatchPoisson::Superposition => None,
             PatchPoisson::Dirichlet => Some(PatchDirichlet::new(self.patch().clone())),
@@ -232,15 +228,6 @@ impl PatchedSolver {
     /// of range (finite, ≥ 0, and leaving the bodies room to move).
     pub fn follow(&mut self, trigger: f64) -> Result<(), VpmError> {
         crate::patch_follow::check_trigger(trigger)?;
-        if self.dirichlet.is_some() {
-            return Err(VpmError::InvalidParameter {
-                name: "follow",
-                value: format!("{trigger}"),
-                allowed: "a patch solved by superposition (set_patch_poisson(Superposition) \
-                          first: the Dirichlet solve's strips do not move with the patch)"
-                    .into(),
-            });
-        }
         let f = *self.patch().fine();
         let Some(bodies) = self.bodies_box() else {
             self.follow_request = Some(trigger);
@@ -346,6 +333,7 @@ impl PatchedSolver {
             ring,
             moved,
             shifts,
+            dirichlet,
             ..
         } = self;
         let ring = *ring;
@@ -358,6 +346,9 @@ impl PatchedSolver {
                 .shift_fine(di, dj, fine.vorticity(), moved, wc)
         });
         outer.translate(di, dj)?;
+        if let Some(d) = dirichlet {
+            d.translate(di, dj)?;
+        }
         let p = outer.patch();
         fine.set_origin(p.fine().x0, p.fine().y0)?;
         coarse.edit_vorticity(|_, wc| {
@@ -591,7 +582,8 @@ impl PatchedSolver {
     /// (each level's `FluidSolver::export_state`, then both fields: the composite of
     /// [`crate::Flow::vorticity_into`] does not determine the split), then, for a patch that
     /// follows its bodies, `[i0, j0, shifts, trigger, anchor x, anchor y]` (where it is and its
-    /// rule; the anchor NaN before the first step).
+    /// rule; the anchor NaN before the first step), then, for a patch solved by
+    /// [`PatchPoisson::Dirichlet`], `[DIRICHLET_TAG]` (the superposition's layout is unchanged).
     pub fn export_state(&self, out: &mut Vec<f64>) {
         let mut v = Vec::new();
         self.coarse.export_state(out);
@@ -608,6 +600,9 @@ impl PatchedSolver {
             };
             out.extend_from_slice(&[i0 as f64, j0 as f64, self.shifts as f64, trigger, ax, ay]);
         }
+        if self.dirichlet.is_some() {
+            out.push(DIRICHLET_TAG);
+        }
     }
 
     /// Length of [`Self::export_state`].
@@ -617,6 +612,7 @@ impl PatchedSolver {
             + self.coarse.grid().len()
             + self.fine.grid().len()
             + if self.follows() { 6 } else { 0 }
+            + usize::from(self.dirichlet.is_some())
     }
 
     /// Whether the patch follows its bodies (or will, once they are added).
@@ -640,6 +636,22 @@ impl PatchedSolver {
         let (sf, rest) = rest.split_at(nf);
         let (wc, rest) = rest.split_at(gc);
         let (wf, place) = rest.split_at(gf);
+        // The method the state was exported with: its length matched, so a Dirichlet solver
+        // has the tag at the end.
+        let place = match (self.dirichlet.is_some(), place.split_last()) {
+            (true, Some((&tag, place))) if tag == DIRICHLET_TAG => place,
+            (true, last) => {
+                return Err(VpmError::InvalidParameter {
+                    name: "patched solver state (patch_poisson)",
+                    value: format!("{:?}", last.map(|l| *l.0)),
+                    allowed: format!(
+                        "{DIRICHLET_TAG} (a state exported by a solver with patch_poisson \
+                         dirichlet)"
+                    ),
+                })
+            }
+            (false, _) => place,
+        };
         // A following patch goes where it was (the fine field below is on that patch).
         let mut shift = None;
         if let [i0, j0, shifts, trigger, ax, ay] = *place {
@@ -681,6 +693,9 @@ impl PatchedSolver {
         }
         if let Some((di, dj, shifts, rule, trigger)) = shift {
             self.outer.translate(di, dj)?;
+            if let Some(d) = &mut self.dirichlet {
+                d.translate(di, dj)?;
+            }
             let f = *self.patch().fine();
             self.fine.set_origin(f.x0, f.y0)?;
             self.shifts = shifts;
@@ -920,13 +935,16 @@ mod tests {
     /// Re-placements by whole coarse cells in every direction, on random fields of both levels:
     /// circulation and linear impulse to rounding; the fine field afterwards is the old fine
     /// field where both patches own the cell, the injected coarse field where only the new one
-    /// does (away from the new ring, which the transfers change by design).
+    /// does (away from the new ring, which the transfers change by design). On either method;
+    /// the Dirichlet solve's geometry moves with the patch.
     #[test]
     fn a_re_placement_conserves_circulation_and_impulse_and_moves_the_fine_field() {
         use crate::test_support::lcg;
         let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
-        for ratio in [2, 3] {
+        let methods = [PatchPoisson::Superposition, PatchPoisson::Dirichlet];
+        for (ratio, method) in [2, 3].into_iter().flat_map(|r| methods.map(|m| (r, m))) {
             let mut s = PatchedSolver::new(g, (20, 8), (20, 14), ratio, params(1e-3)).unwrap();
+            s.set_patch_poisson(method).unwrap();
             s.add_circle(0.97, 0.47, 0.04, (0.0, 0.0, 0.0)).unwrap();
             s.follow(0.0).unwrap();
             let mut seed = 11;
@@ -953,6 +971,10 @@ mod tests {
                 let (old_f, old_c) = (s.fine.vorticity().to_vec(), s.coarse.vorticity().to_vec());
                 let (old_grid, ((i0, j0), (mx, my))) = (*s.fine.grid(), s.patch().cells());
                 s.shift_by(di, dj).unwrap();
+                if let Some(d) = &s.dirichlet {
+                    assert_eq!(d.patch().cells(), s.patch().cells());
+                    assert_eq!(d.patch().fine(), s.patch().fine());
+                }
                 let m1 = moments(&s);
                 for k in 0..3 {
                     let scale = m0[0].abs().max(1.0);
@@ -1010,20 +1032,18 @@ mod tests {
         }
     }
 
-    /// A circle towed across the domain at 0.5 m/s through a patch that follows it, moved
-    /// between the halves of each step as the coupled layer moves its bodies: it never leaves the
-    /// patch (set_pose enforces the clearance), the patch moves with it, and the run is as
-    /// clean as the circulation budget of a fixed patch allows (bodies make vorticity; the
-    /// shifts add none: the total is conserved through every shift to rounding).
-    #[test]
-    fn a_towed_body_never_leaves_a_following_patch() {
+    /// A circle towed across the domain at 0.5 m/s through a patch that follows it, the fine
+    /// level's ψ by `method`, moved between the halves of each step as the coupled layer moves
+    /// its bodies. Returns the solver and the largest change of moments 0 and 1 (relative to
+    /// max|ω| h²) across a `begin_step` (with its re-placement, if due).
+    fn tow(method: PatchPoisson) -> (PatchedSolver, f64) {
         let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
         let mut s = PatchedSolver::new(g, (14, 16), (24, 32), 2, params(1e-3)).unwrap();
+        s.set_patch_poisson(method).unwrap();
         let (r, u) = (0.05, 0.5);
         let mut x = 0.45;
         let k = s.add_circle(x, 0.5, r, (u, 0.0, 0.0)).unwrap();
         s.follow(0.02).unwrap();
-        let x0_patch = s.patch().fine().x0;
         let mut worst: f64 = 0.0;
         while x < 1.55 {
             // `begin_step` re-places the patch (if due) and changes no vorticity otherwise.
@@ -1039,52 +1059,147 @@ mod tests {
                 .unwrap_or_else(|e| panic!("body at x = {x:.4} left the patch: {e}"));
             s.finish_step().unwrap();
         }
-        assert!(s.shifts() >= 5, "{} shifts", s.shifts());
-        assert!(
-            worst < 1e-10,
-            "moments moved by {worst:.3e} of max|ω| h² at a re-placement"
-        );
-        assert!(
-            s.patch().fine().x0 - x0_patch > 0.9,
-            "patch moved {}",
-            s.patch().fine().x0 - x0_patch
-        );
-        assert!(s.circulation().is_finite());
+        (s, worst)
     }
 
+    /// [`tow`] by either method: the body never leaves the patch (set_pose enforces the
+    /// clearance), the patch moves with it, and the shifts add no vorticity (moments 0 and 1
+    /// through every re-placement to rounding; bodies make vorticity only in `finish_step`).
+    #[test]
+    fn a_towed_body_never_leaves_a_following_patch() {
+        for method in [PatchPoisson::Superposition, PatchPoisson::Dirichlet] {
+            let (s, worst) = tow(method);
+            let x0_patch = 14.0 * s.coarse.grid().h;
+            assert!(s.shifts() >= 5, "{method:?}: {} shifts", s.shifts());
+            assert!(
+                worst < 1e-10,
+                "{method:?}: moments moved by {worst:.3e} of max|ω| h² at a re-placement"
+            );
+            assert!(
+                s.patch().fine().x0 - x0_patch > 0.9,
+                "{method:?}: patch moved {}",
+                s.patch().fine().x0 - x0_patch
+            );
+            assert!(s.circulation().is_finite());
+        }
+    }
+
+    /// The towed circle of [`tow`] on a following patch solved by [`PatchPoisson::Dirichlet`]
+    /// tracks the superposition's run: the same re-placements (the same patch at the end), and
+    /// after 2.2 s and 70 shifts the drag within 0.2 % (measured 7.3e-4) and the fine velocity
+    /// and both levels' vorticity within 6 % of their maxima (measured 4.0e-2 for the velocity,
+    /// inside the clearance as on the whole patch, 4.0e-2 for the fine and 3.1e-2 for the
+    /// composite vorticity: the methods differ by the 5-point operator's second-order error,
+    /// largest at the body's boundary layer; docs/refinement.md, "Patch Poisson methods").
+    #[test]
+    fn a_towed_body_on_a_following_dirichlet_patch_tracks_the_superposition() {
+        let (d, _) = tow(PatchPoisson::Dirichlet);
+        let (s, _) = tow(PatchPoisson::Superposition);
+        assert_eq!(d.shifts(), s.shifts());
+        assert_eq!(d.patch().cells(), s.patch().cells());
+        let max = |a: &[f64]| a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let f = *s.fine.grid();
+        let inset = s.body_clearance();
+        let diff = |a: &[f64], b: &[f64], inner: bool| {
+            let mut e = 0.0f64;
+            for l in 0..f.ny {
+                for k in 0..f.nx {
+                    let edge = k.min(l).min(f.nx - 1 - k).min(f.ny - 1 - l);
+                    if !inner || edge >= inset {
+                        e = e.max((a[l * f.nx + k] - b[l * f.nx + k]).abs());
+                    }
+                }
+            }
+            e / max(b)
+        };
+        let (ud, vd) = d.fine.velocity();
+        let (us, vs) = s.fine.velocity();
+        let du = [true, false].map(|inner| diff(ud, us, inner).max(diff(vd, vs, inner)));
+        let g = *s.coarse.grid();
+        let (mut wd, mut ws) = (g.zeros(), g.zeros());
+        d.composite_vorticity(&mut wd).unwrap();
+        s.composite_vorticity(&mut ws).unwrap();
+        let dw = wd
+            .iter()
+            .zip(&ws)
+            .fold(0.0f64, |e, (a, b)| e.max((a - b).abs()))
+            / max(&ws);
+        let dwf = diff(d.fine.vorticity(), s.fine.vorticity(), false);
+        let (fd, fs) = (d.body_forces(0).unwrap(), s.body_forces(0).unwrap());
+        let (dd, ds) = (
+            fd.penalization[0] + fd.projection[0],
+            fs.penalization[0] + fs.projection[0],
+        );
+        let df = (dd - ds).abs() / ds.abs();
+        eprintln!(
+            "{} shifts; dirichlet vs superposition, of the maxima: fine velocity (inner, all) \
+             {:.3e}, {:.3e}; fine vorticity {dwf:.3e}; composite vorticity {dw:.3e}; drag \
+             {dd:.6} vs {ds:.6} ({df:.3e})",
+            s.shifts(),
+            du[0],
+            du[1]
+        );
+        assert!(
+            df < 2e-3 && du[0] < 6e-2 && du[1] < 6e-2 && dw < 6e-2 && dwf < 6e-2,
+            "drag {df:.3e}, velocity {du:?}, vorticity {dw:.3e}, {dwf:.3e}"
+        );
+    }
+
+    /// After two shifts, a resumed solver takes the same steps bit for bit through further
+    /// shifts, on either method; the state carries the method, and a state of the other method
+    /// is refused.
     #[test]
     fn a_following_patch_resumes_exactly_from_a_checkpoint() {
+        use crate::flow::Flow;
         let g = Grid::new(64, 32, 2.0, 1.0, (0.0, 0.0)).unwrap();
-        let make = || {
-            let mut s = PatchedSolver::new(g, (6, 6), (18, 20), 2, params(1e-3)).unwrap();
-            s.set_free_stream(-0.3, 0.0).unwrap();
-            s.add_circle(0.45, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
-            s.follow(0.01).unwrap();
-            s
-        };
-        let mut a = make();
-        let mut x = 0.45;
-        let go = |s: &mut PatchedSolver, x: &mut f64| {
-            let dt = s.begin_step(None).unwrap();
-            *x += 0.3 * dt;
-            s.set_pose(0, Pose::moving(*x, 0.5, 0.0, (0.3, 0.0, 0.0)))
+        for method in [PatchPoisson::Superposition, PatchPoisson::Dirichlet] {
+            let make = || {
+                let mut s = PatchedSolver::new(g, (6, 6), (18, 20), 2, params(1e-3)).unwrap();
+                s.set_patch_poisson(method).unwrap();
+                s.set_free_stream(-0.3, 0.0).unwrap();
+                s.add_circle(0.45, 0.5, 0.05, (0.0, 0.0, 0.0)).unwrap();
+                s.follow(0.01).unwrap();
+                s
+            };
+            let mut a = make();
+            let mut x = 0.45;
+            let go = |s: &mut PatchedSolver, x: &mut f64| {
+                let dt = s.begin_step(None).unwrap();
+                *x += 0.3 * dt;
+                s.set_pose(0, Pose::moving(*x, 0.5, 0.0, (0.3, 0.0, 0.0)))
+                    .unwrap();
+                s.finish_step().unwrap();
+            };
+            while a.shifts() < 2 {
+                go(&mut a, &mut x);
+            }
+            let (mut b, st) = resumed(&a, make);
+            assert_eq!(b.patch_poisson(), method);
+            b.set_pose(0, Pose::moving(x, 0.5, 0.0, (0.3, 0.0, 0.0)))
                 .unwrap();
-            s.finish_step().unwrap();
-        };
-        while a.shifts() < 2 {
-            go(&mut a, &mut x);
+            assert_eq!(a.patch().cells(), b.patch().cells());
+            let mut xb = x;
+            for _ in 0..120 {
+                go(&mut a, &mut x);
+                go(&mut b, &mut xb);
+                assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
+                assert_eq!(a.fine.vorticity(), b.fine.vorticity());
+            }
+            assert!(a.shifts() > 2, "{method:?}");
+            // The other method's solver refuses this state (its length or its tag).
+            let mut other = make();
+            let swap = match method {
+                PatchPoisson::Superposition => PatchPoisson::Dirichlet,
+                PatchPoisson::Dirichlet => PatchPoisson::Superposition,
+            };
+            other.set_patch_poisson(swap).unwrap();
+            assert!(Flow::import_state(&mut other, &st).is_err(), "{method:?}");
+            if method == PatchPoisson::Dirichlet {
+                let mut bad = st.clone();
+                *bad.last_mut().unwrap() = 0.0;
+                let e = Flow::import_state(&mut make(), &bad).unwrap_err();
+                assert!(e.to_string().contains("patch_poisson"), "{e}");
+            }
         }
-        let (mut b, _) = resumed(&a, make);
-        b.set_pose(0, Pose::moving(x, 0.5, 0.0, (0.3, 0.0, 0.0)))
-            .unwrap();
-        assert_eq!(a.patch().cells(), b.patch().cells());
-        let mut xb = x;
-        for _ in 0..120 {
-            go(&mut a, &mut x);
-            go(&mut b, &mut xb);
-            assert_eq!(a.body_forces(0).unwrap(), b.body_forces(0).unwrap());
-            assert_eq!(a.fine.vorticity(), b.fine.vorticity());
-        }
-        assert!(a.shifts() > 2);
     }
 }
