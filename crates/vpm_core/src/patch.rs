@@ -23,6 +23,12 @@
 
 use crate::error::{check, VpmError};
 use crate::grid::Grid;
+use crate::par;
+
+/// Rows per block of a row loop over `n` rows on the pool (four blocks per thread).
+pub(crate) fn row_block(n: usize) -> usize {
+    n.div_ceil(4 * par::threads().max(1)).max(1)
+}
 
 /// Coarse cells around the patch that the prolongation stencil reads (and that the patch must
 /// keep from the coarse domain's edge).
@@ -219,18 +225,24 @@ impl Patch {
         &self,
         fine: &[f64],
         coarse: &mut [f64],
-        mut f: impl FnMut(usize, &mut f64, f64),
+        f: impl Fn(usize, &mut f64, f64) + Sync + Send,
     ) {
         assert_eq!(fine.len(), self.fine.len(), "fine field size");
         assert_eq!(coarse.len(), self.coarse.len(), "coarse field size");
         let nxc = self.coarse.nx;
-        for b in 0..self.my {
-            for a in 0..self.mx {
-                let d = a.min(b).min(self.mx - 1 - a).min(self.my - 1 - b);
-                let m = self.child_mean(fine, a, b);
-                f(d, &mut coarse[(self.j0 + b) * nxc + self.i0 + a], m);
+        // The patch's coarse rows in blocks on the pool (each cell on its own: no order to keep).
+        let per = row_block(self.my);
+        let rows = &mut coarse[self.j0 * nxc..(self.j0 + self.my) * nxc];
+        par::for_chunks(rows, per * nxc, |k, block| {
+            for (r, row) in block.chunks_mut(nxc).enumerate() {
+                let b = k * per + r;
+                for a in 0..self.mx {
+                    let d = a.min(b).min(self.mx - 1 - a).min(self.my - 1 - b);
+                    let m = self.child_mean(fine, a, b);
+                    f(d, &mut row[self.i0 + a], m);
+                }
             }
-        }
+        });
     }
 
     /// Whether patch cell `(a, b)` (patch-local coarse indices) lies in the ring of `ring` cells.
@@ -388,11 +400,16 @@ impl Patch {
         let bx = self.mx + 2 * MARGIN;
         assert_eq!(boxed.len(), bx * (self.my + 2 * MARGIN), "box field size");
         boxed.fill(0.0);
-        for b in 0..self.my {
-            for a in 0..self.mx {
-                boxed[(b + MARGIN) * bx + a + MARGIN] = self.child_mean(fine, a, b);
+        let per = row_block(self.my);
+        let rows = &mut boxed[MARGIN * bx..(MARGIN + self.my) * bx];
+        par::for_chunks(rows, per * bx, |k, block| {
+            for (r, row) in block.chunks_mut(bx).enumerate() {
+                let b = k * per + r;
+                for a in 0..self.mx {
+                    row[a + MARGIN] = self.child_mean(fine, a, b);
+                }
             }
-        }
+        });
     }
 
     /// Copy the box nodes of a coarse field into `boxed` (row-major box layout).
@@ -428,22 +445,27 @@ impl Patch {
         let (ex, ey) = (&self.ext_x, &self.ext_y);
         let nxe = ex.first.len();
         assert_eq!(out.len(), nxe * ey.first.len(), "ghosted fine field size");
-        for (l, (&fy, wy)) in ey.first.iter().zip(&ey.w).enumerate() {
-            let row = &mut out[l * nxe..(l + 1) * nxe];
-            for (o, (&fx, wx)) in row.iter_mut().zip(ex.first.iter().zip(&ex.w)) {
-                let mut s = 0.0;
-                for (q, wyq) in wy.iter().enumerate() {
-                    let base = (fy + q) * bx + fx;
-                    let c = &boxed[base..base + 4];
-                    s += wyq * (wx[0] * c[0] + wx[1] * c[1] + wx[2] * c[2] + wx[3] * c[3]);
-                }
-                if add {
-                    *o += s;
-                } else {
-                    *o = s;
+        // Rows in blocks on the pool; each value is computed as on one thread.
+        let per = row_block(ey.first.len());
+        par::for_chunks(out, per * nxe, |k, rows| {
+            for (r, row) in rows.chunks_mut(nxe).enumerate() {
+                let l = k * per + r;
+                let (fy, wy) = (ey.first[l], &ey.w[l]);
+                for (o, (&fx, wx)) in row.iter_mut().zip(ex.first.iter().zip(&ex.w)) {
+                    let mut s = 0.0;
+                    for (q, wyq) in wy.iter().enumerate() {
+                        let base = (fy + q) * bx + fx;
+                        let c = &boxed[base..base + 4];
+                        s += wyq * (wx[0] * c[0] + wx[1] * c[1] + wx[2] * c[2] + wx[3] * c[3]);
+                    }
+                    if add {
+                        *o += s;
+                    } else {
+                        *o = s;
+                    }
                 }
             }
-        }
+        });
     }
 }
 

@@ -37,7 +37,8 @@
 //! [`PatchDirichlet::new`]; [`PatchDirichlet::compute`] allocates nothing. f64 transforms only.
 
 use crate::grid::Grid;
-use crate::patch::Patch;
+use crate::par;
+use crate::patch::{row_block, Patch};
 use crate::poisson::ext_index;
 use crate::sine_transform::DirichletPoisson;
 
@@ -170,14 +171,16 @@ impl PatchDirichlet {
         let (ax, ay) = (self.first.0 as usize, self.first.1 as usize);
         let nx = f.nx;
         let rhs = self.dirichlet.rhs_mut();
-        for jj in 0..my {
-            let j = ay + jj;
-            let wc = &omega_c[(j0 + j / r) * c.nx..];
-            let row = &mut rhs[jj * mx..(jj + 1) * mx];
-            for (ii, (d, w)) in row.iter_mut().zip(&omega_f[j * nx + ax..]).enumerate() {
-                *d = w + wc[i0 + (ax + ii) / r];
+        let per = row_block(my);
+        par::for_chunks(rhs, per * mx, |k, rows| {
+            for (rr, row) in rows.chunks_mut(mx).enumerate() {
+                let j = ay + k * per + rr;
+                let wc = &omega_c[(j0 + j / r) * c.nx..];
+                for (ii, (d, w)) in row.iter_mut().zip(&omega_f[j * nx + ax..]).enumerate() {
+                    *d = w + wc[i0 + (ax + ii) / r];
+                }
             }
-        }
+        });
     }
 
     /// `out = ψ_f`: `P ψ_c` on every ghosted fine node, then the Dirichlet solve with the
@@ -194,8 +197,10 @@ impl PatchDirichlet {
         let (mx, my) = self.dirichlet.unknowns();
         let (ax, ay) = self.first;
         let (nxe, nye) = (f.nx + 2, f.ny + 2);
-        // P ψ_c on the ghosted fine nodes outside the Dirichlet box, strip by strip.
-        for (side, st) in self.strips.iter_mut().enumerate() {
+        // P ψ_c on the ghosted fine nodes outside the Dirichlet box: the strips on the pool,
+        // then their values copied out strip by strip.
+        par::for_chunks(&mut self.strips, 1, |_, st| {
+            let st = &mut st[0];
             let sp = &st.patch;
             let bg = sp.box_grid();
             for b in 0..bg.ny {
@@ -205,6 +210,9 @@ impl PatchDirichlet {
                 }
             }
             sp.prolong_ext(&st.boxed, &mut st.psi, false);
+        });
+        for (side, st) in self.strips.iter().enumerate() {
+            let sp = &st.patch;
             let sw = sp.fine().nx + 2;
             let sh = sp.fine().ny + 2;
             match side {
@@ -248,10 +256,15 @@ impl PatchDirichlet {
             rhs[(my - 1) * mx + ii] += out[ext_index(nx, i, ay + my as isize)] * ih2;
         }
         let psi = self.dirichlet.solve();
-        for jj in 0..my {
-            let e = ext_index(nx, ax, ay + jj as isize);
-            out[e..e + mx].copy_from_slice(&psi[jj * mx..(jj + 1) * mx]);
-        }
+        // The box's ghosted rows, in blocks on the pool.
+        let (a0, per) = ((ax + 1) as usize, row_block(my));
+        let box_rows = &mut out[(ay + 1) as usize * nxe..(ay as usize + 1 + my) * nxe];
+        par::for_chunks(box_rows, per * nxe, |k, rows| {
+            for (rr, row) in rows.chunks_mut(nxe).enumerate() {
+                let jj = k * per + rr;
+                row[a0..a0 + mx].copy_from_slice(&psi[jj * mx..(jj + 1) * mx]);
+            }
+        });
     }
 }
 

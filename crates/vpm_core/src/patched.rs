@@ -1036,7 +1036,7 @@ mod tests {
     /// level's ψ by `method`, moved between the halves of each step as the coupled layer moves
     /// its bodies. Returns the solver and the largest change of moments 0 and 1 (relative to
     /// max|ω| h²) across a `begin_step` (with its re-placement, if due).
-    fn tow(method: PatchPoisson) -> (PatchedSolver, f64) {
+    fn tow(method: PatchPoisson, x_end: f64) -> (PatchedSolver, f64) {
         let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
         let mut s = PatchedSolver::new(g, (14, 16), (24, 32), 2, params(1e-3)).unwrap();
         s.set_patch_poisson(method).unwrap();
@@ -1045,7 +1045,7 @@ mod tests {
         let k = s.add_circle(x, 0.5, r, (u, 0.0, 0.0)).unwrap();
         s.follow(0.02).unwrap();
         let mut worst: f64 = 0.0;
-        while x < 1.55 {
+        while x < x_end {
             // `begin_step` re-places the patch (if due) and changes no vorticity otherwise.
             let before = moments(&s);
             let dt = s.begin_step(None).unwrap();
@@ -1068,7 +1068,7 @@ mod tests {
     #[test]
     fn a_towed_body_never_leaves_a_following_patch() {
         for method in [PatchPoisson::Superposition, PatchPoisson::Dirichlet] {
-            let (s, worst) = tow(method);
+            let (s, worst) = tow(method, 1.55);
             let x0_patch = 14.0 * s.coarse.grid().h;
             assert!(s.shifts() >= 5, "{method:?}: {} shifts", s.shifts());
             assert!(
@@ -1093,8 +1093,8 @@ mod tests {
     /// largest at the body's boundary layer; docs/refinement.md, "Patch Poisson methods").
     #[test]
     fn a_towed_body_on_a_following_dirichlet_patch_tracks_the_superposition() {
-        let (d, _) = tow(PatchPoisson::Dirichlet);
-        let (s, _) = tow(PatchPoisson::Superposition);
+        let (d, _) = tow(PatchPoisson::Dirichlet, 1.55);
+        let (s, _) = tow(PatchPoisson::Superposition, 1.55);
         assert_eq!(d.shifts(), s.shifts());
         assert_eq!(d.patch().cells(), s.patch().cells());
         let max = |a: &[f64]| a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -1143,6 +1143,60 @@ mod tests {
             df < 2e-3 && du[0] < 6e-2 && du[1] < 6e-2 && dw < 6e-2 && dwf < 6e-2,
             "drag {df:.3e}, velocity {du:?}, vorticity {dw:.3e}, {dwf:.3e}"
         );
+    }
+
+    /// The first half of a patched step (the bodies' rasterisation, `R ω_f`, the coarse solve,
+    /// the fine level's ψ by either method with its coupling, the velocities) gives the same
+    /// bits on two threads as on one, after a re-placement, with eight ellipses on the patch.
+    /// (The second half is not thread-count independent: the remesh's strips follow the thread
+    /// count, [`crate::advect`].)
+    #[cfg(feature = "parallel")]
+    #[test]
+    fn the_first_half_of_a_step_gives_the_same_bits_on_two_threads() {
+        let g = Grid::new(128, 64, 2.0, 1.0, (0.0, 0.0)).unwrap();
+        for method in [PatchPoisson::Superposition, PatchPoisson::Dirichlet] {
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut s = PatchedSolver::new(g, (30, 14), (70, 36), 2, params(1e-3)).unwrap();
+                    s.set_patch_poisson(method).unwrap();
+                    s.set_free_stream(0.3, 0.1).unwrap();
+                    s.set_vorticity_from(|x, y| {
+                        blob(0.9, 0.5, 0.08)(x, y) - 0.7 * blob(1.3, 0.45, 0.05)(x, y)
+                            + 0.3 * blob(0.3, 0.5, 0.1)(x, y)
+                    })
+                    .unwrap();
+                    for i in 0..8 {
+                        let x = 0.8 + 0.0825 * i as f64;
+                        s.add_body(
+                            Shape::Ellipse {
+                                a: 0.03125,
+                                b: 0.00625,
+                            },
+                            Pose::moving(x, 0.5, 0.1 * i as f64, (0.1, 0.02, 0.3)),
+                        )
+                        .unwrap();
+                    }
+                    s.follow(0.0).unwrap();
+                    s.shift_by(2, 1).unwrap();
+                    s.begin_step(Some(1e-3)).unwrap();
+                    let chi = s.fine.chi().to_vec();
+                    let (u, v) = s.fine.velocity();
+                    let (uc, vc) = s.coarse.velocity();
+                    let psi = s.fine.psi_ext().to_vec();
+                    (u.to_vec(), v.to_vec(), uc.to_vec(), vc.to_vec(), psi, chi)
+                })
+            };
+            let (one, two) = (run(1), run(2));
+            assert!(
+                one.5.iter().any(|&c| c > 0.5),
+                "{method:?}: no body rasterised"
+            );
+            assert!(one == two, "{method:?}: two threads differ from one");
+        }
     }
 
     /// After two shifts, a resumed solver takes the same steps bit for bit through further

@@ -338,9 +338,19 @@ impl FluidSolver {
     }
 
     fn rasterise(&mut self) -> Result<(), VpmError> {
-        let (eps, delta) = (self.eps(), self.surface_delta());
-        for (k, b) in self.bodies.iter_mut().enumerate() {
-            b.rasterise(&self.grid, eps, delta, k)?;
+        let (eps, delta, grid) = (self.eps(), self.surface_delta(), self.grid);
+        // The bodies on the pool (each its own box); the first error by body index is reported.
+        let failed = std::sync::Mutex::new(None::<(usize, VpmError)>);
+        par::for_chunks(&mut self.bodies, 1, |k, b| {
+            if let Err(e) = b[0].rasterise(&grid, eps, delta, k) {
+                let mut f = failed.lock().unwrap_or_else(|p| p.into_inner());
+                if f.as_ref().is_none_or(|(j, _)| k < *j) {
+                    *f = Some((k, e));
+                }
+            }
+        });
+        if let Some((_, e)) = failed.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            return Err(e);
         }
         let ws = &mut self.ws;
         self.union = compose(
