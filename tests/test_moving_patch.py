@@ -30,6 +30,52 @@ def test_the_patch_follows_a_towed_circle_and_keeps_it_inside():
     assert math.isfinite(ps.circulation())
 
 
+def test_the_dirichlet_patch_solve_follows_a_towed_circle_as_the_superposition_does():
+    runs = {}
+    for method in ("superposition", "dirichlet"):
+        ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2, dt_max=0.01,
+                           patch_poisson=method)  # fmt: skip
+        assert ps.patch_poisson == method
+        x = 0.45
+        k = ps.add_circle(x, 0.5, 0.05, 0.5)
+        ps.follow(0.02)
+        while x < 1.5:
+            x += 0.5 * ps.step()
+            ps.set_pose(k, x, 0.5, 0.0, 0.5, 0.0, 0.0)
+        runs[method] = (ps.shifts, ps.fine_grid, ps.forces(k)["fx_pen"] + ps.forces(k)["fx_proj"])
+    (s_shifts, s_grid, s_drag), (d_shifts, d_grid, d_drag) = runs["superposition"], runs["dirichlet"]
+    # The same re-placements; the drag within 0.5 % (the methods differ by the 5-point operator's
+    # second-order error, docs/refinement.md "Patch Poisson methods").
+    assert (d_shifts, d_grid) == (s_shifts, s_grid) and d_shifts == 2
+    assert d_drag == pytest.approx(s_drag, rel=5e-3)
+
+
+def test_a_bad_patch_poisson_names_the_parameter_and_the_methods():
+    box = (0.2, 0.95, 0.2, 0.8)
+    with pytest.raises(ValueError, match=r"patch_poisson.*superposition.*dirichlet"):
+        PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=box, ratio=2, patch_poisson="spectral")
+    with pytest.raises(TypeError, match="patch_poisson"):
+        PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=box, ratio=2, patch_poisson=1)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"patch_poisson.*superposition.*dirichlet"):
+        TableII(patch_poisson="spectral").validate()
+
+
+def test_patch_poisson_reaches_the_coupled_solver_and_its_saved_parameters():
+    from usr_rs.coupled import CoupledSim
+
+    p = TableII(nx=256, ny=128, duration=0.1, patch_follow=True, patch_poisson="dirichlet")
+    assert TableII().patch_poisson == "superposition"
+    assert p.to_dict()["patch_poisson"] == "dirichlet"
+    assert TableII.from_dict(p.to_dict()) == p
+    sup = CoupledSim.from_params(p.replace(patch_poisson="superposition"))
+    sim = CoupledSim.from_params(p)
+    for s in (sup, sim):
+        s.advance_pd(0.005)
+    # The state carries the method (one value more than the superposition's).
+    assert len(sim.export_state()) == len(sup.export_state()) + 1
+    assert np.allclose(sim.link_poses(), sup.link_poses(), atol=1e-6)
+
+
 def test_a_fixed_patch_refuses_a_body_that_a_following_one_keeps():
     ps = PatchedSolver(128, 64, 2.0, 1.0, nu=1e-3, patch=(0.2, 0.95, 0.2, 0.8), ratio=2, dt_max=0.01)
     k = ps.add_circle(0.45, 0.5, 0.05)

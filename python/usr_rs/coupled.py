@@ -59,8 +59,9 @@ class CoupledSim(_core.CoupledSim):
                 inside = (m, p.lx - m, m, p.ly - m)
                 box = follow_box(p.x0, p.y0, math.radians(p.eta0_deg), n * p.half_length, domain=inside)
             patched = PatchedSolver(
-                p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=p.patch_ratio, **p.solver_numerics()
-            )
+                p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=p.patch_ratio, patch_poisson=p.patch_poisson,
+                **p.solver_numerics(),
+            )  # fmt: skip
             if p.patch_follow:
                 patched.follow()
             fluid = patched._core

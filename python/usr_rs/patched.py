@@ -31,6 +31,8 @@ from usr_rs.fluid import DEFAULTS, LIMITS, drag_lift
 
 _MARGIN = LIMITS["patch_margin"]
 _RATIO = LIMITS["patch_ratio"]
+#: The default patch Poisson method (the first of ``LIMITS["patch_poisson"]``).
+PATCH_POISSON = LIMITS["patch_poisson"][0]
 
 
 def body_inset(r: float, *, ratio: int, h_fine: float, eps_factor: float) -> float:
@@ -84,6 +86,10 @@ class PatchedSolver:
         patch: ``(x0, x1, y0, y1)`` (m): the patch is the smallest block of whole coarse cells that
             covers it; it must keep ``LIMITS["patch_margin"]`` coarse cells from the domain's edge.
         ratio: refinement ratio h_coarse / h_fine, an integer in ``LIMITS["patch_ratio"]``.
+        patch_poisson: how the fine level gets its streamfunction, one of
+            ``LIMITS["patch_poisson"]``: ``"superposition"`` (the default: padded free-space patch
+            and box solves) or ``"dirichlet"`` (a fast sine-transform solve on the patch with the
+            coarse solution as boundary values; docs/refinement.md, "Patch Poisson methods").
     """
 
     def __init__(
@@ -98,6 +104,7 @@ class PatchedSolver:
         ratio: int,
         origin: tuple[float, float] = (0.0, 0.0),
         free_stream: tuple[float, float] = (0.0, 0.0),
+        patch_poisson: str = PATCH_POISSON,
         **numerics: float | int | str,
     ) -> None:
         if len(patch) != 4 or not all(math.isfinite(float(v)) for v in patch):
@@ -132,6 +139,7 @@ class PatchedSolver:
             free_stream=free_stream,
             **numerics,
         )
+        self._core.set_patch_poisson(patch_poisson)
         self.nx, self.ny, self.h = self._core.coarse_grid
         self.origin = origin
         self.rho_f = float(numerics.get("rho_f", DEFAULTS["rho_f"]))
@@ -144,6 +152,7 @@ class PatchedSolver:
     )
     body_clearance = core_attr[int]("Fine cells a body keeps from the patch's edge.")
     shifts = core_attr[int]("Re-placements of a patch that follows its bodies (:meth:`follow`).")
+    patch_poisson = core_attr[str]("The patch Poisson method (``superposition`` or ``dirichlet``).")
 
     def follow(self, trigger: float = FOLLOW_TRIGGER) -> None:
         """From now on the patch follows its bodies (docs/moving-patch.md): before a step, when a

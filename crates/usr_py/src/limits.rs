@@ -48,6 +48,8 @@ fn limits(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("precision", ("f64", "f32"))?;
     d.set_item("patch_ratio", (MIN_RATIO, MAX_RATIO))?;
     d.set_item("patch_margin", MARGIN)?;
+    let [a, b] = vpm_core::patch_dirichlet::PatchPoisson::ALL.map(|m| m.name());
+    d.set_item("patch_poisson", (a, b))?;
     d.set_item("n_links", (2usize, snake_mbs::MAX_LINKS))?;
     d.set_item("n_sub", (1usize, snake_mbs::MAX_SUBSTEPS))?;
     d.set_item("max_steps", vpm_core::landing::MAX_STEPS)?;

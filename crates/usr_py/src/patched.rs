@@ -5,11 +5,13 @@
 //! diverged step.
 
 use numpy::PyArray2;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{self, vpm as err, Count, Real};
 use crate::solver_surface::{fluid_class, Numerics};
+use vpm_core::patch_dirichlet::PatchPoisson;
 use vpm_core::{Flow, Grid, Params, PatchedSolver, Pose, Shape};
 
 fluid_class! {
@@ -47,6 +49,23 @@ fluid_class! {
     /// coarse cells when a body comes within `trigger` (m) of the region it must stay in.
     fn follow(&mut self, trigger: f64) -> PyResult<()> {
         self.s_mut()?.follow(trigger).map_err(err)
+    }
+    /// How the fine level gets its streamfunction: `"superposition"` (the default) or
+    /// `"dirichlet"` (docs/refinement.md, "Patch Poisson methods").
+    #[getter]
+    fn patch_poisson(&self) -> PyResult<&'static str> {
+        Ok(self.s()?.patch_poisson().name())
+    }
+    /// Choose the patch Poisson method by name (`limits()["patch_poisson"]`); `ValueError`
+    /// naming `patch_poisson` and the allowed names otherwise.
+    fn set_patch_poisson(&mut self, patch_poisson: &str) -> PyResult<()> {
+        let m = PatchPoisson::from_name(patch_poisson).ok_or_else(|| {
+            let names = PatchPoisson::ALL.map(|m| format!("{:?}", m.name())).join(", ");
+            PyValueError::new_err(format!(
+                "invalid patch_poisson = {patch_poisson:?}: allowed one of {names}"
+            ))
+        })?;
+        self.s_mut()?.set_patch_poisson(m).map_err(err)
     }
     /// Re-placements of the patch so far.
     #[getter]

@@ -280,6 +280,9 @@ pub enum PatchPoisson {
 }
 
 impl PatchPoisson {
+    /// Every method, the default first.
+    pub const ALL: [PatchPoisson; 2] = [PatchPoisson::Superposition, PatchPoisson::Dirichlet];
+
     /// `"superposition"` or `"dirichlet"`.
     pub fn name(self) -> &'static str {
         match self {
@@ -290,9 +293,7 @@ impl PatchPoisson {
 
     /// The method named `name` (inverse of [`Self::name`]); `None` otherwise.
     pub fn from_name(name: &str) -> Option<Self> {
-        [PatchPoisson::Superposition, PatchPoisson::Dirichlet]
-            .into_iter()
-            .find(|m| m.name() == name)
+        Self::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 

@@ -21,6 +21,7 @@ from usr_rs.params.parts import (
     MAX_CELLS_AXIS,
     MAX_LINKS,
     PATCH_MARGIN,
+    PATCH_POISSON,
     CouplingNumerics,
     CurrentParams,
     Domain,
@@ -108,6 +109,10 @@ class PatchBox(Params):
         "",
         "the patch follows the swimmer (box from the swimmer, patch_x0…y1 unused; docs/moving-patch.md)",
     )
+    patch_poisson: str = param(
+        PATCH_POISSON[0], "", "the patch's streamfunction: superposition or dirichlet (docs/refinement.md)",
+        choices=PATCH_POISSON,
+    )  # fmt: skip
 
 
 def check_patch(refinement: Refinement, box: PatchBox, domain: Domain) -> None:

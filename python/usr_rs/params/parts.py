@@ -31,10 +31,11 @@ MAX_CELLS_AXIS = _L["nx"][1]
 MAX_CELLS = _L["grid_cells"]
 #: Most MBS sub-steps per fluid step.
 MAX_SUBSTEPS = _L["n_sub"][1]
-#: Accepted refinement ratios h_coarse / h_fine, and the coarse cells a patch keeps from the
-#: domain's edge.
+#: Accepted refinement ratios h_coarse / h_fine, the coarse cells a patch keeps from the
+#: domain's edge, and the patch Poisson methods (the default first).
 PATCH_RATIO = _L["patch_ratio"]
 PATCH_MARGIN = _L["patch_margin"]
+PATCH_POISSON = _L["patch_poisson"]
 
 
 @dataclass(frozen=True)
