@@ -9,12 +9,15 @@ that a wake builds up behind it; after ``--warmup`` steps ``--steps`` steps at �
 - ``fixed``: TableII's default box 0.1–1.6 × 0.3–0.75 m (770 × 232 fine cells);
 - ``following``: :func:`usr_rs.patched.follow_box` around the body (1.08 × 0.4 m, 554 × 206 fine
   cells), re-placed as the body moves (:meth:`usr_rs.patched.PatchedSolver.follow`);
+- ``following, Dirichlet``: the same patch, its streamfunction by the Dirichlet solve
+  (``patch_poisson="dirichlet"``: the fine Poisson phase is the copy of ψ, the solve is in coupling);
 - ``one level``: no patch (the coarse grid alone, for the ratio; wall time only).
 
 The table gives ms/step per phase from the solvers' own timers: each level's Poisson solve,
 velocity, projection, penalization, advection, diffusion (``PatchedSolver.phase_times``), the
-two-level coupling (R ω_f and the box solve), the transfers and the re-placements; then the total
-wall time per step and its ratio to one level. Run with ``RAYON_NUM_THREADS=1`` for a one-core table.
+two-level coupling (R ω_f and the box solve, or the Dirichlet solve), the transfers and the
+re-placements; then the total wall time per step and its ratio to one level. Run with
+``RAYON_NUM_THREADS=1`` for a one-core table.
 """
 
 from __future__ import annotations
@@ -38,14 +41,15 @@ def _run(kind: str, warmup: int, steps: int) -> tuple[dict[str, float], float]:
         s = FluidSolver(p.nx, p.ny, p.lx, p.ly, p.nu, **num)
     else:
         box = (p.patch_x0, p.patch_x1, p.patch_y0, p.patch_y1)
-        if kind == "following":
+        if kind.startswith("following"):
             inside = (2 * p.h, p.lx - 2 * p.h, 2 * p.h, p.ly - 2 * p.h)
             box = follow_box(X0, Y0, 0.0, p.n_links * p.half_length, domain=inside)
-        s = PatchedSolver(p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=2, **num)
+        method = "dirichlet" if kind.endswith("Dirichlet") else "superposition"
+        s = PatchedSolver(p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=2, patch_poisson=method, **num)
     n, l = p.n_links, p.half_length
     offsets = [(i - (n - 1) / 2) * 2 * l for i in range(n)]
     links = [s.add_ellipse(X0 + d, Y0, p.a, p.b, 0.0) for d in offsets]
-    if kind == "following":
+    if kind.startswith("following"):
         s.follow()
     x = X0
     for n in range(warmup + steps):
@@ -68,15 +72,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=100)
     a = ap.parse_args()
     print(f"machine: {machine.describe()}")
-    kinds = ("fixed", "following", "one level")
+    kinds = ("fixed", "following", "following, Dirichlet", "one level")
     rows = {kind: _run(kind, a.warmup, a.steps) for kind in kinds}
     names = [n for n in rows["fixed"][0] if any(rows[k][0].get(n, 0.0) > 0.0 for k in kinds)]
-    print(f"{'phase (ms/step)':<28}" + "".join(f"{k:>12}" for k in kinds))
+    print(f"{'phase (ms/step)':<28}" + "".join(f"{k:>22}" for k in kinds))
     for n in names:
-        print(f"{n:<28}" + "".join(f"{1e3 * rows[k][0].get(n, 0.0):>12.3f}" for k in kinds))
-    print(f"{'wall per step':<28}" + "".join(f"{1e3 * rows[k][1]:>12.3f}" for k in kinds))
+        print(f"{n:<28}" + "".join(f"{1e3 * rows[k][0].get(n, 0.0):>22.3f}" for k in kinds))
+    print(f"{'wall per step':<28}" + "".join(f"{1e3 * rows[k][1]:>22.3f}" for k in kinds))
     one = rows["one level"][1]
-    print(f"{'ratio to one level':<28}" + "".join(f"{rows[k][1] / one:>12.2f}" for k in kinds))
+    print(f"{'ratio to one level':<28}" + "".join(f"{rows[k][1] / one:>22.2f}" for k in kinds))
 
 
 if __name__ == "__main__":
