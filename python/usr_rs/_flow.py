@@ -231,5 +231,7 @@ class _Flow:
 
 
 def _rigid(velocity: Velocity) -> Velocity:
+    if not isinstance(velocity, (tuple, list, np.ndarray)) or len(velocity) != 3:
+        raise ValueError(f"invalid velocity = {velocity!r}: allowed three finite numbers (vx, vy, omega)")
     vx, vy, om = (_finite(n, v) for n, v in zip(("vx", "vy", "omega"), velocity, strict=True))
     return vx, vy, om

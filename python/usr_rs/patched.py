@@ -37,6 +37,8 @@ if TYPE_CHECKING:
 
 _MARGIN = LIMITS["patch_margin"]
 _RATIO = LIMITS["patch_ratio"]
+#: The default patch Poisson method (the first of ``LIMITS["patch_poisson"]``).
+PATCH_POISSON = LIMITS["patch_poisson"][0]
 
 
 def body_inset(r: float, *, ratio: int, h_fine: float, eps_factor: float) -> float:
@@ -90,6 +92,10 @@ class PatchedSolver(_Flow):
         patch: ``(x0, x1, y0, y1)`` (m): the patch is the smallest block of whole coarse cells that
             covers it; it must keep ``LIMITS["patch_margin"]`` coarse cells from the domain's edge.
         ratio: refinement ratio h_coarse / h_fine, an integer in ``LIMITS["patch_ratio"]``.
+        patch_poisson: how the fine level gets its streamfunction, one of
+            ``LIMITS["patch_poisson"]``: ``"superposition"`` (the default: padded free-space patch
+            and box solves) or ``"dirichlet"`` (a fast sine-transform solve on the patch with the
+            coarse solution as boundary values; docs/refinement.md, "Patch Poisson methods").
     """
 
     _core: _core.PatchedSolver
@@ -106,6 +112,7 @@ class PatchedSolver(_Flow):
         ratio: int,
         origin: tuple[float, float] = (0.0, 0.0),
         free_stream: FreeStream = (0.0, 0.0),
+        patch_poisson: str = PATCH_POISSON,
         **numerics: Unpack[Numerics],
     ) -> None:
         grid, kw = self._start((nx, ny, lx, ly, nu), origin, free_stream, dict(numerics))
@@ -113,6 +120,7 @@ class PatchedSolver(_Flow):
         if isinstance(ratio, bool) or not isinstance(ratio, (int, np.integer)):
             raise ValueError(f"invalid ratio = {ratio!r}: allowed an integer in [{_RATIO[0]}, {_RATIO[1]}]")
         self._core = _core.PatchedSolver(*grid, cells=cells, size=size, ratio=int(ratio), **kw)
+        self._core.set_patch_poisson(patch_poisson)
         self.h = self._core.coarse_grid[2]
 
     ratio = core_attr[int]("Refinement ratio.")
@@ -121,6 +129,7 @@ class PatchedSolver(_Flow):
     )
     body_clearance = core_attr[int]("Fine cells a body keeps from the patch's edge.")
     shifts = core_attr[int]("Re-placements of a patch that follows its bodies (:meth:`follow`).")
+    patch_poisson = core_attr[str]("The patch Poisson method (``superposition`` or ``dirichlet``).")
 
     def follow(self, trigger: float = FOLLOW_TRIGGER) -> None:
         """From now on the patch follows its bodies (docs/moving-patch.md): before a step, when a

@@ -37,7 +37,8 @@
 //! [`PatchDirichlet::new`]; [`PatchDirichlet::compute`] allocates nothing. f64 transforms only.
 
 use crate::grid::Grid;
-use crate::patch::Patch;
+use crate::par;
+use crate::patch::{row_block, Patch};
 use crate::poisson::ext_index;
 use crate::sine_transform::DirichletPoisson;
 
@@ -125,6 +126,20 @@ impl PatchDirichlet {
         &self.patch
     }
 
+    /// Move the patch by `(di, dj)` whole coarse cells ([`Patch::translate`]; a patch that
+    /// follows its bodies, docs/moving-patch.md), its edge strips with it. The Dirichlet box, its
+    /// sine-transform plans and every buffer depend on the sizes only, which a shift keeps, so
+    /// nothing is allocated. [`crate::VpmError::InvalidParameter`] (nothing moved) if the moved
+    /// patch would come closer than [`crate::patch::MARGIN`] cells to the coarse grid's edge.
+    pub fn translate(&mut self, di: isize, dj: isize) -> Result<(), crate::error::VpmError> {
+        self.patch.translate(di, dj)?;
+        // Each strip lies inside the patch, so it keeps the margin wherever the patch does.
+        for st in &mut self.strips {
+            st.patch.translate(di, dj)?;
+        }
+        Ok(())
+    }
+
     /// Unknowns of the Dirichlet box along x and y.
     pub fn unknowns(&self) -> (usize, usize) {
         self.dirichlet.unknowns()
@@ -156,14 +171,16 @@ impl PatchDirichlet {
         let (ax, ay) = (self.first.0 as usize, self.first.1 as usize);
         let nx = f.nx;
         let rhs = self.dirichlet.rhs_mut();
-        for jj in 0..my {
-            let j = ay + jj;
-            let wc = &omega_c[(j0 + j / r) * c.nx..];
-            let row = &mut rhs[jj * mx..(jj + 1) * mx];
-            for (ii, (d, w)) in row.iter_mut().zip(&omega_f[j * nx + ax..]).enumerate() {
-                *d = w + wc[i0 + (ax + ii) / r];
+        let per = row_block(my);
+        par::for_chunks(rhs, per * mx, |k, rows| {
+            for (rr, row) in rows.chunks_mut(mx).enumerate() {
+                let j = ay + k * per + rr;
+                let wc = &omega_c[(j0 + j / r) * c.nx..];
+                for (ii, (d, w)) in row.iter_mut().zip(&omega_f[j * nx + ax..]).enumerate() {
+                    *d = w + wc[i0 + (ax + ii) / r];
+                }
             }
-        }
+        });
     }
 
     /// `out = ψ_f`: `P ψ_c` on every ghosted fine node, then the Dirichlet solve with the
@@ -180,8 +197,10 @@ impl PatchDirichlet {
         let (mx, my) = self.dirichlet.unknowns();
         let (ax, ay) = self.first;
         let (nxe, nye) = (f.nx + 2, f.ny + 2);
-        // P ψ_c on the ghosted fine nodes outside the Dirichlet box, strip by strip.
-        for (side, st) in self.strips.iter_mut().enumerate() {
+        // P ψ_c on the ghosted fine nodes outside the Dirichlet box: the strips on the pool,
+        // then their values copied out strip by strip.
+        par::for_chunks(&mut self.strips, 1, |_, st| {
+            let st = &mut st[0];
             let sp = &st.patch;
             let bg = sp.box_grid();
             for b in 0..bg.ny {
@@ -191,6 +210,9 @@ impl PatchDirichlet {
                 }
             }
             sp.prolong_ext(&st.boxed, &mut st.psi, false);
+        });
+        for (side, st) in self.strips.iter().enumerate() {
+            let sp = &st.patch;
             let sw = sp.fine().nx + 2;
             let sh = sp.fine().ny + 2;
             match side {
@@ -234,10 +256,15 @@ impl PatchDirichlet {
             rhs[(my - 1) * mx + ii] += out[ext_index(nx, i, ay + my as isize)] * ih2;
         }
         let psi = self.dirichlet.solve();
-        for jj in 0..my {
-            let e = ext_index(nx, ax, ay + jj as isize);
-            out[e..e + mx].copy_from_slice(&psi[jj * mx..(jj + 1) * mx]);
-        }
+        // The box's ghosted rows, in blocks on the pool.
+        let (a0, per) = ((ax + 1) as usize, row_block(my));
+        let box_rows = &mut out[(ay + 1) as usize * nxe..(ay as usize + 1 + my) * nxe];
+        par::for_chunks(box_rows, per * nxe, |k, rows| {
+            for (rr, row) in rows.chunks_mut(nxe).enumerate() {
+                let jj = k * per + rr;
+                row[a0..a0 + mx].copy_from_slice(&psi[jj * mx..(jj + 1) * mx]);
+            }
+        });
     }
 }
 
@@ -253,6 +280,9 @@ pub enum PatchPoisson {
 }
 
 impl PatchPoisson {
+    /// Every method, the default first.
+    pub const ALL: [PatchPoisson; 2] = [PatchPoisson::Superposition, PatchPoisson::Dirichlet];
+
     /// `"superposition"` or `"dirichlet"`.
     pub fn name(self) -> &'static str {
         match self {
@@ -263,9 +293,7 @@ impl PatchPoisson {
 
     /// The method named `name` (inverse of [`Self::name`]); `None` otherwise.
     pub fn from_name(name: &str) -> Option<Self> {
-        [PatchPoisson::Superposition, PatchPoisson::Dirichlet]
-            .into_iter()
-            .find(|m| m.name() == name)
+        Self::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 
@@ -349,6 +377,38 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// A translated solve is a new solve at the moved place, bit for bit (strips included), for
+    /// shifts in every direction and patches whose Dirichlet box is and is not the ghost layer;
+    /// a shift that leaves the coarse grid is refused and moves nothing.
+    #[test]
+    fn a_translated_solve_equals_a_new_one_at_the_same_place() {
+        use crate::test_support::lcg;
+        let c = Grid::new(48, 24, 2.0, 1.0, (-1.0, -0.5)).unwrap();
+        let mut seed = 3;
+        let wc: Vec<f64> = (0..c.len()).map(|_| lcg(&mut seed) - 0.5).collect();
+        let psi_c: Vec<f64> = (0..(c.nx + 2) * (c.ny + 2))
+            .map(|_| lcg(&mut seed) - 0.5)
+            .collect();
+        for (cells, size, r) in [((10, 6), (20, 10), 2), ((9, 5), (23, 11), 3)] {
+            let mut d = PatchDirichlet::new(Patch::new(c, cells, size, r).unwrap());
+            let wf: Vec<f64> = (0..d.patch().fine().len())
+                .map(|_| lcg(&mut seed) - 0.5)
+                .collect();
+            for (di, dj) in [(3, 0), (-2, 4), (0, -5), (-4, -1)] {
+                d.translate(di, dj).unwrap();
+                let mut fresh = PatchDirichlet::new(d.patch().clone());
+                let (mut a, mut b) = (ghosted(d.patch()), ghosted(d.patch()));
+                d.compute(&psi_c, &wc, &wf, &mut a);
+                fresh.compute(&psi_c, &wc, &wf, &mut b);
+                assert_eq!(a, b, "{size:?} x{r} after ({di}, {dj})");
+            }
+            let at = d.patch().cells();
+            assert!(d.translate(-40, 0).is_err());
+            assert_eq!(d.patch().cells(), at);
+            assert_eq!(d.strips[0].patch.cells().0, at.0);
         }
     }
 
