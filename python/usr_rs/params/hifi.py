@@ -197,7 +197,10 @@ class TableII(Composite):
     # On by default (docs/refinement.md): at the paper's 512×256 the links are 3.2 cells thick, and
     # only the ×2 patch (6.4 fine cells) meets the validation targets (towed link, swimmer speed).
     refinement: Refinement = part(Refinement)
-    patch: PatchBox = part(PatchBox)
+    # The patch follows the swimmer and takes its streamfunction from the Dirichlet solve by
+    # default: the swimmer's speed, the closed loop's window means, the cylinder and the link are
+    # validated on them (docs/moving-patch.md, docs/refinement.md), and the step is the cheapest.
+    patch: PatchBox = part(PatchBox, patch_follow=True, patch_poisson="dirichlet")
 
     @property
     def body_h(self) -> float:

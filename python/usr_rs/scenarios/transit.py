@@ -23,7 +23,7 @@ import numpy as np
 
 from usr_rs.hifi.metrics import STATION_RADIUS
 from usr_rs.params.compose import Changed, part
-from usr_rs.params.hifi import PatchBox, RunPlan, TableIIWeakCurrent
+from usr_rs.params.hifi import RunPlan, TableIIWeakCurrent
 from usr_rs.params.parts import Domain, Target
 from usr_rs.results import Result
 from usr_rs.scenarios import register
@@ -41,7 +41,6 @@ class TableIITransit(TableIIWeakCurrent):
         xd=Changed(1.95, doc="target x of the position point (44), 1.7 m from the start"),
     )
     plan: RunPlan = part(RunPlan, duration=40.0)
-    patch: PatchBox = part(PatchBox, patch_follow=True)
 
 
 def transit_metrics(a: dict[str, np.ndarray]) -> dict[str, float]:
