@@ -415,6 +415,12 @@ fn swim(
         if let Some(trigger) = env_f64("SWIM_FOLLOW") {
             c.fluid_mut().follow(trigger).map_err(|e| e.to_string())?;
         }
+        // SWIM_POISSON=dirichlet: the patch's Dirichlet solve (docs/refinement.md).
+        if std::env::var("SWIM_POISSON").is_ok_and(|v| v == "dirichlet") {
+            c.fluid_mut()
+                .set_patch_poisson(vpm_core::patch_dirichlet::PatchPoisson::Dirichlet)
+                .map_err(|e| e.to_string())?;
+        }
         return run_swim(c, nx, omega, t_end, window);
     }
     let f = FluidSolver::new(grid, p).unwrap();

@@ -30,7 +30,8 @@
 //! Environment overrides (all tables): `EPS` (eps_factor), `OFF` (surface_offset), `IMPLICIT=1`
 //! (the former implicit update, with `OFF=0` the former representation), `LAMBDA` (λf),
 //! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
-//! single-precision Poisson transforms).
+//! single-precision Poisson transforms), `PATCH_POISSON=dirichlet` (the patch's Dirichlet solve,
+//! docs/refinement.md "Patch Poisson methods").
 use std::f64::consts::PI;
 use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Pose, Shape};
 
@@ -104,7 +105,11 @@ fn solver_on(g: Grid, mut p: Params, patch: Option<PatchBox>) -> (Box<dyn Flow>,
         ((b.x1 - g.x0) / h).ceil() as usize - i0,
         ((b.y1 - g.y0) / h).ceil() as usize - j0,
     );
-    let s = PatchedSolver::new(g, (i0, j0), (mx, my), b.ratio, p).unwrap();
+    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), b.ratio, p).unwrap();
+    if std::env::var("PATCH_POISSON").is_ok_and(|v| v == "dirichlet") {
+        s.set_patch_poisson(vpm_core::patch_dirichlet::PatchPoisson::Dirichlet)
+            .unwrap();
+    }
     let lab = format!(
         "{lab} patch {mx}x{my} coarse cells x{} ({}x{} fine)",
         b.ratio,
@@ -254,8 +259,11 @@ fn cross(angle_deg: f64, nx: usize, ratio: Option<usize>) -> (f64, f64, f64, Str
         s.step_towards(t_end).unwrap();
         if s.t() > t_rec {
             t.push(s.t());
-            // Drag on the body moving along +x: the force on it is along −x.
-            f.push(-s.body_forces(0).unwrap().penalization[0]);
+            // Drag on the body moving along +x: the force on it is along −x. `LOAD=total`: the
+            // load the MBS receives, projection (52) + penalization (55), eq. (53a).
+            let bf = s.body_forces(0).unwrap();
+            let total = std::env::var("LOAD").is_ok_and(|v| v == "total");
+            f.push(-(bf.penalization[0] + if total { bf.projection[0] } else { 0.0 }));
         }
     }
     let (mean, a1, _) = crossing_amplitude(&t, &f, period);
