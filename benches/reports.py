@@ -491,7 +491,24 @@ PAGES: tuple[Page, ...] = (
                 intro="The paper's 512 × 256 grid at ×2 with Table II's straight swimmer towed at "
                 "0.2 m/s (benches/bench_patched_step.py); ms/step from the solvers' phase timers. "
                 '"fixed": TableII\'s box (770 × 232 fine cells); "following": the box from the '
-                'swimmer, re-placed as it moves (554 × 206); "one level": no patch.',
+                'swimmer, re-placed as it moves (554 × 206); "following, Dirichlet": the same with '
+                '`patch_poisson = "dirichlet"` (the coupled runs\' default; its solve is in the coupling '
+                'column, fine Poisson is the copy of ψ); "one level": no patch.',
+            ),
+            Table(
+                "bench-patched-step-dd6ee2e",
+                "Local refinement: the patched step by phase at commit dd6ee2e",
+                (
+                    C("patch", "patch"),
+                    C("threads", "threads"),
+                    C("coarse Poisson", "coarse_poisson", "{:.2f}"),
+                    C("fine Poisson", "fine_poisson", "{:.2f}"),
+                    C("coupling (R ω_f, box, P)", "coupling", "{:.2f}"),
+                    C("fine advect + remesh", "fine_advect_remesh", "{:.2f}"),
+                    C("wall (ms/step)", "wall_per_step", "{:.2f}"),
+                    C("ratio to one level", "ratio_to_one_level", "{:.2f}"),
+                ),
+                intro="The same bench at commit dd6ee2e, the superposition only, on the same idle machine.",
             ),
             Table(
                 "bench-vector-env",

@@ -30,7 +30,8 @@
 //! Environment overrides (all tables): `EPS` (eps_factor), `OFF` (surface_offset), `IMPLICIT=1`
 //! (the former implicit update, with `OFF=0` the former representation), `LAMBDA` (λf),
 //! `DTMAX` (Δt_max; the `cyl` default 0.02 as in the validation), `PRECISION=f32` (the
-//! single-precision Poisson transforms).
+//! single-precision Poisson transforms), `PATCH_POISSON=dirichlet` (the patch's Dirichlet solve,
+//! docs/refinement.md "Patch Poisson methods"), `LOAD=total` (`pcross`: the total load).
 use std::f64::consts::PI;
 use vpm_core::penalize::Penalization;
 use vpm_core::{Flow, FluidSolver, Grid, Params, PatchedSolver, Pose, Shape};
@@ -107,7 +108,11 @@ fn solver_on(g: Grid, mut p: Params, patch: Option<PatchBox>) -> (Box<dyn Flow>,
         ((b.x1 - g.x0) / h).ceil() as usize - i0,
         ((b.y1 - g.y0) / h).ceil() as usize - j0,
     );
-    let s = PatchedSolver::new(g, (i0, j0), (mx, my), b.ratio, p).unwrap();
+    let mut s = PatchedSolver::new(g, (i0, j0), (mx, my), b.ratio, p).unwrap();
+    if std::env::var("PATCH_POISSON").is_ok_and(|v| v == "dirichlet") {
+        s.set_patch_poisson(vpm_core::patch_dirichlet::PatchPoisson::Dirichlet)
+            .unwrap();
+    }
     let lab = format!(
         "{lab} patch {mx}x{my} coarse cells x{} ({}x{} fine)",
         b.ratio,
@@ -283,7 +288,9 @@ fn cross(angle_deg: f64, nx: usize, ratio: Option<usize>) -> (f64, f64, f64, Str
     let period = h / U;
     let t_rec = 0.5;
     let t_end = t_rec + (0.5 / period).round() * period;
-    let (t, f) = vpm_core::fixtures::towed_drag(&mut *s, (x0, y, th), U, t_rec, t_end);
+    // `LOAD=total`: the load the MBS receives, projection (52a) + penalization (55), eq. (53a).
+    let total = std::env::var("LOAD").is_ok_and(|v| v == "total");
+    let (t, f) = vpm_core::fixtures::towed_drag(&mut *s, (x0, y, th), U, (t_rec, t_end), total);
     let (mean, a1, _) = crossing_amplitude(&t, &f, period);
     let (_, af, _) = crossing_amplitude(&t, &f, period / ratio.unwrap_or(2) as f64);
     (mean, a1 / mean, af / mean, lab)

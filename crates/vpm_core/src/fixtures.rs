@@ -161,13 +161,14 @@ pub const SUB_CELL_SHIFTS: [(f64, f64); 6] = [
 
 /// Tow body 0 along +x at `u` from `(x0, y)` at `angle` through the fluid (its pose set before
 /// every adaptive step towards `t_end`) and return the times and drags (the penalization force
-/// (55c–d) against the motion) of the steps that end after `t_rec`.
+/// (55c–d) against the motion; with `total`, the load the MBS receives, projection (52a) plus
+/// penalization, eq. (53a)) of the steps that end after `t_rec`.
 pub fn towed_drag<S: Flow + ?Sized>(
     s: &mut S,
     (x0, y, angle): (f64, f64, f64),
     u: f64,
-    t_rec: f64,
-    t_end: f64,
+    (t_rec, t_end): (f64, f64),
+    total: bool,
 ) -> (Vec<f64>, Vec<f64>) {
     let (mut t, mut f) = (Vec::new(), Vec::new());
     while s.t() < t_end {
@@ -176,7 +177,8 @@ pub fn towed_drag<S: Flow + ?Sized>(
         s.step_towards(t_end).expect("finite step");
         if s.t() > t_rec {
             t.push(s.t());
-            f.push(-s.body_forces(0).expect("body 0").penalization[0]);
+            let bf = s.body_forces(0).expect("body 0");
+            f.push(-(bf.penalization[0] + if total { bf.projection[0] } else { 0.0 }));
         }
     }
     (t, f)

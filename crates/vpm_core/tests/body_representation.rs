@@ -25,7 +25,7 @@ fn moving_link(angle: f64, nx: usize, t_rec: f64) -> (f64, f64) {
     s.add_ellipse(x0, y, A, B, angle, (U, 0.0, 0.0)).unwrap();
     let period = h / U;
     let t_end = t_rec + 20.0 * period;
-    let (t, f) = vpm_core::fixtures::towed_drag(&mut s, (x0, y, angle), U, t_rec, t_end);
+    let (t, f) = vpm_core::fixtures::towed_drag(&mut s, (x0, y, angle), U, (t_rec, t_end), false);
     let n = t.len() as f64;
     let (tm, fm) = (t.iter().sum::<f64>() / n, f.iter().sum::<f64>() / n);
     let slope = t
