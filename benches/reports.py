@@ -347,6 +347,23 @@ PAGES: tuple[Page, ...] = (
                 "targets the one-level grid misses (details: [Local refinement](refinement.md)).",
             ),
             Table(
+                "refinement-default",
+                "Local refinement at the coupled runs' default: the Dirichlet patch solve",
+                (
+                    C("quantity", "quantity"),
+                    C("measured", "value", "row"),
+                    C("reference", "reference", "row"),
+                    C("deviation", "deviation", "row"),
+                    C("target", "target"),
+                    C("met", "met"),
+                ),
+                intro='The validations of the table above with `patch_poisson = "dirichlet"` (×2; the '
+                "swimmer on a patch that follows it), the default of the coupled runs; references: "
+                "Cd 1.34 and St 0.1645, the grid-converged link drags of [Fluid solver](fluid.md), the "
+                "swimmer's extrapolated speed. On the superposition the swimmer gives 0.23795 m/s "
+                "([A patch that follows the bodies](moving-patch.md)).",
+            ),
+            Table(
                 "swimmer-grids",
                 "Fixed-gait swimmer: speed against the grid",
                 (
