@@ -170,6 +170,18 @@ def _transcribed(source: str, title: str) -> Table:
 
 C = Column
 
+#: The columns of the patched step's phase tables (benches/bench_patched_step.py).
+_PATCHED_PHASES = (
+    C("patch", "patch"),
+    C("threads", "threads"),
+    C("coarse Poisson", "coarse_poisson", "{:.2f}"),
+    C("fine Poisson", "fine_poisson", "{:.2f}"),
+    C("coupling (R ω_f, box, P)", "coupling", "{:.2f}"),
+    C("fine advect + remesh", "fine_advect_remesh", "{:.2f}"),
+    C("wall (ms/step)", "wall_per_step", "{:.2f}"),
+    C("ratio to one level", "ratio_to_one_level", "{:.2f}"),
+)
+
 #: The tuner's metrics of a controller on an ensemble (usr_rs.tune.cost.run_metrics).
 _STATION_KEEPING = tuple(
     C(header, key, "{:.3g}")
@@ -383,7 +395,8 @@ PAGES: tuple[Page, ...] = (
                 intro="`usr-rs run paper-hifi`: 8 links, Vx = −0.05 m/s, kx = ky = 0.1, KR = Kθ = 5, a "
                 "position point 0.2 m behind the CM; metrics over the last 30 s from the physical "
                 'signals ("estimate": the controller\'s low-pass estimate of the signal). The default is '
-                "the ×2 patch; `--set patch_ratio=0` is the paper's one level. See [High fidelity](hifi.md).",
+                "the ×2 patch around the swimmer, moved with it, with the Dirichlet solve; `--set "
+                "patch_ratio=0` is the paper's one level. See [High fidelity](hifi.md).",
             ),
             Table(
                 "hifi-time-step",
@@ -495,16 +508,7 @@ PAGES: tuple[Page, ...] = (
             Table(
                 "bench-patched-step",
                 "Local refinement: the patched step by phase",
-                (
-                    C("patch", "patch"),
-                    C("threads", "threads"),
-                    C("coarse Poisson", "coarse_poisson", "{:.2f}"),
-                    C("fine Poisson", "fine_poisson", "{:.2f}"),
-                    C("coupling (R ω_f, box, P)", "coupling", "{:.2f}"),
-                    C("fine advect + remesh", "fine_advect_remesh", "{:.2f}"),
-                    C("wall (ms/step)", "wall_per_step", "{:.2f}"),
-                    C("ratio to one level", "ratio_to_one_level", "{:.2f}"),
-                ),
+                _PATCHED_PHASES,
                 intro="The paper's 512 × 256 grid at ×2 with Table II's straight swimmer towed at "
                 "0.2 m/s (benches/bench_patched_step.py); ms/step from the solvers' phase timers. "
                 '"fixed": TableII\'s box (770 × 232 fine cells); "following": the box from the '
@@ -515,16 +519,7 @@ PAGES: tuple[Page, ...] = (
             Table(
                 "bench-patched-step-dd6ee2e",
                 "Local refinement: the patched step by phase at commit dd6ee2e",
-                (
-                    C("patch", "patch"),
-                    C("threads", "threads"),
-                    C("coarse Poisson", "coarse_poisson", "{:.2f}"),
-                    C("fine Poisson", "fine_poisson", "{:.2f}"),
-                    C("coupling (R ω_f, box, P)", "coupling", "{:.2f}"),
-                    C("fine advect + remesh", "fine_advect_remesh", "{:.2f}"),
-                    C("wall (ms/step)", "wall_per_step", "{:.2f}"),
-                    C("ratio to one level", "ratio_to_one_level", "{:.2f}"),
-                ),
+                _PATCHED_PHASES,
                 intro="The same bench at commit dd6ee2e, the superposition only, on the same idle machine.",
             ),
             Table(
@@ -539,6 +534,18 @@ PAGES: tuple[Page, ...] = (
                 intro="usr_rs/PositionHold-v0 stepped with seeded random actions "
                 "(benches/bench_vector_env.py): the native vector env of N robots against one single "
                 "env.",
+            ),
+            Table(
+                "run-times-paper-hifi",
+                "Whole runs: paper-hifi on the default patch and on one level",
+                (
+                    C("run", "run"),
+                    C("simulated (s)", "simulated_s"),
+                    C("fluid steps", "fluid_steps"),
+                    C("wall (s)", "wall_s"),
+                ),
+                intro="The same sitting, one run after the other on both cores: the patched run costs "
+                "2.25× the one-level run per simulated second.",
             ),
             Table(
                 "run-times",

@@ -20,6 +20,7 @@ Example::
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -58,6 +59,7 @@ class CoupledSim(_core.CoupledSim):
                 m = 2.0 * p.h
                 inside = (m, p.lx - m, m, p.ly - m)
                 box = follow_box(p.x0, p.y0, math.radians(p.eta0_deg), n * p.half_length, domain=inside)
+                box = _holding(box, obstacles, inside)
             patched = PatchedSolver(
                 p.nx, p.ny, p.lx, p.ly, p.nu, patch=box, ratio=p.patch_ratio, patch_poisson=p.patch_poisson,
                 **p.solver_numerics(),
@@ -82,3 +84,20 @@ class CoupledSim(_core.CoupledSim):
         nx, ny, h, _, _ = self.grid()
         size = f"{nx * h:g}x{ny * h:g} m"
         return f"CoupledSim({nx}x{ny} on {size}, h={h:g} m, t={self.t:.6g} s, steps={self.steps})"
+
+
+def _holding(
+    box: tuple[float, float, float, float],
+    obstacles: Sequence[tuple[float, float, float]],
+    inside: tuple[float, float, float, float],
+) -> tuple[float, float, float, float]:
+    """``box`` grown to hold every obstacle ``(x, y, r)`` with :data:`usr_rs.patched.FOLLOW_SIDE`
+    around it, clipped to ``inside``: the one patch holds all bodies (docs/moving-patch.md), and
+    the follow rule then moves it with their union."""
+    from usr_rs.patched import FOLLOW_SIDE
+
+    x0, x1, y0, y1 = box
+    for x, y, r in obstacles:
+        m = r + FOLLOW_SIDE
+        x0, x1, y0, y1 = min(x0, x - m), max(x1, x + m), min(y0, y - m), max(y1, y + m)
+    return max(x0, inside[0]), min(x1, inside[1]), max(y0, inside[2]), min(y1, inside[3])
