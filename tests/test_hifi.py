@@ -411,8 +411,8 @@ def test_event_times_use_one_tolerance():
             dict(Vx=-0.5, x0=0.36, nx=256, ny=128),
             ["not inside the domain", "likely cause: the current Vx = -0.5"],
         ),
-        (  # the patched default: the swimmer turns out of a tight patch (as printed, KR = 200)
-            dict(nx=256, ny=128, patch_ratio=2, patch_y1=0.62),
+        (  # a tight fixed patch: the swimmer turns out of it (as printed, KR = 200)
+            dict(nx=256, ny=128, patch_ratio=2, patch_follow=False, patch_y1=0.62),
             ["not inside the domain", "of the swimmer reached the edge of the refinement patch"],
         ),
     ],

@@ -64,7 +64,7 @@ def test_patch_poisson_reaches_the_coupled_solver_and_its_saved_parameters():
     from usr_rs.coupled import CoupledSim
 
     p = TableII(nx=256, ny=128, duration=0.1, patch_follow=True, patch_poisson="dirichlet")
-    assert TableII().patch_poisson == "superposition"
+    assert TableII().patch_poisson == "dirichlet" and TableII().patch_follow  # the swimmer's default
     assert p.to_dict()["patch_poisson"] == "dirichlet"
     assert TableII.from_dict(p.to_dict()) == p
     sup = CoupledSim.from_params(p.replace(patch_poisson="superposition"))
@@ -153,11 +153,12 @@ def test_a_transit_resumed_after_the_patch_moved_is_the_uninterrupted_run_bit_fo
     part, straight = tmp_path / "part", tmp_path / "straight"
     _transit(tmp_path, "--out", str(part), "--duration", "2.0", *TRANSIT_SETS)
     ck = read_checkpoint(part / "checkpoint.npz")
-    # The patch's place and re-placements end the fluid part of the solver state
-    # (crates/fsi/src/checkpoint.rs: then MBS aux 1 + 3N, work 2, loads 6N).
+    # The patch's place and re-placements end the fluid part of the solver state, before the
+    # Dirichlet solve's tag (crates/fsi/src/checkpoint.rs: then MBS aux 1 + 3N, work 2, loads 6N).
     n = ck["theta"].size
     s = ck["solver_state"]
-    shifts = s[s.size - (1 + 3 * n + 2 + 6 * n) - 4]
+    tag = 1 if TableIITransit().patch_poisson == "dirichlet" else 0
+    shifts = s[s.size - (1 + 3 * n + 2 + 6 * n) - 4 - tag]
     assert shifts >= 1, "the patch moved before the checkpoint"
     # Posed in the patch where it starts, the swimmer of the checkpoint is refused: the resume
     # has to put the patch back first.
