@@ -67,7 +67,7 @@ def test_spring_sim_moves_the_fluid_in_and_a_released_body_oscillates_about_its_
 
 
 def test_a_spring_body_beside_the_snake_is_coupled_and_checkpointed():
-    sim = CoupledSim.from_params(TableII(nx=256, ny=128))  # on the default ×2 patch
+    sim = CoupledSim.from_params(TableII(nx=256, ny=128, patch_follow=False))  # the fixed ×2 box holds both
     n0 = sim.export_state().size
     mount = SpringMount(0.5, 1e-4, stiffness=(5.0, 5.0, 0.0), free=(True, True, False))
     k = sim.add_spring_body(mount, 1.3, 0.5, r=0.03)  # inside the default refinement patch
