@@ -1,9 +1,9 @@
 """``usr-rs learn`` (plugged into :mod:`usr_rs.cli`).
 
-usr-rs learn train --out DIR [--seed 0] [--timesteps N] [--set KEY=VALUE ...]
-usr-rs learn evaluate --policy DIR/policy.zip --report FILE [--ensemble 64] [--ensemble-seed 1]
-                      [--duration 100] [--tail 30] [--compare docs/results/tuning.json]
-                      [--hifi-duration 2] [--hifi-nx 256] [--hifi-ny 128]
+    usr-rs learn train --out DIR [--seed 0] [--timesteps N] [--set KEY=VALUE ...]
+    usr-rs learn evaluate --policy DIR/policy.zip --report FILE [--ensemble 64] [--ensemble-seed 1]
+                          [--duration 100] [--tail 30] [--compare docs/results/tuning.json]
+                          [--hifi-duration 2] [--hifi-nx 256] [--hifi-ny 128]
 
 ``train``: ``--set`` takes any field of :class:`~usr_rs.learn.train.TrainSettings` (parsed and
 range-checked by it); writes ``DIR/policy.zip`` (SB3) and ``DIR/train.json``. ``evaluate``: the
