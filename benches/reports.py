@@ -414,7 +414,8 @@ PAGES: tuple[Page, ...] = (
                     C("wall (s, one thread, loaded)", "wall_s"),
                 ),
                 intro="The first 50 s of `paper-hifi` on the ×2 patch placed around the swimmer, with the "
-                'superposition (`--set patch_follow=true --set patch_poisson=superposition`), window means as in [High fidelity](hifi.md) "Grid check" '
+                "superposition (`--set patch_follow=true --set patch_poisson=superposition`), window "
+                'means as in [High fidelity](hifi.md) "Grid check" '
                 "(benches/hifi_time_step.py). The fixed box at Δt_max = 1 ms gives the same window "
                 "means to the printed digits: [Study results](study-results.md#refinement-hifi-windows).",
             ),
