@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from reports import source_commit
 
 
 def _rms(x: np.ndarray) -> float:
@@ -103,9 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {r['quantity']} | {r['unit']} | {r['patch']} | {r['one_level']} |")
     if a.json:
         s = json.loads((a.patch / "summary.json").read_text())
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-        ).stdout.strip()
+        commit = source_commit()
         doc = {
             "command": a.command,
             "commit": commit,

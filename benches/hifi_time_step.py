@@ -15,10 +15,10 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
+from reports import source_commit
 
 WINDOWS = ((20.0, 30.0), (30.0, 40.0), (40.0, 50.0))
 SIGNALS = (("ex", "mean ex (m)"), ("ex_hat", "mean ex_hat (m)"), ("cm_y", "mean CM y − yd (m)"))
@@ -54,9 +54,7 @@ def source(runs: list[Path], command: str) -> dict:
                 "wall_s": round(m["wall_time_s"]),
             }
         )
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-    ).stdout.strip()
+    commit = source_commit()
     first = json.loads((runs[0] / "summary.json").read_text())
     mach = first["machine"]
     return {

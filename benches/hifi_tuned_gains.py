@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from reports import source_commit
 from usr_rs.machine import describe
 from usr_rs.stability.inputs import params_from_dict
 from usr_rs.tune import coupled
@@ -124,13 +124,6 @@ def rows(dirs: tuple[Path, Path], tail: float) -> tuple[list[dict[str, Any]], di
     return out, savings
 
 
-def _commit() -> str:
-    root = Path(__file__).resolve().parents[1]
-    return subprocess.run(
-        ["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-    ).stdout.strip()
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paper", type=Path, help="result directory of the run with the scenario's gains")
@@ -151,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         doc = {
             "command": args.command or "python benches/hifi_tuned_gains.py " + " ".join(argv or []),
-            "commit": args.commit or _commit(),
+            "commit": args.commit or source_commit(),
             "date": datetime.now(UTC).isoformat(timespec="seconds"),
             "machine": describe() + (f"; {args.conditions}" if args.conditions else ""),
             "source": f"JSON output of benches/hifi_tuned_gains.py from the two runs' result.npz "

@@ -631,6 +631,13 @@ def _captured_source(docs: list[dict[str, Any]]) -> str:
     return "summary.json of the run" if len(docs) == 1 else "summary.json of each run"
 
 
+def source_commit() -> str:
+    """The source tree's ``HEAD`` (short hash): the ``commit`` of a report source made here."""
+    return subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+    ).stdout.strip()
+
+
 def capture(name: str, summaries: list[Path], command: str, commit: str | None = None) -> Path:
     """Wrap runs' ``summary.json`` files into ``docs/results/NAME.json`` with their provenance.
 
@@ -639,12 +646,7 @@ def capture(name: str, summaries: list[Path], command: str, commit: str | None =
     (first) summary."""
     docs = [json.loads(Path(p).read_text()) for p in summaries]
     if commit is None:
-        commit = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
+        commit = source_commit()
     m = docs[0].get("machine") or _local_machine()
     machine = ", ".join(
         [
